@@ -1,0 +1,3 @@
+//! The DEM engine: state, neighbour search, contact bookkeeping, integration. It does no I/O.
+
+pub mod clump;

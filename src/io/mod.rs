@@ -1,0 +1,5 @@
+//! Everything that touches files: scenario TOML, CSV, VTK, plots. Units are converted to SI here.
+
+pub mod atomic;
+pub mod plot;
+pub mod vtk;

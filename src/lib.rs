@@ -1,0 +1,12 @@
+//! sandrubber — discrete-element modelling of sand–rubber mixtures.
+//!
+//! Layout (dependencies point one way: cli → scenario/harness/analysis → io → engine/physics):
+//! - [`engine`]: bodies, walls, neighbour search, contact bookkeeping, integration. No I/O.
+//! - [`physics`]: the force laws, one physical effect per file.
+//! - [`io`]: scenario files (TOML, units converted to SI at the edge), CSV, VTK, plots.
+//! - [`scenario`]: ready-made test set-ups (a registry).
+//! - [`harness`]: export of states and cross-checks against YADE and LIGGGHTS.
+
+pub mod engine;
+pub mod io;
+pub mod physics;
