@@ -1,1 +1,87 @@
-fn main() {}
+//! The `sandrubber` binary: a thin layer over the library (errors printed once, exit code 2).
+
+mod cli;
+
+use anyhow::{Context, Result};
+use clap::Parser;
+use cli::{Cli, Command};
+use indicatif::{ProgressBar, ProgressStyle};
+use sandrubber::{bench, driver, io::config};
+use std::path::PathBuf;
+
+fn main() {
+    let cli = Cli::parse();
+    if let Err(e) = try_main(cli) {
+        eprintln!("error: {e:#}");
+        std::process::exit(2);
+    }
+}
+
+fn pool(threads: Option<u16>) -> Result<(rayon::ThreadPool, usize)> {
+    let n = threads
+        .map(usize::from)
+        .unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    let p = rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build()
+        .context("cannot start the worker threads")?;
+    Ok((p, n))
+}
+
+fn try_main(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Check { scenario } => {
+            let loaded = config::load(&scenario)?;
+            for l in &loaded.info {
+                println!("{l}");
+            }
+            println!("{}: ok", scenario.display());
+            Ok(())
+        }
+        Command::Run {
+            scenario,
+            out,
+            threads,
+            force,
+        } => {
+            let loaded = config::load(&scenario)?;
+            let name = scenario
+                .file_stem()
+                .map(|s| s.to_string_lossy().to_string())
+                .unwrap_or_else(|| "run".into());
+            let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(&name));
+            driver::prepare_dir(&dir, force)?;
+            let (pool, n) = pool(threads)?;
+            eprintln!("{}: {}", scenario.display(), loaded.info.join("; "));
+            let steps = loaded.steps;
+            let bar = ProgressBar::new(steps);
+            bar.set_style(
+                ProgressStyle::with_template(
+                    "{bar:40} {pos}/{len} steps  {per_sec}  t = {msg}  ETA {eta}",
+                )
+                .expect("valid template"),
+            );
+            let mut cb = |k: u64, _n: u64, t: f64| {
+                bar.set_position(k);
+                bar.set_message(format!("{t:.4e} s"));
+            };
+            let summary = pool.install(|| driver::run(loaded, &dir, &name, n, &mut cb))?;
+            bar.finish_and_clear();
+            println!(
+                "{} steps, {:.4e} s simulated, {:.1} s wall, {:.3e} sphere-steps/s on {n} thread(s), {} list rebuilds",
+                summary.steps, summary.time, summary.wall_seconds, summary.sphere_steps_per_second, summary.rebuilds
+            );
+            println!("wrote {} (history.csv, series.pvd with {} frames, manifest.json)", dir.display(), summary.frames);
+            Ok(())
+        }
+        Command::Bench {
+            spheres,
+            steps,
+            threads,
+        } => {
+            let report = bench::run(spheres, steps, &threads, &mut |s| eprintln!("{s}"))?;
+            println!("{report}");
+            Ok(())
+        }
+    }
+}

@@ -1,0 +1,47 @@
+//! Command-line interface: parses flags into plain settings; the work is done by the library.
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+
+/// sandrubber — discrete-element modelling of sand–rubber mixtures.
+#[derive(Debug, Parser)]
+#[command(name = "sandrubber", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run a scenario file and write its run folder (history.csv, VTK series, manifest).
+    Run {
+        /// Scenario TOML file.
+        scenario: PathBuf,
+        /// Run folder (default: runs/<scenario name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads (default: all cores). Results do not depend on it.
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..=512))]
+        threads: Option<u16>,
+        /// Replace an existing run folder.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Read and validate a scenario file without running it; prints the derived time step.
+    Check {
+        scenario: PathBuf,
+    },
+    /// Benchmark: the 20,000-sphere settled packing of the engine-core issue, sphere-steps per second
+    /// on 1 and 2 threads and the bare contact-kernel floor.
+    Bench {
+        /// Number of spheres.
+        #[arg(long, default_value_t = 20_000)]
+        spheres: usize,
+        /// Timed steps.
+        #[arg(long, default_value_t = 2_000)]
+        steps: u64,
+        /// Thread counts to time.
+        #[arg(long, value_delimiter = ',', default_value = "1,2")]
+        threads: Vec<usize>,
+    },
+}

@@ -1,0 +1,107 @@
+//! Runs a loaded scenario into a run folder. The progress display is injected by the caller, so
+//! this stays free of terminal handling.
+
+use crate::io::config::Loaded;
+use crate::io::output::{self, Manifest, OutputError, RunWriter};
+use std::path::Path;
+
+/// Called every so often with `(step, steps, simulated time)`.
+pub type Progress<'a> = &'a mut dyn FnMut(u64, u64, f64);
+
+/// Summary of a finished run.
+#[derive(Debug, Clone)]
+pub struct Summary {
+    pub steps: u64,
+    pub time: f64,
+    pub frames: usize,
+    pub wall_seconds: f64,
+    pub sphere_steps_per_second: f64,
+    pub rebuilds: u64,
+}
+
+/// The frames to write: every `vtk_every` steps, plus the first and the last.
+fn is_frame(step: u64, steps: u64, every: u64) -> bool {
+    step == 0 || step + 1 == steps || (every > 0 && step % every == 0)
+}
+
+/// Runs `loaded` and writes its run folder `dir` (which must have been prepared).
+pub fn run(
+    mut loaded: Loaded,
+    dir: &Path,
+    scenario_name: &str,
+    threads: usize,
+    progress: Progress,
+) -> Result<Summary, OutputError> {
+    let world = &mut loaded.world;
+    let manifest = Manifest {
+        program: "sandrubber".into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        git_commit: option_env!("SANDRUBBER_GIT_COMMIT").unwrap_or("unknown").into(),
+        scenario: scenario_name.into(),
+        seed: loaded.seed,
+        threads,
+        dt: world.params.dt,
+        dt_critical: loaded.dt_critical,
+        steps: loaded.steps,
+        started: now_utc(),
+    };
+    let mut w = RunWriter::create(dir, &manifest, &loaded.text, world)?;
+    let steps = loaded.steps;
+    let he = loaded.output.history_every;
+    let t0 = std::time::Instant::now();
+    let mut frames = 0;
+    let report_every = (steps / 200).max(1);
+    for k in 0..steps {
+        world.compute_forces();
+        if k % he == 0 || k + 1 == steps {
+            w.history(world)?;
+        }
+        if loaded.output.vtk && is_frame(k, steps, loaded.output.vtk_every) {
+            w.frame(world)?;
+            frames += 1;
+        }
+        world.integrate();
+        if k % report_every == 0 || k + 1 == steps {
+            progress(k + 1, steps, world.time);
+        }
+    }
+    w.finish()?;
+    let secs = t0.elapsed().as_secs_f64();
+    Ok(Summary {
+        steps,
+        time: world.time,
+        frames,
+        wall_seconds: secs,
+        sphere_steps_per_second: (steps as f64 * world.state.spheres.len() as f64) / secs.max(1e-9),
+        rebuilds: world.stats.rebuilds,
+    })
+}
+
+/// Current UTC time as ISO 8601 (from the system clock; no time-zone database needed).
+pub fn now_utc() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs() as i64)
+        .unwrap_or(0);
+    let days = secs.div_euclid(86400);
+    let rem = secs.rem_euclid(86400);
+    // Civil-from-days (Howard Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36524 - doe / 146_096) / 365;
+    let y = yoe + era * 400;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = if m <= 2 { y + 1 } else { y };
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        (rem / 60) % 60,
+        rem % 60
+    )
+}
+
+pub use output::prepare_dir;

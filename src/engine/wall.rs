@@ -1,0 +1,168 @@
+//! Walls: infinite planes and the inner surface of finite cylinders, each fixed, moved at a
+//! prescribed velocity, or servo-controlled towards a target force.
+
+use super::Vec3;
+
+/// Geometry of a wall.
+#[derive(Debug, Clone, PartialEq)]
+pub enum WallShape {
+    /// Infinite plane through `point` with unit `normal` pointing into the granular domain.
+    /// Spheres interact with its front side only.
+    Plane { point: Vec3, normal: Vec3 },
+    /// Inner surface of a finite cylinder: axis through `base` along unit `axis`, `radius`,
+    /// extent `0 ≤ (x − base)·axis ≤ height`. A sphere interacts while its centre lies in the extent.
+    Cylinder {
+        base: Vec3,
+        axis: Vec3,
+        radius: f64,
+        height: f64,
+    },
+}
+
+/// How a wall moves.
+#[derive(Debug, Clone, PartialEq)]
+pub enum WallMotion {
+    Fixed,
+    /// Constant prescribed velocity.
+    Velocity(Vec3),
+    /// Moves along `direction` (unit) to bring the force the spheres exert on it, measured along
+    /// `-direction` (i.e. the push it receives), to `target` newtons:
+    /// `v = clamp(gain·(target − measured), −max_speed, max_speed)·direction`.
+    Servo {
+        direction: Vec3,
+        target: f64,
+        gain: f64,
+        max_speed: f64,
+    },
+}
+
+/// One wall with its recorded loads.
+#[derive(Debug, Clone)]
+pub struct Wall {
+    pub name: String,
+    pub shape: WallShape,
+    pub motion: WallMotion,
+    pub material: u16,
+    /// Current velocity (set from the motion each step).
+    pub vel: Vec3,
+    /// Displacement since the start.
+    pub displacement: Vec3,
+    /// Force the spheres exert on the wall in the last step.
+    pub force: Vec3,
+    /// Moment of that force about the wall's reference point (plane point / cylinder base).
+    pub moment: Vec3,
+}
+
+/// Geometry of a sphere–wall contact, or `None` when they do not touch (or, with `margin > 0`,
+/// are not within `margin` of touching).
+#[derive(Debug, Clone, Copy)]
+pub struct WallGeom {
+    /// Unit normal from the sphere centre towards the wall.
+    pub normal: Vec3,
+    /// Overlap (positive when touching).
+    pub overlap: f64,
+}
+
+impl Wall {
+    pub fn new(name: impl Into<String>, shape: WallShape, motion: WallMotion, material: u16) -> Self {
+        let vel = match &motion {
+            WallMotion::Velocity(v) => *v,
+            _ => Vec3::zeros(),
+        };
+        Wall {
+            name: name.into(),
+            shape,
+            motion,
+            material,
+            vel,
+            displacement: Vec3::zeros(),
+            force: Vec3::zeros(),
+            moment: Vec3::zeros(),
+        }
+    }
+
+    /// Reference point: plane point or cylinder base (moves with the wall).
+    pub fn reference(&self) -> Vec3 {
+        match &self.shape {
+            WallShape::Plane { point, .. } => *point,
+            WallShape::Cylinder { base, .. } => *base,
+        }
+    }
+
+    /// Contact geometry with a sphere at `x` of radius `r`; pairs within `margin` of touching are
+    /// reported too (negative overlap) so the caller can keep them in a Verlet list.
+    #[inline]
+    pub fn geometry(&self, x: &Vec3, r: f64, margin: f64) -> Option<WallGeom> {
+        match &self.shape {
+            WallShape::Plane { point, normal } => {
+                let dist = (x - point).dot(normal);
+                let overlap = r - dist;
+                if overlap > -margin {
+                    Some(WallGeom {
+                        normal: -normal,
+                        overlap,
+                    })
+                } else {
+                    None
+                }
+            }
+            WallShape::Cylinder {
+                base,
+                axis,
+                radius,
+                height,
+            } => {
+                let q = x - base;
+                let h = q.dot(axis);
+                if h < -margin || h > height + margin {
+                    return None;
+                }
+                let rho = q - axis * h;
+                let rd = rho.norm();
+                let overlap = r - (radius - rd);
+                if overlap <= -margin || rd <= 0.0 {
+                    return None;
+                }
+                if h < 0.0 || h > *height {
+                    // Only a candidate for the Verlet list: outside the extent it exerts nothing.
+                    return Some(WallGeom {
+                        normal: rho / rd,
+                        overlap: -margin,
+                    });
+                }
+                Some(WallGeom {
+                    normal: rho / rd,
+                    overlap,
+                })
+            }
+        }
+    }
+
+    /// Moves the wall by one step with its current velocity.
+    pub fn advance(&mut self, dt: f64) {
+        let d = self.vel * dt;
+        self.displacement += d;
+        match &mut self.shape {
+            WallShape::Plane { point, .. } => *point += d,
+            WallShape::Cylinder { base, .. } => *base += d,
+        }
+    }
+
+    /// Sets the velocity for the coming step from the motion law and the force just measured.
+    pub fn update_velocity(&mut self) {
+        self.vel = match &self.motion {
+            WallMotion::Fixed => Vec3::zeros(),
+            WallMotion::Velocity(v) => *v,
+            WallMotion::Servo {
+                direction,
+                target,
+                gain,
+                max_speed,
+            } => {
+                let measured = -self.force.dot(direction);
+                let s = (gain * (target - measured)).clamp(-max_speed, *max_speed);
+                direction * s
+            }
+        };
+    }
+}

@@ -1,0 +1,510 @@
+//! The simulated world and its time step.
+
+use super::contacts::{Contribution, PairList};
+use super::integrate::{self, KineticEnergy};
+use super::state::State;
+use super::wall::Wall;
+use super::{grid, Vec3};
+use crate::physics::contact::{self, Geometry, PairLaw};
+use rayon::prelude::*;
+
+/// Materials and the contact law of every pair of them.
+#[derive(Debug, Clone, Default)]
+pub struct MaterialTable {
+    pub names: Vec<String>,
+    pub density: Vec<f64>,
+    /// `laws[a * n + b]`, symmetric; `None` where the pair was not defined.
+    pub laws: Vec<Option<PairLaw>>,
+}
+
+impl MaterialTable {
+    pub fn len(&self) -> usize {
+        self.names.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.names.is_empty()
+    }
+    #[inline]
+    pub fn law(&self, a: u16, b: u16) -> Option<&PairLaw> {
+        self.laws[a as usize * self.names.len() + b as usize].as_ref()
+    }
+    pub fn index(&self, name: &str) -> Option<u16> {
+        self.names.iter().position(|n| n == name).map(|i| i as u16)
+    }
+}
+
+/// Global parameters of a run.
+#[derive(Debug, Clone)]
+pub struct Params {
+    pub dt: f64,
+    pub gravity: Vec3,
+    /// Local damping ratio.
+    pub damping: f64,
+    /// Verlet skin: pairs closer than `r1 + r2 + skin` are kept as candidates.
+    pub skin: f64,
+}
+
+/// Counters and per-step observables.
+#[derive(Debug, Clone, Default)]
+pub struct Stats {
+    pub rebuilds: u64,
+    pub kinetic: Vec<KineticEnergy>,
+}
+
+/// The state of a simulation plus what is needed to advance it.
+#[derive(Debug, Clone)]
+pub struct World {
+    pub state: State,
+    pub walls: Vec<Wall>,
+    pub materials: MaterialTable,
+    pub params: Params,
+    pub time: f64,
+    pub step: u64,
+    /// Sphere–sphere candidates `(i, j)`.
+    pub contacts: PairList,
+    /// Sphere–wall candidates `(sphere, wall)`.
+    pub wall_contacts: PairList,
+    pub stats: Stats,
+    build_pos: Vec<Vec3>,
+    build_wall_disp: Vec<Vec3>,
+    built: bool,
+}
+
+/// Read-only view of what the contact kernels need.
+struct Kin<'a> {
+    pos: &'a [Vec3],
+    vel: &'a [Vec3],
+    radius: &'a [f64],
+    body: &'a [u32],
+    material: &'a [u16],
+    omega: &'a [Vec3],
+}
+
+impl World {
+    pub fn new(state: State, walls: Vec<Wall>, materials: MaterialTable, params: Params) -> Self {
+        World {
+            state,
+            walls,
+            materials,
+            params,
+            time: 0.0,
+            step: 0,
+            contacts: PairList::default(),
+            wall_contacts: PairList::default(),
+            stats: Stats::default(),
+            build_pos: Vec::new(),
+            build_wall_disp: Vec::new(),
+            built: false,
+        }
+    }
+
+    /// True when some sphere (or wall) has moved far enough to invalidate the Verlet lists.
+    fn needs_rebuild(&self) -> bool {
+        if !self.built || self.build_pos.len() != self.state.spheres.len() {
+            return true;
+        }
+        let half = 0.5 * self.params.skin;
+        let max_sphere_sq = self
+            .state
+            .spheres
+            .pos
+            .par_iter()
+            .with_min_len(4096)
+            .zip(self.build_pos.par_iter())
+            .map(|(p, q)| (p - q).norm_squared())
+            .reduce(|| 0.0, f64::max);
+        let max_wall = self
+            .walls
+            .iter()
+            .zip(&self.build_wall_disp)
+            .map(|(w, d)| (w.displacement - d).norm())
+            .fold(0.0, f64::max);
+        // Sphere pairs approach by at most twice the largest sphere displacement; a sphere and a
+        // wall by the sum of both displacements.
+        max_sphere_sq.sqrt() > half || max_sphere_sq.sqrt() + max_wall > 2.0 * half
+    }
+
+    /// Rebuilds both candidate lists, carrying contact histories over.
+    pub fn rebuild_lists(&mut self) {
+        let sp = &self.state.spheres;
+        let pairs = grid::build_pairs(&sp.pos, &sp.radius, &sp.body, self.params.skin);
+        self.contacts.replace(pairs);
+        let skin = self.params.skin;
+        let walls = &self.walls;
+        let mut wpairs = Vec::new();
+        for s in 0..sp.len() {
+            for (w, wall) in walls.iter().enumerate() {
+                if wall.geometry(&sp.pos[s], sp.radius[s], skin).is_some() {
+                    wpairs.push((s as u32, w as u32));
+                }
+            }
+        }
+        self.wall_contacts.replace(wpairs);
+        self.build_pos.clone_from(&sp.pos);
+        self.build_wall_disp = self.walls.iter().map(|w| w.displacement).collect();
+        self.built = true;
+        self.stats.rebuilds += 1;
+    }
+
+    /// Advances the world by one time step: [`Self::compute_forces`] then [`Self::integrate`].
+    pub fn step(&mut self) {
+        self.compute_forces();
+        self.integrate();
+    }
+
+    /// First half of a step: neighbour lists, contact forces at the current positions, their sums
+    /// per body and per wall, and the servo velocities. Observables read between this and
+    /// [`Self::integrate`] all refer to the same instant `time`.
+    pub fn compute_forces(&mut self) {
+        if self.needs_rebuild() {
+            self.rebuild_lists();
+        }
+        let dt = self.params.dt;
+        let st = &self.state;
+        let kin = Kin {
+            pos: &st.spheres.pos,
+            vel: &st.spheres.vel,
+            radius: &st.spheres.radius,
+            body: &st.spheres.body,
+            material: &st.spheres.material,
+            omega: &st.bodies.omega,
+        };
+        let materials = &self.materials;
+        // Sphere–sphere contacts, in parallel; each writes only its own entry.
+        {
+            let PairList { pairs, hist, out } = &mut self.contacts;
+            pairs
+                .par_iter()
+                .zip(hist.par_iter_mut())
+                .zip(out.par_iter_mut())
+                .with_min_len(1024)
+                .for_each(|((&(i, j), h), o)| {
+                    *o = sphere_sphere(&kin, materials, i as usize, j as usize, h, dt);
+                });
+        }
+        // Sphere–wall contacts.
+        {
+            let walls = &self.walls;
+            let PairList { pairs, hist, out } = &mut self.wall_contacts;
+            pairs
+                .par_iter()
+                .zip(hist.par_iter_mut())
+                .zip(out.par_iter_mut())
+                .with_min_len(1024)
+                .for_each(|((&(s, w), h), o)| {
+                    *o = sphere_wall(&kin, materials, &walls[w as usize], s as usize, h, dt);
+                });
+        }
+        self.accumulate();
+        for w in &mut self.walls {
+            w.update_velocity();
+        }
+    }
+
+    /// Second half of a step: moves bodies and walls to the next time.
+    pub fn integrate(&mut self) {
+        let dt = self.params.dt;
+        let settings = integrate::Settings {
+            dt,
+            gravity: self.params.gravity,
+            damping: self.params.damping,
+        };
+        integrate::advance_all(&settings, &mut self.state.bodies, &mut self.stats.kinetic);
+        for w in &mut self.walls {
+            w.advance(dt);
+        }
+        self.place_members();
+        self.time += dt;
+        self.step += 1;
+    }
+
+    /// The bare sphere–sphere contact kernel over the current list (no rebuild, no sums, no
+    /// integration): the floor against which a full step is measured.
+    pub fn contact_kernel_only(&mut self) {
+        let dt = self.params.dt;
+        let st = &self.state;
+        let kin = Kin {
+            pos: &st.spheres.pos,
+            vel: &st.spheres.vel,
+            radius: &st.spheres.radius,
+            body: &st.spheres.body,
+            material: &st.spheres.material,
+            omega: &st.bodies.omega,
+        };
+        let materials = &self.materials;
+        let PairList { pairs, hist, out } = &mut self.contacts;
+        pairs
+            .par_iter()
+            .zip(hist.par_iter_mut())
+            .zip(out.par_iter_mut())
+            .with_min_len(1024)
+            .for_each(|((&(i, j), h), o)| {
+                *o = sphere_sphere(&kin, materials, i as usize, j as usize, h, dt);
+            });
+    }
+
+    /// Sums contact contributions per sphere, then per body, in a fixed order.
+    fn accumulate(&mut self) {
+        let sp = &mut self.state.spheres;
+        for f in sp.force.iter_mut() {
+            *f = Vec3::zeros();
+        }
+        for t in sp.torque.iter_mut() {
+            *t = Vec3::zeros();
+        }
+        for (&(i, j), o) in self.contacts.pairs.iter().zip(&self.contacts.out) {
+            if o.fn_mag == 0.0 && o.force == Vec3::zeros() {
+                continue;
+            }
+            let (i, j) = (i as usize, j as usize);
+            sp.force[i] += o.force;
+            sp.force[j] -= o.force;
+            sp.torque[i] += o.torque1;
+            sp.torque[j] += o.torque2;
+        }
+        for w in &mut self.walls {
+            w.force = Vec3::zeros();
+            w.moment = Vec3::zeros();
+        }
+        for (&(s, w), o) in self.wall_contacts.pairs.iter().zip(&self.wall_contacts.out) {
+            if o.fn_mag == 0.0 && o.force == Vec3::zeros() {
+                continue;
+            }
+            let s = s as usize;
+            sp.force[s] += o.force;
+            sp.torque[s] += o.torque1;
+            let wall = &mut self.walls[w as usize];
+            wall.force -= o.force;
+            wall.moment += o.torque2;
+        }
+        let bd = &mut self.state.bodies;
+        let (spos, sforce, storque) = (&sp.pos, &sp.force, &sp.torque);
+        bd.force
+            .par_iter_mut()
+            .zip(bd.torque.par_iter_mut())
+            .zip(bd.members.par_iter())
+            .zip(bd.pos.par_iter())
+            .with_min_len(1024)
+            .for_each(|(((f, t), &(first, n)), x)| {
+                if n == 1 {
+                    *f = sforce[first as usize];
+                    *t = storque[first as usize];
+                    return;
+                }
+                let mut fs = Vec3::zeros();
+                let mut ts = Vec3::zeros();
+                for s in first as usize..(first + n) as usize {
+                    fs += sforce[s];
+                    ts += (spos[s] - x).cross(&sforce[s]) + storque[s];
+                }
+                *f = fs;
+                *t = ts;
+            });
+    }
+
+    /// Moves every sphere with its body: `x_s = X + q·local`, `v_s = V + ω × (q·local)`.
+    fn place_members(&mut self) {
+        let bd = &self.state.bodies;
+        let sp = &mut self.state.spheres;
+        sp.pos
+            .par_iter_mut()
+            .zip(sp.vel.par_iter_mut())
+            .zip(sp.body.par_iter())
+            .zip(sp.local.par_iter())
+            .with_min_len(2048)
+            .for_each(|(((p, v), &b), l)| {
+                let b = b as usize;
+                if bd.members[b].1 == 1 {
+                    *p = bd.pos[b];
+                    *v = bd.vel[b];
+                } else {
+                    let arm = bd.ori[b].transform_vector(l);
+                    *p = bd.pos[b] + arm;
+                    *v = bd.vel[b] + bd.omega[b].cross(&arm);
+                }
+            });
+    }
+
+    /// Kinetic energy of the last integrated step, with velocities synchronised with the positions
+    /// the forces were computed at (`v(n) = v(n−½) + ½dt·a(n)`, the velocity-Verlet velocity).
+    /// Valid after [`Self::integrate`]; refers to the time before it.
+    pub fn kinetic_energy(&self) -> f64 {
+        self.stats
+            .kinetic
+            .iter()
+            .map(|k| k.translational + k.rotational)
+            .sum()
+    }
+
+    /// Elastic energy stored in all contact springs at the last step.
+    pub fn elastic_energy(&self) -> f64 {
+        let a: f64 = self.contacts.out.iter().map(|o| o.energy).sum();
+        let b: f64 = self.wall_contacts.out.iter().map(|o| o.energy).sum();
+        a + b
+    }
+
+    /// Gravitational potential energy `−Σ m g·x` (zero at the origin) at the current positions.
+    pub fn potential_energy(&self) -> f64 {
+        let g = self.params.gravity;
+        self.state
+            .bodies
+            .pos
+            .iter()
+            .zip(&self.state.bodies.mass)
+            .map(|(x, m)| -m * g.dot(x))
+            .sum()
+    }
+
+    /// Kinetic energy at the current time, between [`Self::compute_forces`] and
+    /// [`Self::integrate`]: the half-step velocities are advanced by half a step with the damped
+    /// accelerations the integrator is about to use (so it matches [`Self::kinetic_energy`]).
+    pub fn kinetic_energy_now(&self) -> f64 {
+        let s = integrate::Settings {
+            dt: self.params.dt,
+            gravity: self.params.gravity,
+            damping: self.params.damping,
+        };
+        let b = &self.state.bodies;
+        (0..b.len())
+            .map(|k| {
+                let mut st = (b.pos[k], b.vel[k], b.omega[k], b.ang_mom[k], b.ori[k]);
+                let e = integrate::advance_body(
+                    &s,
+                    b.mass[k],
+                    &b.inertia[k],
+                    b.aspherical[k],
+                    b.blocked[k],
+                    &b.force[k],
+                    &b.torque[k],
+                    &mut st.0,
+                    &mut st.1,
+                    &mut st.2,
+                    &mut st.3,
+                    &mut st.4,
+                );
+                e.translational + e.rotational
+            })
+            .sum()
+    }
+
+    /// Number of sphere–sphere contacts currently touching.
+    pub fn contact_count(&self) -> usize {
+        self.contacts.active()
+    }
+
+    /// Coordination number `Z = 2·N_c / N_b`, with `N_c` the number of pairs of *bodies* in contact
+    /// (several sphere contacts between the same two clumps count once) and `N_b` the number of
+    /// bodies. Wall contacts are not counted.
+    pub fn coordination(&self) -> f64 {
+        let nb = self.state.bodies.len();
+        if nb == 0 {
+            return 0.0;
+        }
+        let body = &self.state.spheres.body;
+        let mut bp: Vec<(u32, u32)> = self
+            .contacts
+            .pairs
+            .iter()
+            .zip(&self.contacts.hist)
+            .filter(|(_, h)| h.active)
+            .map(|(&(i, j), _)| {
+                let (a, b) = (body[i as usize], body[j as usize]);
+                (a.min(b), a.max(b))
+            })
+            .collect();
+        bp.sort_unstable();
+        bp.dedup();
+        2.0 * bp.len() as f64 / nb as f64
+    }
+}
+
+#[inline]
+fn sphere_sphere(
+    k: &Kin,
+    m: &MaterialTable,
+    i: usize,
+    j: usize,
+    h: &mut contact::History,
+    dt: f64,
+) -> Contribution {
+    let (xi, xj) = (k.pos[i], k.pos[j]);
+    let (ri, rj) = (k.radius[i], k.radius[j]);
+    let d = xj - xi;
+    let dist_sq = d.norm_squared();
+    let sum = ri + rj;
+    if dist_sq >= sum * sum {
+        h.active = false;
+        return Contribution::default();
+    }
+    let dist = dist_sq.sqrt();
+    let overlap = sum - dist;
+    let n = d / dist;
+    let c = xi + n * (ri - 0.5 * overlap);
+    let (bi, bj) = (k.body[i] as usize, k.body[j] as usize);
+    let (wi, wj) = (k.omega[bi], k.omega[bj]);
+    let ci = c - xi;
+    let cj = c - xj;
+    let rel_vel = (k.vel[j] + wj.cross(&cj)) - (k.vel[i] + wi.cross(&ci));
+    let law = m
+        .law(k.material[i], k.material[j])
+        .expect("material pair validated at set-up");
+    let g = Geometry {
+        normal: n,
+        overlap,
+        rel_vel,
+        omega_sum: wi + wj,
+    };
+    let f = contact::update(law, h, &g, dt, ri, Some(rj));
+    Contribution {
+        force: f.force,
+        torque1: ci.cross(&f.force),
+        torque2: -cj.cross(&f.force),
+        point: c,
+        fn_mag: f.fn_mag,
+        energy: f.energy,
+    }
+}
+
+#[inline]
+fn sphere_wall(
+    k: &Kin,
+    m: &MaterialTable,
+    wall: &Wall,
+    s: usize,
+    h: &mut contact::History,
+    dt: f64,
+) -> Contribution {
+    let (x, r) = (k.pos[s], k.radius[s]);
+    let Some(geo) = wall.geometry(&x, r, 0.0) else {
+        h.active = false;
+        return Contribution::default();
+    };
+    if geo.overlap <= 0.0 {
+        h.active = false;
+        return Contribution::default();
+    }
+    let n = geo.normal;
+    let c = x + n * (r - 0.5 * geo.overlap);
+    let b = k.body[s] as usize;
+    let w = k.omega[b];
+    let cs = c - x;
+    let rel_vel = wall.vel - (k.vel[s] + w.cross(&cs));
+    let law = m
+        .law(k.material[s], wall.material)
+        .expect("material pair validated at set-up");
+    let g = Geometry {
+        normal: n,
+        overlap: geo.overlap,
+        rel_vel,
+        omega_sum: w,
+    };
+    let f = contact::update(law, h, &g, dt, r, None);
+    Contribution {
+        force: f.force,
+        torque1: cs.cross(&f.force),
+        torque2: -(c - wall.reference()).cross(&f.force),
+        point: c,
+        fn_mag: f.fn_mag,
+        energy: f.energy,
+    }
+}
