@@ -19,7 +19,10 @@ const R: f64 = 0.5e-3;
 pub fn settled_packing(n: usize, log: &mut dyn FnMut(String)) -> World {
     let law = PairLaw {
         normal: Normal::LinearFixed { kn: 1e4 },
-        tangential: Tangential::Coulomb { kappa: 1.5, mu: 0.5 },
+        tangential: Tangential::Coulomb {
+            kappa: 1.5,
+            mu: 0.5,
+        },
     };
     let materials = MaterialTable {
         names: vec!["grain".into()],
@@ -33,7 +36,8 @@ pub fn settled_packing(n: usize, log: &mut dyn FnMut(String)) -> World {
     let mut state = State::default();
     for k in 0..n {
         let (ix, iy, iz) = (k % side, (k / side) % side, k / (side * side));
-        let jitter = Vec3::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), 0.0) * (0.005 * R);
+        let jitter =
+            Vec3::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), 0.0) * (0.005 * R);
         let c = Vec3::new(
             (ix as f64 + 0.5) * spacing,
             (iy as f64 + 0.5) * spacing,
@@ -50,7 +54,12 @@ pub fn settled_packing(n: usize, log: &mut dyn FnMut(String)) -> World {
         state.add_body(&spec, &p);
     }
     let plane = |name: &str, point: Vec3, normal: Vec3| {
-        Wall::new(name, WallShape::Plane { point, normal }, WallMotion::Fixed, 0)
+        Wall::new(
+            name,
+            WallShape::Plane { point, normal },
+            WallMotion::Fixed,
+            0,
+        )
     };
     let h = 40.0 * spacing;
     let walls = vec![
@@ -66,6 +75,7 @@ pub fn settled_packing(n: usize, log: &mut dyn FnMut(String)) -> World {
         gravity: Vec3::new(0.0, 0.0, -9.81),
         damping: 0.7,
         skin: 0.5e-3,
+        rotation: Default::default(),
     };
     let mut w = World::new(state, walls, materials, params);
     // Settle with a larger step (still 0.25 of the critical √(m/k) = 1.18e-5 s) and damping.
@@ -97,7 +107,12 @@ pub fn settled_packing(n: usize, log: &mut dyn FnMut(String)) -> World {
 }
 
 /// Runs the benchmark and returns the report table.
-pub fn run(n: usize, steps: u64, threads: &[usize], log: &mut dyn FnMut(String)) -> anyhow::Result<String> {
+pub fn run(
+    n: usize,
+    steps: u64,
+    threads: &[usize],
+    log: &mut dyn FnMut(String),
+) -> anyhow::Result<String> {
     if n < 10 || steps == 0 || threads.is_empty() || threads.contains(&0) {
         anyhow::bail!("bench needs --spheres ≥ 10, --steps ≥ 1 and thread counts ≥ 1");
     }
@@ -107,9 +122,22 @@ pub fn run(n: usize, steps: u64, threads: &[usize], log: &mut dyn FnMut(String))
     let mut probe = base.clone();
     probe.compute_forces();
     let z = probe.coordination();
-    writeln!(rep, "scenario A: {n} spheres, r = 0.5 mm, kn = 1e4 N/m, dt = 1e-6 s, {steps} timed steps").ok();
-    writeln!(rep, "candidate pairs per sphere {pairs:.2} (search distance 0.5 mm), coordination {z:.2}").ok();
-    writeln!(rep, "{:<28} {:>7} {:>16} {:>12}", "what", "threads", "sphere-steps/s", "ratio").ok();
+    writeln!(
+        rep,
+        "scenario A: {n} spheres, r = 0.5 mm, kn = 1e4 N/m, dt = 1e-6 s, {steps} timed steps"
+    )
+    .ok();
+    writeln!(
+        rep,
+        "candidate pairs per sphere {pairs:.2} (search distance 0.5 mm), coordination {z:.2}"
+    )
+    .ok();
+    writeln!(
+        rep,
+        "{:<28} {:>7} {:>16} {:>12}",
+        "what", "threads", "sphere-steps/s", "ratio"
+    )
+    .ok();
     let mut first = None;
     for &t in threads {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(t).build()?;
@@ -132,9 +160,33 @@ pub fn run(n: usize, steps: u64, threads: &[usize], log: &mut dyn FnMut(String))
         let rate = n as f64 * steps as f64 / full;
         let krate = n as f64 * steps as f64 / kern;
         let f = *first.get_or_insert(rate);
-        writeln!(rep, "{:<28} {:>7} {:>16.3e} {:>12.2}", "full step", t, rate, rate / f).ok();
-        writeln!(rep, "{:<28} {:>7} {:>16.3e} {:>12.2}", "contact kernel (floor)", t, krate, krate / f).ok();
-        writeln!(rep, "{:<28} {:>7} {:>16} {:>12.2}", "full step / kernel time", t, "", full / kern).ok();
+        writeln!(
+            rep,
+            "{:<28} {:>7} {:>16.3e} {:>12.2}",
+            "full step",
+            t,
+            rate,
+            rate / f
+        )
+        .ok();
+        writeln!(
+            rep,
+            "{:<28} {:>7} {:>16.3e} {:>12.2}",
+            "contact kernel (floor)",
+            t,
+            krate,
+            krate / f
+        )
+        .ok();
+        writeln!(
+            rep,
+            "{:<28} {:>7} {:>16} {:>12.2}",
+            "full step / kernel time",
+            t,
+            "",
+            full / kern
+        )
+        .ok();
     }
     writeln!(
         rep,

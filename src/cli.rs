@@ -28,9 +28,7 @@ pub enum Command {
         force: bool,
     },
     /// Read and validate a scenario file without running it; prints the derived time step.
-    Check {
-        scenario: PathBuf,
-    },
+    Check { scenario: PathBuf },
     /// Benchmark: the 20,000-sphere settled packing of the engine-core issue, sphere-steps per second
     /// on 1 and 2 threads and the bare contact-kernel floor.
     Bench {

@@ -21,7 +21,7 @@ pub struct Summary {
 
 /// The frames to write: every `vtk_every` steps, plus the first and the last.
 fn is_frame(step: u64, steps: u64, every: u64) -> bool {
-    step == 0 || step + 1 == steps || (every > 0 && step % every == 0)
+    step == 0 || step + 1 == steps || (every > 0 && step.is_multiple_of(every))
 }
 
 /// Runs `loaded` and writes its run folder `dir` (which must have been prepared).
@@ -36,7 +36,9 @@ pub fn run(
     let manifest = Manifest {
         program: "sandrubber".into(),
         version: env!("CARGO_PKG_VERSION").into(),
-        git_commit: option_env!("SANDRUBBER_GIT_COMMIT").unwrap_or("unknown").into(),
+        git_commit: option_env!("SANDRUBBER_GIT_COMMIT")
+            .unwrap_or("unknown")
+            .into(),
         scenario: scenario_name.into(),
         seed: loaded.seed,
         threads,

@@ -18,9 +18,11 @@ fn main() {
 }
 
 fn pool(threads: Option<u16>) -> Result<(rayon::ThreadPool, usize)> {
-    let n = threads
-        .map(usize::from)
-        .unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    let n = threads.map(usize::from).unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
     let p = rayon::ThreadPoolBuilder::new()
         .num_threads(n)
         .build()
@@ -71,7 +73,11 @@ fn try_main(cli: Cli) -> Result<()> {
                 "{} steps, {:.4e} s simulated, {:.1} s wall, {:.3e} sphere-steps/s on {n} thread(s), {} list rebuilds",
                 summary.steps, summary.time, summary.wall_seconds, summary.sphere_steps_per_second, summary.rebuilds
             );
-            println!("wrote {} (history.csv, series.pvd with {} frames, manifest.json)", dir.display(), summary.frames);
+            println!(
+                "wrote {} (history.csv, series.pvd with {} frames, manifest.json)",
+                dir.display(),
+                summary.frames
+            );
             Ok(())
         }
         Command::Bench {

@@ -24,16 +24,39 @@ pub enum Dim {
 impl Dim {
     fn units(self) -> &'static [(&'static str, f64)] {
         match self {
-            Dim::Length => &[("m", 1.0), ("mm", 1e-3), ("um", 1e-6), ("µm", 1e-6), ("cm", 1e-2)],
+            Dim::Length => &[
+                ("m", 1.0),
+                ("mm", 1e-3),
+                ("um", 1e-6),
+                ("µm", 1e-6),
+                ("cm", 1e-2),
+            ],
             Dim::Pressure => &[("Pa", 1.0), ("kPa", 1e3), ("MPa", 1e6), ("GPa", 1e9)],
-            Dim::Density => &[("kg/m3", 1.0), ("kg/m^3", 1.0), ("g/cm3", 1e3), ("g/cm^3", 1e3)],
-            Dim::Time => &[("s", 1.0), ("ms", 1e-3), ("us", 1e-6), ("µs", 1e-6), ("min", 60.0)],
+            Dim::Density => &[
+                ("kg/m3", 1.0),
+                ("kg/m^3", 1.0),
+                ("g/cm3", 1e3),
+                ("g/cm^3", 1e3),
+            ],
+            Dim::Time => &[
+                ("s", 1.0),
+                ("ms", 1e-3),
+                ("us", 1e-6),
+                ("µs", 1e-6),
+                ("min", 60.0),
+            ],
             Dim::Velocity => &[("m/s", 1.0), ("mm/s", 1e-3), ("mm/min", 1e-3 / 60.0)],
             Dim::Force => &[("N", 1.0), ("kN", 1e3), ("mN", 1e-3)],
             Dim::Acceleration => &[("m/s2", 1.0), ("m/s^2", 1.0)],
             Dim::Stiffness => &[("N/m", 1.0), ("kN/m", 1e3), ("N/mm", 1e3)],
             Dim::Mass => &[("kg", 1.0), ("g", 1e-3)],
-            Dim::Area => &[("m2", 1.0), ("m^2", 1.0), ("mm2", 1e-6), ("mm^2", 1e-6), ("cm2", 1e-4)],
+            Dim::Area => &[
+                ("m2", 1.0),
+                ("m^2", 1.0),
+                ("mm2", 1e-6),
+                ("mm^2", 1e-6),
+                ("cm2", 1e-4),
+            ],
         }
     }
     pub fn si(self) -> &'static str {

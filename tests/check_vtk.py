@@ -7,14 +7,17 @@ Needs the python `vtk` module (Debian: python3-vtk9, which installs it for /usr/
 a pyenv `python3` on PATH usually lacks it).
 
 Every DataSet entry of the .pvd is opened with vtkXMLUnstructuredGridReader (.vtu) or
-vtkXMLPolyDataReader (.vtp) (vtkXMLGenericDataObjectReader for other XML types). When
-vtkPVDReader is importable (ParaView's python, e.g. run under pvbatch), the .pvd is also loaded
-through it and its time steps must match. Independently of VTK, the length of every inline
+vtkXMLPolyDataReader (.vtp) (vtkXMLGenericDataObjectReader for other XML types). Debian's
+python3-vtk9 has no vtkPVDReader (it is ParaView's), so the .pvd is parsed as XML. When
+vtkPVDReader is importable (ParaView's python, e.g. `pvbatch tests/check_vtk.py FILE.pvd`), the
+.pvd is also loaded through it, as ParaView does: its time steps must be the listed times and
+each time's blocks (name, points, cells) the files of that time in part order. Independently of VTK, the length of every inline
 DataArray (binary or ascii) is compared with NumberOfPoints/cells × NumberOfComponents, since
 VTK silently ignores surplus values.
 
 Prints one JSON object on stdout:
   {"pvd": ..., "reader": ..., "times": [...], "ok": bool, "errors": [...],
+   "pvd_reader": {"times", "blocks"} (only with vtkPVDReader),
    "datasets": [{"time", "part", "name", "file", "type", "points", "cells", "point_type",
                  "point_arrays": [{"name", "components", "type"}], "cell_arrays": [...]}]}
 Exit status: 0 all files read and consistent; 1 a file failed to read or has an array of the
@@ -58,31 +61,57 @@ def find_pvd_reader():
 
 
 class Messages:
-    """Collects VTK error and warning events instead of letting VTK print them."""
+    """Captures what VTK reports (errors and warnings of readers, parsers, executives) instead
+    of letting it print: observers on the objects we create, plus a string output window for
+    messages of internal objects (the XML parser). The output window is only replaced when it
+    is VTK's plain default: under ParaView (pvbatch) it also carries Python's stdout."""
 
     def __init__(self):
-        self.items = []
+        self.observed = []
+        self.window = None
+        self.seen = 0  # the string window only grows: characters already taken
+        if vtk.vtkOutputWindow.GetInstance().GetClassName() == "vtkOutputWindow":
+            self.window = vtk.vtkStringOutputWindow()
+            vtk.vtkOutputWindow.SetInstance(self.window)
+            if hasattr(vtk, "vtkLogger"):
+                # VTK 9 also logs every message to stderr by itself.
+                vtk.vtkLogger.SetStderrVerbosity(vtk.vtkLogger.VERBOSITY_OFF)
 
     def watch(self, obj):
         def handler(caller, event, calldata):
-            self.items.append(f"{event}: {clean(calldata)}")
+            self.observed.append(str(calldata))
 
         handler.CallDataType = vtk.VTK_STRING
         obj.AddObserver("ErrorEvent", handler)
         obj.AddObserver("WarningEvent", handler)
 
+    def take(self):
+        """The messages since the last call, each as 'vtkClass: text'."""
+        text = "\n".join(self.observed)
+        self.observed = []
+        if self.window is not None:
+            full = self.window.GetOutput() or ""
+            text, self.seen = text + "\n" + full[self.seen:], len(full)
+        messages, block = [], []
+        for line in text.splitlines() + ["ERROR: end"]:
+            if line.startswith(("ERROR: In ", "Warning: In ")) or line == "ERROR: end":
+                if block:
+                    messages.append(clean(block))
+                block = []
+            elif line.strip():
+                block.append(line.strip())
+        return messages
 
-def clean(text):
-    """'ERROR: In file, line N\\nvtkFoo (0x..): message\\n...' -> 'vtkFoo: message'."""
-    lines = [ln.strip() for ln in str(text).splitlines() if ln.strip()]
-    for ln in lines:
-        if ln.startswith("ERROR:") or ln.startswith("Warning:"):
-            continue
-        head, sep, rest = ln.partition("): ")
-        if sep and " (0x" in head:
-            return head.split(" (0x")[0] + ": " + rest
-        return ln
-    return " ".join(lines)
+
+def clean(lines):
+    """['vtkFoo (0x..): message', 'details'...] -> 'vtkFoo: message'."""
+    head, sep, rest = lines[0].partition("): ")
+    if sep and " (0x" in head:
+        return head.split(" (0x")[0] + ": " + rest
+    return lines[0]
+
+
+MESSAGES = Messages()
 
 
 READERS = {
@@ -118,13 +147,14 @@ def read_with_vtk(path, errors):
     """Reads one file with VTK's XML reader; returns its summary (None if unreadable)."""
     ext = os.path.splitext(path)[1].lower()
     reader = getattr(vtk, READERS.get(ext, "vtkXMLGenericDataObjectReader"))()
-    msgs = Messages()
-    msgs.watch(reader)
-    msgs.watch(reader.GetExecutive())
+    MESSAGES.watch(reader)
+    MESSAGES.watch(reader.GetExecutive())
+    MESSAGES.take()
     reader.SetFileName(path)
     ok = reader.GetExecutive().Update()
-    if not ok or msgs.items:
-        detail = "; ".join(msgs.items) or "the reader returned failure"
+    messages = MESSAGES.take()
+    if not ok or messages:
+        detail = "; ".join(messages) or "the reader returned failure"
         errors.append(f"{path}: VTK could not read it: {detail}")
         return None
     data = reader.GetOutputDataObject(0)
@@ -265,26 +295,63 @@ def parse_pvd(pvd):
     return entries
 
 
-def check_with_pvd_reader(reader_class, pvd, times, errors):
-    """Loads the .pvd through ParaView's vtkPVDReader; returns its time steps."""
+def leaves(data, name=None):
+    """(block name, data set) for every leaf of a composite data set."""
+    if data is None:
+        return []
+    if data.IsA("vtkMultiBlockDataSet"):
+        from vtkmodules.vtkCommonDataModel import vtkCompositeDataSet
+
+        out = []
+        for i in range(data.GetNumberOfBlocks()):
+            meta = data.GetMetaData(i) if data.HasMetaData(i) else None
+            key = vtkCompositeDataSet.NAME()
+            child = meta.Get(key) if meta is not None and meta.Has(key) else None
+            out += leaves(data.GetBlock(i), name if name is not None else child)
+        return out
+    if data.IsA("vtkMultiPieceDataSet"):
+        out = []
+        for i in range(data.GetNumberOfPieces()):
+            out += leaves(data.GetPiece(i), name)
+        return out
+    return [(name, data)]
+
+
+def check_with_pvd_reader(reader_class, pvd, datasets, times, errors):
+    """Loads the .pvd through ParaView's vtkPVDReader (what ParaView itself does): its time
+    steps must be the listed times, and each time's blocks (name, points, cells) the files
+    listed for that time in part order. Returns {"times": [...], "blocks": {time: [...]}}."""
     from vtkmodules.vtkCommonExecutionModel import vtkStreamingDemandDrivenPipeline
 
     reader = reader_class()
-    msgs = Messages()
-    msgs.watch(reader)
-    msgs.watch(reader.GetExecutive())
+    MESSAGES.watch(reader)
+    MESSAGES.watch(reader.GetExecutive())
+    MESSAGES.take()
     reader.SetFileName(pvd)
     reader.UpdateInformation()
     info = reader.GetOutputInformation(0)
     key = vtkStreamingDemandDrivenPipeline.TIME_STEPS()
-    steps = list(info.Get(key)) if info.Has(key) else []
+    steps = [float(t) for t in info.Get(key)] if info.Has(key) else []
+    if steps != times:
+        errors.append(f"{pvd}: vtkPVDReader sees times {steps}, the XML lists {times}")
+    blocks = {}
     for t in steps:
         reader.UpdateTimeStep(t)
-    if msgs.items:
-        errors.append(f"{pvd}: vtkPVDReader: " + "; ".join(msgs.items))
-    if [float(t) for t in steps] != times:
-        errors.append(f"{pvd}: vtkPVDReader sees times {steps}, the XML lists {times}")
-    return steps
+        got = [
+            {"name": name, "points": d.GetNumberOfPoints(), "cells": d.GetNumberOfCells()}
+            for name, d in leaves(reader.GetOutputDataObject(0))
+        ]
+        want = [
+            {"name": d["name"], "points": d["points"], "cells": d["cells"]}
+            for d in sorted((d for d in datasets if d["time"] == t), key=lambda d: d["part"])
+        ]
+        if got != want:
+            errors.append(f"{pvd}: at time {t} vtkPVDReader gives blocks {got}, expected {want}")
+        blocks[repr(t)] = got
+    messages = MESSAGES.take()
+    if messages:
+        errors.append(f"{pvd}: vtkPVDReader: " + "; ".join(messages))
+    return {"times": steps, "blocks": blocks}
 
 
 def main(argv):
@@ -311,7 +378,7 @@ def main(argv):
     pvd_reader = find_pvd_reader()
     if pvd_reader is not None and not errors:
         result["reader"] = "vtkPVDReader + vtkXML*Reader per file"
-        result["pvd_reader_times"] = check_with_pvd_reader(pvd_reader, pvd, times, errors)
+        result["pvd_reader"] = check_with_pvd_reader(pvd_reader, pvd, datasets, times, errors)
     result.update(
         {"times": times, "ok": not errors, "errors": errors, "datasets": datasets}
     )

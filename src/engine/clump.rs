@@ -44,8 +44,9 @@
 //! worst case for the rule (the one-dimensional `O(n⁻²)` Gauss–Legendre error with no averaging).
 //!
 //! **Pairwise overlaps in closed form.** With the plain rule above, two half-overlapping spheres
-//! (R = 1 mm, d = 1 mm) reach a relative mass error of 1e-6 only at n ≈ 200–400 (measured, see the
-//! convergence test; observed order ≈ 2–3 in n, with oscillating sign), and n = 384 costs
+//! (R = 1 mm, d = 1 mm) reach a relative mass error below 1e-6 in every orientation only from
+//! n = 256 on, and the pair R = 1 / 0.6 mm, d = 1.1 mm not even at n = 384 (measured; observed
+//! order ≈ 2–2.5 in n, with oscillating sign, see the convergence test), while n = 384 costs
 //! ≈ 120 ms for a 25-sphere grain. So the removed part is split by inclusion–exclusion along
 //! each ray: with `I_j` the interval covered by sphere `j`,
 //!
@@ -71,16 +72,20 @@
 //! I  = ρ ( tr(S') 1 − S' )                                    (inertia tensor about c)
 //! ```
 //!
-//! **Default and accuracy** ([`DEFAULT_ANGULAR_NODES`] = 128, measured on this machine):
-//! - two spheres R = 1 mm, d = 1 mm, and R = 1 / 0.6 mm, d = 1.1 mm: mass, centre and both moments
-//!   agree with [`two_sphere_union_exact`] to ≤ 2e-14 relative at every `n` (closed-form lens).
-//!   The plain rule (without the closed-form pairs) gives, on the same pairs along a generic axis,
-//!   relative mass errors 3e-6 / 2e-6 at n = 64 and 6e-7 / 1e-6 at n = 128.
-//! - three collinear spheres with a triple overlap (exact by slices): mass error 1e-7 at n = 64 and
-//!   4e-8 at n = 128.
-//! - random 25-sphere grains (union ≈ half the summed member volume): mass and inertia errors
-//!   ≈ 1e-5 at n = 128 and ≈ 3e-5 at n = 64 against n = 1536; ≈ 15–20 ms per grain in release at
-//!   n = 128 (the cost grows as n²).
+//! **Default and accuracy** ([`DEFAULT_ANGULAR_NODES`] = 128; measured, relative errors):
+//! - two spheres R = 1 mm, d = 1 mm, and R = 1 / 0.6 mm, d = 1.1 mm, along x, z and two generic
+//!   axes: against [`two_sphere_union_exact`], mass ≤ 2e-15, both moments ≤ 2e-14, centre ≤ 6e-14 R,
+//!   at n = 128 and n = 64 alike (closed-form lens: round-off, independent of n).
+//!   The plain rule (no closed-form pairs) on the same pairs and axes, worst case:
+//!   equal pair mass 2.9e-6 (n = 64) / 2.2e-6 (n = 128), moments 5.2e-6 / 3.8e-6;
+//!   unequal pair mass 1.8e-5 / 1.2e-5, moments 2.1e-5 / 1.5e-5.
+//! - three collinear spheres with a triple overlap (exact by slices), four axes: mass error
+//!   ≤ 2.7e-5 at n = 64, ≤ 7.9e-6 at n = 128, ≤ 4.6e-7 at n = 256.
+//! - random 25-sphere grains (union ≈ half the summed member volume), against n = 1536: mass
+//!   1.7e-5–7.7e-5 and inertia 1.6e-5–6.1e-5 at n = 64; mass 0.9e-5–2.1e-5 and inertia
+//!   0.5e-5–2.0e-5 at n = 128. Time per grain in release at n = 128: 14–20 ms on the idle
+//!   2-core machine, 19 ms mean (27 ms worst) while other builds were running; n = 64 takes
+//!   ≈ 5 ms. The cost grows as n² times the number of overlapping earlier members.
 //!
 //! # `InertiaRule::SumOfMembers`: YADE's rule with `discretization = 0`
 //!
@@ -115,8 +120,8 @@
 //! `nalgebra::SymmetricEigen` of the tensor; moments sorted ascending with their axes, the third
 //! axis negated if the frame has det < 0, so `principal_frame` is a proper rotation `R` with
 //! `inertia = R diag(principal_moments) Rᵀ`. For a sphere (three equal moments) the frame is
-//! arbitrary (the identity in practice); for two spheres the axis of symmetry is the smallest moment
-//! and the transverse pair is any orthonormal pair.
+//! arbitrary (the identity in practice); for two spheres the axis of symmetry is a principal axis
+//! (the smallest moment in the pairs tested) and the transverse pair is any orthonormal pair.
 //!
 //! # Preconditions
 //!
@@ -151,8 +156,9 @@ pub enum InertiaRule {
 }
 
 impl Default for InertiaRule {
-    /// `Union` with [`DEFAULT_ANGULAR_NODES`] = 128. For two half-overlapping spheres (R = 1 mm,
-    /// d = 1 mm) the relative mass error is 4e-16 (< 1e-6 required), for 25-sphere grains ≈ 1e-5.
+    /// `Union` with [`DEFAULT_ANGULAR_NODES`] = 128. Measured relative mass error: ≤ 2e-15 for two
+    /// half-overlapping spheres (R = 1 mm, d = 1 mm; < 1e-6 required), ≈ 1e-5–2e-5 for
+    /// 25-sphere grains, where a grain takes ≈ 15–25 ms in release.
     fn default() -> Self {
         InertiaRule::Union {
             angular_nodes: DEFAULT_ANGULAR_NODES,
@@ -349,11 +355,11 @@ fn directions(n: usize) -> Vec<(Vector3<f64>, f64)> {
     let rot = Rotation3::from_euler_angles(roll, pitch, yaw);
     let m = 2 * n;
     let dphi = 2.0 * PI / m as f64;
+    let azimuths: Vec<(f64, f64)> = (0..m).map(|j| (j as f64 * dphi).sin_cos()).collect();
     let mut out = Vec::with_capacity(n * m);
     for (cos_t, w) in gauss_legendre(n) {
         let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
-        for j in 0..m {
-            let (sin_p, cos_p) = (j as f64 * dphi).sin_cos();
+        for &(sin_p, cos_p) in &azimuths {
             let u = rot * Vector3::new(sin_t * cos_p, sin_t * sin_p, cos_t);
             out.push((u, w * dphi));
         }
@@ -440,7 +446,6 @@ fn union_parts(
     angular_nodes: usize,
     closed_form_pairs: bool,
 ) -> Vec<(Vector3<f64>, Moments)> {
-    debug_assert!(angular_nodes >= 2, "angular_nodes must be at least 2");
     let n = angular_nodes.max(2);
     // Members inside another member add nothing to the union; of identical members keep the first.
     let kept: Vec<(Vector3<f64>, f64)> = members
@@ -459,13 +464,13 @@ fn union_parts(
     let mut parts = Vec::with_capacity(kept.len());
     let mut intervals: Vec<(f64, f64)> = Vec::new();
     for (k, &(ck, rk)) in kept.iter().enumerate() {
-        // Earlier members that overlap this one: (c_k − c_j, |c_k − c_j|² − R_j², c_j, R_j).
-        let earlier: Vec<(Vector3<f64>, f64)> = kept[..k]
+        // Earlier members that overlap this one: (e = c_k − c_j, |e|² − R_j², R_j).
+        let earlier: Vec<(Vector3<f64>, f64, f64)> = kept[..k]
             .iter()
             .filter(|&&(cj, rj)| (ck - cj).norm() < rk + rj)
             .map(|&(cj, rj)| {
                 let e = ck - cj;
-                (e, e.norm_squared() - rj * rj)
+                (e, e.norm_squared() - rj * rj, rj)
             })
             .collect();
         if earlier.is_empty() {
@@ -474,8 +479,7 @@ fn union_parts(
         }
         let mut owned = if closed_form_pairs {
             let mut m = Moments::ball(rk);
-            for &(e, cc) in &earlier {
-                let rj = (e.norm_squared() - cc).max(0.0).sqrt();
+            for &(e, _, rj) in &earlier {
                 let l = lens(rk, rj, -e);
                 m.volume -= l.volume;
                 m.first -= l.first;
@@ -496,7 +500,7 @@ fn union_parts(
         let mut s = [0.0f64; 6];
         for &(u, w) in grid.iter() {
             intervals.clear();
-            for &(e, cc) in &earlier {
+            for &(e, cc, _) in &earlier {
                 let b = u.dot(&e);
                 let disc = b * b - cc;
                 if disc <= 0.0 {
@@ -789,8 +793,9 @@ mod tests {
     #[test]
     fn yade_figure_for_two_half_overlapping_spheres() {
         // R = 1 mm, d = 1 mm: union = 8π/3 − 5π/12 = 27π/12 mm³ = 7.068583e-9 m³. The exact mass
-        // 1.873175e-05 kg that YADE's clump documentation quotes is this volume at 2650 kg/m³
-        // (quartz sand). Tolerance: half a unit in the 7th significant digit quoted.
+        // 1.873175e-05 kg quoted for this pair as YADE's figure is this volume at 2650 kg/m³
+        // (quartz), so that is the density behind it (2700 would give 1.908518e-05). Tolerance:
+        // half a unit in the 7th significant digit quoted.
         let (m, ..) = two_sphere_union_exact(1e-3, 1e-3, 1e-3, RHO);
         assert!((m - 1.873175e-5).abs() < 0.5e-11, "exact mass {m:e}");
         // SumOfMembers counts the lens twice: 8π/3 / (27π/12) = 32/27 = 1.185185 (+18.5 %).
@@ -951,7 +956,7 @@ mod tests {
 
     #[test]
     fn random_grain_is_consistent() {
-        // 25 members; the default takes ≈ 15–20 ms in release (not asserted).
+        // 25 members; the default takes ≈ 15–25 ms in release (not asserted).
         for seed in [1u64, 7] {
             let g = grain(seed);
             let union = mass_properties(&g, RHO, InertiaRule::default());
@@ -964,7 +969,7 @@ mod tests {
             assert!(union.principal_moments[0] > 0.0);
             assert_eq!(union.inertia, union.inertia.transpose());
             // The plain rule and the closed-form pairs are the same integral: they agree to the
-            // quadrature error (≈ 1e-5 at n = 128 for such grains, see the module docs).
+            // quadrature error (≈ 1e-5–2e-5 at n = 128 for such grains, see the module docs).
             let plain = mass_properties_impl(&g, RHO, InertiaRule::default(), false);
             assert!(rel(plain.mass, union.mass) < 1e-4);
             assert!((plain.inertia - union.inertia).norm() < 1e-4 * union.inertia.norm());

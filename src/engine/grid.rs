@@ -26,9 +26,8 @@ pub fn build_pairs(pos: &[Vec3], radius: &[f64], body: &[u32], skin: f64) -> Vec
     let mut cell = (2.0 * rmax + skin).max(f64::MIN_POSITIVE);
     // Cap the number of cells (a stray sphere far away must not allocate a huge grid).
     let max_cells = (8 * n).max(4096) as f64;
-    let dims_for = |c: f64| -> [usize; 3] {
-        [0, 1, 2].map(|k| ((extent[k] / c).floor() as usize + 1).max(1))
-    };
+    let dims_for =
+        |c: f64| -> [usize; 3] { [0, 1, 2].map(|k| ((extent[k] / c).floor() as usize + 1).max(1)) };
     let mut dims = dims_for(cell);
     while (dims[0] as f64) * (dims[1] as f64) * (dims[2] as f64) > max_cells {
         cell *= 1.5;

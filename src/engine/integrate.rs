@@ -7,11 +7,13 @@
 //! `q ← Q(ω·dt)·q` with `Q` the rotation by angle `|ω|dt` about `ω`.
 //!
 //! Rotation of aspherical bodies (clumps): Euler's equations in the principal frame by the
-//! quaternion leapfrog of Fincham (1992), as in YADE's `leapfrogAsphericalRotate`: the global
-//! angular momentum `L` is the state; with `A = R(q)ᵀ`,
-//! `ω_b(n) = I⁻¹·A·(L + ½dt·T)`, `q(n+½) = q + ½dt·q̇(ω_b(n), q)`, `L(n+½) = L + dt·T`,
-//! `ω_b(n+½) = I⁻¹·A·L(n+½)`, `q(n+1) = q + dt·q̇(ω_b(n+½), q(n+½))`, normalised, and
-//! `ω(n+½) = R(q(n+1))·ω_b(n+½)`. Torque-free, `L` is conserved exactly and the energy to O(dt²).
+//! quaternion leapfrog of Fincham (1992), the scheme of YADE's `leapfrogAsphericalRotate`: the
+//! global angular momentum `L` is the state; with `A(q) = R(q)ᵀ`,
+//! `ω_b(n) = I⁻¹·A(q(n))·(L + ½dt·T)`, `q(n+½) = q + ½dt·q̇(ω_b(n), q)`, `L(n+½) = L + dt·T`,
+//! `ω_b(n+½) = I⁻¹·A(q(n+½))·L(n+½)`, `q(n+1) = q + dt·q̇(ω_b(n+½), q(n+½))`, normalised, and
+//! `ω(n+½) = R(q(n+1))·ω_b(n+½)`. Torque-free, `L` is conserved exactly and the energy to
+//! O((|ω|dt)²). YADE uses `A(q(n))` in the fourth formula, which makes its scheme first order in
+//! energy; [`RotationScheme::Yade`] reproduces that for cross-checks.
 
 use super::state::{dof, Bodies};
 use super::{Quat, Vec3};
@@ -55,12 +57,27 @@ fn block_rotation(mask: u8, v: &mut Vec3) {
     }
 }
 
+/// Scheme for the rotation of aspherical bodies.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RotationScheme {
+    /// Fincham's (1992) leapfrog: `L(n+½)` is mapped to the body frame with the orientation at
+    /// the half step `q(n+½)`. Second order: torque-free, energy error O((|ω|dt)²), bounded.
+    #[default]
+    Fincham,
+    /// YADE 2023.02a's `leapfrogAsphericalRotate`, which maps `L(n+½)` with the orientation at
+    /// step `n`. First order (energy error O(|ω|dt), measured in `tests/physics_analytic.rs`);
+    /// offered so clump cases can be compared with YADE to round-off.
+    Yade,
+}
+
 /// Per-body integration settings.
 #[derive(Debug, Clone, Copy)]
 pub struct Settings {
     pub dt: f64,
     pub gravity: Vec3,
     pub damping: f64,
+    pub rotation: RotationScheme,
 }
 
 /// Kinetic energy of a body at the full step `n` (velocities synchronised with positions:
@@ -127,7 +144,12 @@ pub fn advance_body(
         ke.rotational = 0.5 * l_b_n.dot(&w_b_n);
         let q_half = q + dot_q(&w_b_n, &q) * (0.5 * dt);
         *ang_mom += t * dt;
-        let l_b_half = a_glob_to_loc.transform_vector(ang_mom);
+        let l_b_half = match s.rotation {
+            RotationScheme::Fincham => {
+                Quat::from_quaternion(q_half).inverse_transform_vector(ang_mom)
+            }
+            RotationScheme::Yade => a_glob_to_loc.transform_vector(ang_mom),
+        };
         let w_b_half = l_b_half.component_div(inertia);
         let q_new = q + dot_q(&w_b_half, &q_half) * dt;
         *ori = Quat::from_quaternion(q_new);

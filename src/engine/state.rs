@@ -115,7 +115,9 @@ impl State {
             self.spheres.pos.push(c);
             self.spheres.radius.push(r);
             self.spheres.body.push(b as u32);
-            self.spheres.local.push(rot.inverse_transform_vector(&(c - props.centre)));
+            self.spheres
+                .local
+                .push(rot.inverse_transform_vector(&(c - props.centre)));
             self.spheres.material.push(spec.material);
             self.spheres.vel.push(Vec3::zeros());
             self.spheres.force.push(Vec3::zeros());

@@ -64,7 +64,12 @@ pub struct WallGeom {
 }
 
 impl Wall {
-    pub fn new(name: impl Into<String>, shape: WallShape, motion: WallMotion, material: u16) -> Self {
+    pub fn new(
+        name: impl Into<String>,
+        shape: WallShape,
+        motion: WallMotion,
+        material: u16,
+    ) -> Self {
         let vel = match &motion {
             WallMotion::Velocity(v) => *v,
             _ => Vec3::zeros(),

@@ -42,6 +42,8 @@ pub struct Params {
     pub damping: f64,
     /// Verlet skin: pairs closer than `r1 + r2 + skin` are kept as candidates.
     pub skin: f64,
+    /// Rotation scheme of aspherical bodies.
+    pub rotation: integrate::RotationScheme,
 }
 
 /// Counters and per-step observables.
@@ -208,6 +210,7 @@ impl World {
             dt,
             gravity: self.params.gravity,
             damping: self.params.damping,
+            rotation: self.params.rotation,
         };
         integrate::advance_all(&settings, &mut self.state.bodies, &mut self.stats.kinetic);
         for w in &mut self.walls {
@@ -363,6 +366,7 @@ impl World {
             dt: self.params.dt,
             gravity: self.params.gravity,
             damping: self.params.damping,
+            rotation: self.params.rotation,
         };
         let b = &self.state.bodies;
         (0..b.len())

@@ -89,7 +89,9 @@ pub fn history_header(world: &World) -> Vec<String> {
     .map(|s| s.to_string())
     .collect();
     for w in &world.walls {
-        for q in ["fx_N", "fy_N", "fz_N", "mx_Nm", "my_Nm", "mz_Nm", "ux_m", "uy_m", "uz_m"] {
+        for q in [
+            "fx_N", "fy_N", "fz_N", "mx_Nm", "my_Nm", "mz_Nm", "ux_m", "uy_m", "uz_m",
+        ] {
             h.push(format!("{}_{q}", w.name));
         }
     }
@@ -156,7 +158,7 @@ impl RunWriter {
         let line: Vec<String> = row.iter().map(|v| format!("{v:e}")).collect();
         self.write_line(&line.join(","))?;
         self.rows += 1;
-        if self.rows % 64 == 0 {
+        if self.rows.is_multiple_of(64) {
             let path = self.history_path.clone();
             self.history
                 .as_mut()
@@ -185,7 +187,8 @@ impl RunWriter {
     pub fn finish(mut self) -> Result<PathBuf, OutputError> {
         let path = self.history_path.clone();
         if let Some(mut h) = self.history.take() {
-            h.flush().map_err(|source| OutputError::Write { path, source })?;
+            h.flush()
+                .map_err(|source| OutputError::Write { path, source })?;
         }
         Ok(self.dir.clone())
     }
@@ -196,7 +199,11 @@ fn arr(v: &Vec3) -> [f64; 3] {
 }
 
 /// Writes spheres, contacts, clumps and walls of frame `k`; returns `(block name, file name)`.
-pub fn write_frame(world: &World, dir: &Path, k: usize) -> Result<Vec<(String, String)>, OutputError> {
+pub fn write_frame(
+    world: &World,
+    dir: &Path,
+    k: usize,
+) -> Result<Vec<(String, String)>, OutputError> {
     let st = &world.state;
     let sp = &st.spheres;
     let bd = &st.bodies;
@@ -209,8 +216,16 @@ pub fn write_frame(world: &World, dir: &Path, k: usize) -> Result<Vec<(String, S
         Field::int("id", sp.body.iter().map(|&b| b as i64).collect()),
         Field::int("mat", sp.material.iter().map(|&m| m as i64).collect()),
         Field::vector("v", sp.vel.iter().map(arr).collect()),
-        Field::vector("w", (0..sp.len()).map(|s| arr(&bd.omega[body(s)])).collect()),
-        Field::vector("disp", (0..sp.len()).map(|s| arr(&(bd.pos[body(s)] - bd.pos0[body(s)]))).collect()),
+        Field::vector(
+            "w",
+            (0..sp.len()).map(|s| arr(&bd.omega[body(s)])).collect(),
+        ),
+        Field::vector(
+            "disp",
+            (0..sp.len())
+                .map(|s| arr(&(bd.pos[body(s)] - bd.pos0[body(s)])))
+                .collect(),
+        ),
         Field::vector("force", sp.force.iter().map(arr).collect()),
     ];
     let name = format!("spheres_{k:06}.vtu");
@@ -220,7 +235,13 @@ pub fn write_frame(world: &World, dir: &Path, k: usize) -> Result<Vec<(String, S
     let mut cpts = Vec::new();
     let mut lines = Vec::new();
     let (mut f_n, mut f_t, mut force, mut kind) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    for ((&(i, j), h), o) in world.contacts.pairs.iter().zip(&world.contacts.hist).zip(&world.contacts.out) {
+    for ((&(i, j), h), o) in world
+        .contacts
+        .pairs
+        .iter()
+        .zip(&world.contacts.hist)
+        .zip(&world.contacts.out)
+    {
         if !h.active {
             continue;
         }
@@ -252,14 +273,23 @@ pub fn write_frame(world: &World, dir: &Path, k: usize) -> Result<Vec<(String, S
     let clumps: Vec<usize> = (0..bd.len()).filter(|&b| bd.is_clump(b)).collect();
     if !clumps.is_empty() {
         let pts: Vec<[f64; 3]> = clumps.iter().map(|&b| arr(&bd.pos[b])).collect();
-        let q: Vec<[f64; 3]> = clumps.iter().map(|&b| arr(&bd.ori[b].scaled_axis())).collect();
+        let q: Vec<[f64; 3]> = clumps
+            .iter()
+            .map(|&b| arr(&bd.ori[b].scaled_axis()))
+            .collect();
         let fields = vec![
             Field::int("id", clumps.iter().map(|&b| b as i64).collect()),
             Field::scalar("mass", clumps.iter().map(|&b| bd.mass[b]).collect()),
-            Field::vector("inertia", clumps.iter().map(|&b| arr(&bd.inertia[b])).collect()),
+            Field::vector(
+                "inertia",
+                clumps.iter().map(|&b| arr(&bd.inertia[b])).collect(),
+            ),
             Field::vector("rotation_vector", q),
             Field::scalar("ori_w", clumps.iter().map(|&b| bd.ori[b].w).collect()),
-            Field::vector("ori_xyz", clumps.iter().map(|&b| arr(&bd.ori[b].imag())).collect()),
+            Field::vector(
+                "ori_xyz",
+                clumps.iter().map(|&b| arr(&bd.ori[b].imag())).collect(),
+            ),
             Field::vector("v", clumps.iter().map(|&b| arr(&bd.vel[b])).collect()),
             Field::vector("w", clumps.iter().map(|&b| arr(&bd.omega[b])).collect()),
         ];
@@ -278,7 +308,13 @@ pub fn write_frame(world: &World, dir: &Path, k: usize) -> Result<Vec<(String, S
             match &w.shape {
                 WallShape::Plane { point, normal } => {
                     let size = (hi - lo).norm().max(1e-6);
-                    let t1 = normal.cross(&if normal.x.abs() < 0.9 { Vec3::x() } else { Vec3::y() }).normalize();
+                    let t1 = normal
+                        .cross(&if normal.x.abs() < 0.9 {
+                            Vec3::x()
+                        } else {
+                            Vec3::y()
+                        })
+                        .normalize();
                     let t2 = normal.cross(&t1);
                     // Centre the drawn patch on the projection of the particle bounds' centre.
                     let mid = 0.5 * (lo + hi);
@@ -290,8 +326,19 @@ pub fn write_frame(world: &World, dir: &Path, k: usize) -> Result<Vec<(String, S
                     wf.push(arr(&w.force));
                     wid.push(wi as i64);
                 }
-                WallShape::Cylinder { base, axis, radius, height } => {
-                    let t1 = axis.cross(&if axis.x.abs() < 0.9 { Vec3::x() } else { Vec3::y() }).normalize();
+                WallShape::Cylinder {
+                    base,
+                    axis,
+                    radius,
+                    height,
+                } => {
+                    let t1 = axis
+                        .cross(&if axis.x.abs() < 0.9 {
+                            Vec3::x()
+                        } else {
+                            Vec3::y()
+                        })
+                        .normalize();
                     let t2 = axis.cross(&t1);
                     let nseg = 48u32;
                     for s in 0..nseg {
@@ -311,7 +358,12 @@ pub fn write_frame(world: &World, dir: &Path, k: usize) -> Result<Vec<(String, S
             }
         }
         let name = format!("walls_{k:06}.vtp");
-        vtk::write_polys_vtp(&dir.join(&name), &wpts, &polys, &[Field::vector("force", wf), Field::int("wall", wid)])?;
+        vtk::write_polys_vtp(
+            &dir.join(&name),
+            &wpts,
+            &polys,
+            &[Field::vector("force", wf), Field::int("wall", wid)],
+        )?;
         out.push(("walls".to_string(), name));
     }
     Ok(out)

@@ -372,7 +372,10 @@ fn encode_png(path: &Path, buf: &[u8]) -> Result<Vec<u8>, PlotError> {
             .blit_bitmap((0, 0), (WIDTH, HEIGHT), buf)
             .map_err(|e| render_err(e.to_string()))?;
         backend.present().map_err(|e| {
-            render_err(format!("PNG encoding into '{}' failed: {e}", tmp.0.display()))
+            render_err(format!(
+                "PNG encoding into '{}' failed: {e}",
+                tmp.0.display()
+            ))
         })?;
     }
     std::fs::read(&tmp.0).map_err(|source| {
@@ -439,10 +442,8 @@ mod tests {
     const PNG_SIGNATURE: [u8; 8] = [0x89, b'P', b'N', b'G', b'\r', b'\n', 0x1a, b'\n'];
 
     fn test_dir(tag: &str) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!(
-            "sandrubber-plot-unit-{}-{tag}",
-            std::process::id()
-        ));
+        let dir =
+            std::env::temp_dir().join(format!("sandrubber-plot-unit-{}-{tag}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
         dir
@@ -481,9 +482,14 @@ mod tests {
             },
             Series {
                 label: "sand + 30 % rubber".into(),
-                y: x
-                    .iter()
-                    .map(|d| if (2.0..2.5).contains(d) { f64::NAN } else { 55.0 * d.tanh() })
+                y: x.iter()
+                    .map(|d| {
+                        if (2.0..2.5).contains(d) {
+                            f64::NAN
+                        } else {
+                            55.0 * d.tanh()
+                        }
+                    })
                     .collect(),
                 x: x.clone(),
             },
@@ -511,33 +517,64 @@ mod tests {
         let dir = test_dir("degenerate");
         let cases: Vec<(&str, Vec<Series>)> = vec![
             ("none", vec![]),
-            ("empty", vec![Series { label: "empty".into(), ..Default::default() }]),
+            (
+                "empty",
+                vec![Series {
+                    label: "empty".into(),
+                    ..Default::default()
+                }],
+            ),
             (
                 "single",
-                vec![Series { label: "one point".into(), x: vec![2.0], y: vec![3.0] }],
+                vec![Series {
+                    label: "one point".into(),
+                    x: vec![2.0],
+                    y: vec![3.0],
+                }],
             ),
             (
                 "constant",
-                vec![Series { label: "flat".into(), x: vec![0.0, 1.0, 2.0], y: vec![0.0; 3] }],
+                vec![Series {
+                    label: "flat".into(),
+                    x: vec![0.0, 1.0, 2.0],
+                    y: vec![0.0; 3],
+                }],
             ),
             (
                 "all_nan",
-                vec![Series { label: "nan".into(), x: vec![f64::NAN; 3], y: vec![1.0, f64::INFINITY, 2.0] }],
+                vec![Series {
+                    label: "nan".into(),
+                    x: vec![f64::NAN; 3],
+                    y: vec![1.0, f64::INFINITY, 2.0],
+                }],
             ),
             (
                 "huge",
-                vec![Series { label: "huge".into(), x: vec![-f64::MAX, f64::MAX], y: vec![f64::MIN_POSITIVE, 1e300] }],
+                vec![Series {
+                    label: "huge".into(),
+                    x: vec![-f64::MAX, f64::MAX],
+                    y: vec![f64::MIN_POSITIVE, 1e300],
+                }],
             ),
             (
                 "tiny_span",
-                vec![Series { label: "tiny".into(), x: vec![1.0, 1.0 + 1e-15], y: vec![1e-20, 2e-20] }],
+                vec![Series {
+                    label: "tiny".into(),
+                    x: vec![1.0, 1.0 + 1e-15],
+                    y: vec![1e-20, 2e-20],
+                }],
             ),
         ];
         for (name, series) in &cases {
             let p = dir.join(format!("{name}.png"));
             write_line_plot(
                 &p,
-                &LinePlot { title: name, x_label: "x [m]", y_label: "y [N]", series },
+                &LinePlot {
+                    title: name,
+                    x_label: "x [m]",
+                    y_label: "y [N]",
+                    series,
+                },
             )
             .unwrap_or_else(|e| panic!("{name}: {e}"));
             check_png(&p);
@@ -552,10 +589,26 @@ mod tests {
     fn length_mismatch_is_an_error() {
         let dir = test_dir("mismatch");
         let p = dir.join("bad.png");
-        let s = [Series { label: "bad".into(), x: vec![1.0, 2.0], y: vec![1.0] }];
-        let err = write_line_plot(&p, &LinePlot { title: "t", x_label: "x", y_label: "y", series: &s })
-            .unwrap_err();
-        assert!(err.to_string().contains("series 'bad' has 2 x values but 1 y values"), "{err}");
+        let s = [Series {
+            label: "bad".into(),
+            x: vec![1.0, 2.0],
+            y: vec![1.0],
+        }];
+        let err = write_line_plot(
+            &p,
+            &LinePlot {
+                title: "t",
+                x_label: "x",
+                y_label: "y",
+                series: &s,
+            },
+        )
+        .unwrap_err();
+        assert!(
+            err.to_string()
+                .contains("series 'bad' has 2 x values but 1 y values"),
+            "{err}"
+        );
         assert!(entries(&dir).is_empty());
         let _ = std::fs::remove_dir_all(&dir);
     }
@@ -564,9 +617,21 @@ mod tests {
     fn missing_directory_is_an_io_error() {
         let dir = test_dir("missing");
         let p = dir.join("no/such/plot.png");
-        let s = [Series { label: "a".into(), x: vec![0.0, 1.0], y: vec![0.0, 1.0] }];
-        let err = write_line_plot(&p, &LinePlot { title: "t", x_label: "x", y_label: "y", series: &s })
-            .unwrap_err();
+        let s = [Series {
+            label: "a".into(),
+            x: vec![0.0, 1.0],
+            y: vec![0.0, 1.0],
+        }];
+        let err = write_line_plot(
+            &p,
+            &LinePlot {
+                title: "t",
+                x_label: "x",
+                y_label: "y",
+                series: &s,
+            },
+        )
+        .unwrap_err();
         assert!(err.to_string().contains("no/such/plot.png"), "{err}");
         let _ = std::fs::remove_dir_all(&dir);
     }
@@ -578,7 +643,10 @@ mod tests {
         assert_eq!(a.tick(2.0), "2");
         let a = Axis::new(1.0e-9, 3.0e-9, 0.0);
         assert_eq!(a.exp, -9);
-        assert!((a.lo - 1.0).abs() < 1e-12 && (a.hi - 3.0).abs() < 1e-12, "{a:?}");
+        assert!(
+            (a.lo - 1.0).abs() < 1e-12 && (a.hi - 3.0).abs() < 1e-12,
+            "{a:?}"
+        );
         assert_eq!(a.describe("energy [J]"), "energy [J]   (× 1e-9)");
         assert_eq!(a.tick(1.5), "1.5");
         let a = Axis::new(2.0e7, 5.0e7, 0.0);
@@ -591,7 +659,10 @@ mod tests {
         // Constant and single values are widened around the value, zero to ±1.
         assert_eq!(Axis::new(0.0, 0.0, 0.05).lo, -1.0);
         let a = Axis::new(2.0, 2.0, 0.05);
-        assert!((a.lo - 1.9).abs() < 1e-12 && (a.hi - 2.1).abs() < 1e-12, "{a:?}");
+        assert!(
+            (a.lo - 1.9).abs() < 1e-12 && (a.hi - 2.1).abs() < 1e-12,
+            "{a:?}"
+        );
         // No data.
         let a = Axis::new(f64::INFINITY, f64::NEG_INFINITY, 0.05);
         assert_eq!((a.lo, a.hi), (0.0, 1.0));

@@ -28,7 +28,7 @@ use std::path::{Path, PathBuf};
 
 use vtkio::model::{
     Attribute, Attributes, ByteOrder, CellType, Cells, DataArray, DataSet, ElementType, IOBuffer,
-    PolyDataPiece, UnstructuredGridPiece, VertexNumbers, Version, Vtk,
+    PolyDataPiece, UnstructuredGridPiece, Version, VertexNumbers, Vtk,
 };
 
 use crate::io::atomic::{write_atomic, IoError};
@@ -384,7 +384,10 @@ fn prepare_fields(
 /// VTK XML pieces count points and cells in `u32` (vtkio panics past that).
 fn check_count(path: &Path, what: &'static str, count: usize) -> Result<(), VtkError> {
     if u32::try_from(count).is_err() {
-        return Err(VtkError::invalid(path, InvalidData::TooLarge { what, count }));
+        return Err(VtkError::invalid(
+            path,
+            InvalidData::TooLarge { what, count },
+        ));
     }
     Ok(())
 }
@@ -725,10 +728,8 @@ mod tests {
     use super::*;
 
     fn test_dir(tag: &str) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!(
-            "sandrubber-vtk-unit-{}-{tag}",
-            std::process::id()
-        ));
+        let dir =
+            std::env::temp_dir().join(format!("sandrubber-vtk-unit-{}-{tag}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
         dir
@@ -772,13 +773,22 @@ mod tests {
         let dir = test_dir("topo");
         let pts = [[0.0; 3], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]];
         let err = write_lines_vtp(&dir.join("l.vtp"), &pts, &[vec![0, 3]], &[], &[]).unwrap_err();
-        assert!(err.to_string().contains("line 0 refers to point 3"), "{err}");
+        assert!(
+            err.to_string().contains("line 0 refers to point 3"),
+            "{err}"
+        );
         let err = write_lines_vtp(&dir.join("l.vtp"), &pts, &[vec![0]], &[], &[]).unwrap_err();
         assert!(err.to_string().contains("line 0 has 1 point(s)"), "{err}");
         let err = write_polys_vtp(&dir.join("w.vtp"), &pts, &[vec![0, 1, 2], vec![0, 1]], &[])
             .unwrap_err();
-        assert!(err.to_string().contains("polygon 1 has 2 point(s)"), "{err}");
-        let fields = [Field::scalar("a", vec![0.0; 3]), Field::int("a", vec![0; 3])];
+        assert!(
+            err.to_string().contains("polygon 1 has 2 point(s)"),
+            "{err}"
+        );
+        let fields = [
+            Field::scalar("a", vec![0.0; 3]),
+            Field::int("a", vec![0; 3]),
+        ];
         let err = write_points_vtu(&dir.join("p.vtu"), &pts, &fields).unwrap_err();
         assert!(err.to_string().contains("'a' is given twice"), "{err}");
         let err = write_points_vtu(&dir.join("p.vtu"), &pts, &[Field::scalar("", vec![0.0; 3])])
@@ -794,10 +804,16 @@ mod tests {
         let fields = [Field::scalar("<F_n> & \"s\"", vec![1.0])];
         write_points_vtu(&p, &[[0.0; 3]], &fields).unwrap();
         let text = std::fs::read_to_string(&p).unwrap();
-        assert!(text.contains("Name=\"&lt;F_n&gt; &amp; &quot;s&quot;\""), "{text}");
+        assert!(
+            text.contains("Name=\"&lt;F_n&gt; &amp; &quot;s&quot;\""),
+            "{text}"
+        );
         write_points_vtu(&p, &[], &[Field::scalar("<F_n> & \"s\"", vec![])]).unwrap();
         let text = std::fs::read_to_string(&p).unwrap();
-        assert!(text.contains("Name=\"&lt;F_n&gt; &amp; &quot;s&quot;\""), "{text}");
+        assert!(
+            text.contains("Name=\"&lt;F_n&gt; &amp; &quot;s&quot;\""),
+            "{text}"
+        );
         let _ = std::fs::remove_dir_all(&dir);
     }
 

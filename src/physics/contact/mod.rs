@@ -119,7 +119,14 @@ pub struct ContactForce {
 /// first rotated with the contact (the small-rotation update of ScGeom, `Fs −= Fs × (n_old × n)`,
 /// then `Fs −= Fs × (½dt (ω1+ω2)·n) n`), then incremented by `−ks·v_t·dt`, then capped.
 #[inline]
-pub fn update(law: &PairLaw, h: &mut History, g: &Geometry, dt: f64, r1: f64, r2: Option<f64>) -> ContactForce {
+pub fn update(
+    law: &PairLaw,
+    h: &mut History,
+    g: &Geometry,
+    dt: f64,
+    r1: f64,
+    r2: Option<f64>,
+) -> ContactForce {
     if !h.active {
         h.active = true;
         h.params = law.birth(r1, r2);

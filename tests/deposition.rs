@@ -1,0 +1,202 @@
+//! Many-body runs: a deposited packing carries its weight; results do not depend on threads.
+
+use sandrubber::engine::world::World;
+use sandrubber::engine::Vec3;
+use sandrubber::io::config;
+use std::path::Path;
+
+fn box_walls(mat: &str, side: f64, height: f64) -> String {
+    let mut s = String::new();
+    for (name, point, normal) in [
+        ("bottom", [0.0, 0.0, 0.0], [0, 0, 1]),
+        ("top", [0.0, 0.0, height], [0, 0, -1]),
+        ("xmin", [0.0, 0.0, 0.0], [1, 0, 0]),
+        ("xmax", [side, 0.0, 0.0], [-1, 0, 0]),
+        ("ymin", [0.0, 0.0, 0.0], [0, 1, 0]),
+        ("ymax", [0.0, side, 0.0], [0, -1, 0]),
+    ] {
+        s += &format!(
+            "[[wall]]\nname = \"{name}\"\nmaterial = \"{mat}\"\nshape = {{ kind = \"plane\", point = {point:?}, normal = {normal:?} }}\n"
+        );
+    }
+    s
+}
+
+/// Grains with μ = 0.5 between them and frictionless walls (so the side walls carry no weight).
+fn scenario(bodies: &str, side: f64, height: f64, steps: u64) -> String {
+    // Damping 0.3, kn = 1e3 N/m, dt = 8e-6 s (0.27 of √(m/k)). Local damping also damps gravity
+    // (as in YADE and PFC) and, being proportional to |F|, lets a loose packing creep at constant
+    // speed: at 0.7 the bottom force is still 1.3 % short after 1.1 s (measured), at 0.3 it is
+    // within 1e-5 after 0.5 s. The softer spring only sets the step; the settling time is set by
+    // gravity.
+    format!(
+        r#"
+materials = "none"
+[simulation]
+steps = {steps}
+dt = 8e-6
+damping = 0.3
+seed = 5
+[[material]]
+name = "g"
+density = 2650
+[[material]]
+name = "w"
+density = 7850
+[[pair]]
+materials = ["g", "g"]
+normal = {{ model = "linear_fixed", kn = 1e3 }}
+tangential = {{ model = "coulomb", kappa = 1.5, mu = 0.5 }}
+[[pair]]
+materials = ["g", "w"]
+normal = {{ model = "linear_fixed", kn = 1e3 }}
+tangential = {{ model = "coulomb", kappa = 1.5, mu = 0.0 }}
+{walls}
+{bodies}
+"#,
+        walls = box_walls("w", side, height)
+    )
+}
+
+fn spheres(count: usize, side: f64, height: f64) -> String {
+    format!(
+        r#"[[generate]]
+kind = "random_spheres"
+count = {count}
+radius_min = 0.45e-3
+radius_max = 0.55e-3
+material = "g"
+region = {{ min = [0, 0, 0], max = [{side}, {side}, {height}] }}"#
+    )
+}
+
+fn load(text: &str) -> (World, u64) {
+    let l = config::from_str(text, "test.toml", Path::new(".")).unwrap_or_else(|e| panic!("{e}"));
+    (l.world, l.steps)
+}
+
+#[test]
+fn deposited_packing_rests_on_the_bottom_wall() {
+    let (side, height) = (10e-3, 50e-3);
+    let (mut w, steps) = load(&scenario(
+        &spheres(2000, side, height),
+        side,
+        height,
+        150_000,
+    ));
+    for v in w.state.bodies.vel.iter_mut() {
+        *v = Vec3::new(0.0, 0.0, -0.5);
+    }
+    w.state.update_all_members();
+    let weight: f64 = w.state.bodies.mass.iter().sum::<f64>() * 9.81;
+    // Run until the bottom force has stayed within 1e-4 of the weight for three checks in a row
+    // (or the step budget is used up; the assertion below then fails).
+    let mut calm = 0;
+    for k in 0..steps {
+        w.step();
+        if k % 5000 == 4999 {
+            if (-w.walls[0].force.z / weight - 1.0).abs() < 1e-4 {
+                calm += 1;
+            } else {
+                calm = 0;
+            }
+            if calm == 3 {
+                break;
+            }
+        }
+    }
+    w.compute_forces();
+    let bottom = -w.walls[0].force.z;
+    let ke = w.kinetic_energy_now();
+    eprintln!(
+        "bottom wall {bottom:.6e} N, weight {weight:.6e} N, ratio − 1 = {:.2e}, kinetic energy {ke:.2e} J, coordination {:.2}",
+        bottom / weight - 1.0,
+        w.coordination()
+    );
+    // At rest the frictionless side walls carry nothing vertical, so the bottom carries the
+    // weight; what is left is the residual motion damped out at rate ~0.7 per cycle. 0.1 % is
+    // the issue's bound.
+    assert!(
+        (bottom / weight - 1.0).abs() < 1e-3,
+        "bottom {bottom} vs weight {weight}"
+    );
+    // At rest: the kinetic energy is a negligible fraction of the potential energy of one radius
+    // of drop of the whole packing (residual rattling, measured ~3e-10 J against 1.4e-5 J).
+    assert!(
+        ke < 1e-3 * weight * 0.5e-3,
+        "not at rest: kinetic energy {ke} J"
+    );
+}
+
+fn run_on(threads: usize, text: &str) -> World {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    let (mut w, steps) = load(text);
+    for v in w.state.bodies.vel.iter_mut() {
+        *v = Vec3::new(0.0, 0.0, -0.5);
+    }
+    w.state.update_all_members();
+    pool.install(|| {
+        for _ in 0..steps {
+            w.step();
+        }
+    });
+    w
+}
+
+fn assert_identical(a: &World, b: &World) {
+    assert_eq!(a.state.spheres.pos.len(), b.state.spheres.pos.len());
+    for (k, (p, q)) in a
+        .state
+        .spheres
+        .pos
+        .iter()
+        .zip(&b.state.spheres.pos)
+        .enumerate()
+    {
+        for c in 0..3 {
+            assert_eq!(
+                p[c].to_bits(),
+                q[c].to_bits(),
+                "sphere {k} differs: {p:?} vs {q:?}"
+            );
+        }
+    }
+    for (p, q) in a.state.bodies.omega.iter().zip(&b.state.bodies.omega) {
+        assert_eq!(p.map(f64::to_bits), q.map(f64::to_bits));
+    }
+}
+
+#[test]
+fn one_and_two_threads_give_bit_identical_spheres() {
+    let (side, height) = (10e-3, 50e-3);
+    let text = scenario(&spheres(2000, side, height), side, height, 25_000);
+    let a = run_on(1, &text);
+    let b = run_on(2, &text);
+    assert!(
+        a.contact_count() > 1000,
+        "the run must have many contacts to mean anything"
+    );
+    assert_identical(&a, &b);
+}
+
+#[test]
+fn one_and_two_threads_give_bit_identical_clumps() {
+    let (side, height) = (10e-3, 50e-3);
+    let clumps = r#"[[generate]]
+kind = "random_clumps"
+count = 250
+template = [[0, 0, 0, 0.5e-3], [0.6e-3, 0, 0, 0.4e-3], [0, 0.5e-3, 0.2e-3, 0.35e-3]]
+material = "g"
+region = { min = [0, 0, 0], max = [10e-3, 10e-3, 48e-3] }"#;
+    let text = scenario(clumps, side, height, 25_000);
+    let a = run_on(1, &text);
+    let b = run_on(2, &text);
+    assert!(
+        a.contact_count() > 200,
+        "the run must have contacts to mean anything"
+    );
+    assert_identical(&a, &b);
+}
