@@ -474,3 +474,140 @@ fn undamped_gas_energy_error_is_bounded_and_scales_as_dt_squared() {
         "energy error order {slope}, expected 2"
     );
 }
+
+#[test]
+fn sphere_bounces_off_the_inside_of_a_cylinder() {
+    // A sphere moving radially at 0.1 m/s inside a cylinder of radius 5 mm; sphere–wall contact
+    // with the PFC rule kn = π r E*. Duration π√(m/kn), restitution 1 (no damping, no gravity).
+    let toml = format!(
+        r#"
+materials = "none"
+[simulation]
+steps = 6000
+dt = 5e-8
+damping = 0.0
+gravity = [0, 0, 0]
+[[material]]
+name = "g"
+density = {RHO}
+[[material]]
+name = "w"
+density = 7850
+[[pair]]
+materials = ["g", "w"]
+normal = {{ model = "linear", e_star = 1e7 }}
+tangential = {{ model = "coulomb", kappa = 1.5, mu = 0.5 }}
+[[pair]]
+materials = ["g", "g"]
+normal = {{ model = "linear", e_star = 1e7 }}
+tangential = {{ model = "coulomb", kappa = 1.5, mu = 0.5 }}
+[[wall]]
+name = "tube"
+material = "w"
+shape = {{ kind = "cylinder", base = [0, 0, -0.01], axis = [0, 0, 1], radius = 5e-3, height = 0.02 }}
+[[sphere]]
+centre = [3.99e-3, 0, 0]
+radius = {R}
+material = "g"
+velocity = [0.1, 0, 0]
+"#
+    );
+    let (mut w, steps) = world(&toml);
+    let dt = w.params.dt;
+    let (mut t_in, mut t_out, mut prev) = (f64::NAN, f64::NAN, f64::NAN);
+    for _ in 0..steps {
+        w.compute_forces();
+        let gap = 5e-3 - w.state.spheres.pos[0].x - R;
+        let ov = -gap;
+        if prev <= 0.0 && ov > 0.0 {
+            t_in = w.time - dt * ov / (ov - prev);
+        }
+        if prev > 0.0 && ov <= 0.0 && t_out.is_nan() {
+            t_out = w.time - dt * ov / (ov - prev);
+        }
+        prev = ov;
+        w.integrate();
+    }
+    let kn = std::f64::consts::PI * R * 1e7;
+    let t_exact = std::f64::consts::PI * (sphere_mass(R) / kn).sqrt();
+    // As for the sphere pair: leapfrog period error O((ω dt)²) and O(dt²) interpolation, < 1e-4.
+    assert!(
+        ((t_out - t_in) / t_exact - 1.0).abs() < 5e-3,
+        "duration {} vs {t_exact}",
+        t_out - t_in
+    );
+    let v = w.state.bodies.vel[0];
+    assert!(
+        (v.x + 0.1).abs() < 5e-4 && v.y.abs() < 1e-12,
+        "exit velocity {v:?}"
+    );
+}
+
+#[test]
+fn servo_plate_holds_its_target_force_on_a_packing() {
+    // 60 spheres between a floor and a servo plate pushing down with 0.05 N: at equilibrium the
+    // plate receives 0.05 N and the floor 0.05 N plus the weight.
+    let toml = r#"
+materials = "none"
+[simulation]
+duration = 0.4
+dt = 8e-6
+damping = 0.7
+seed = 2
+[[material]]
+name = "g"
+density = 2650
+[[material]]
+name = "w"
+density = 7850
+[[pair]]
+materials = ["g", "g"]
+normal = { model = "linear_fixed", kn = 1e3 }
+tangential = { model = "coulomb", kappa = 1.5, mu = 0.5 }
+[[pair]]
+materials = ["g", "w"]
+normal = { model = "linear_fixed", kn = 1e3 }
+tangential = { model = "coulomb", kappa = 1.5, mu = 0.0 }
+[[wall]]
+name = "floor"
+material = "w"
+shape = { kind = "plane", point = [0, 0, 0], normal = [0, 0, 1] }
+[[wall]]
+name = "plate"
+material = "w"
+shape = { kind = "plane", point = [0, 0, "12 mm"], normal = [0, 0, -1] }
+motion = { kind = "servo", target_force = "0.05 N", gain = 2.0, max_speed = "0.1 m/s" }
+[[wall]]
+name = "tube"
+material = "w"
+shape = { kind = "cylinder", base = ["3 mm", "3 mm", "-1 mm"], axis = [0, 0, 1], radius = "3 mm", height = "14 mm" }
+[[generate]]
+kind = "random_spheres"
+count = 60
+radius_min = "0.5 mm"
+radius_max = "0.6 mm"
+material = "g"
+region = { min = ["0.9 mm", "0.9 mm", 0], max = ["5.1 mm", "5.1 mm", "11 mm"] }
+"#;
+    let (mut w, steps) = world(toml);
+    for _ in 0..steps {
+        w.step();
+    }
+    w.compute_forces();
+    let plate = w.walls[1].force.z;
+    let weight: f64 = w.state.bodies.mass.iter().sum::<f64>() * 9.81;
+    let floor = -w.walls[0].force.z;
+    eprintln!("plate {plate:.5e} N (target 0.05), floor {floor:.5e} N, weight {weight:.3e} N, plate moved {:.3e} m", w.walls[1].displacement.z);
+    // The servo's steady state is exact (v = gain·error → 0 when the plate stops); 1 % allows for
+    // the residual creep of the damped packing (see the deposition test).
+    assert!((plate / 0.05 - 1.0).abs() < 1e-2, "plate force {plate}");
+    // Frictionless walls: the floor carries the plate load plus the weight.
+    assert!(
+        (floor / (0.05 + weight) - 1.0).abs() < 1e-2,
+        "floor {floor}"
+    );
+    assert!(
+        w.walls[1].displacement.z < 0.0,
+        "the plate moved down onto the packing"
+    );
+}
