@@ -78,8 +78,11 @@ pub fn settled_packing(n: usize, log: &mut dyn FnMut(String)) -> World {
         rotation: Default::default(),
     };
     let mut w = World::new(state, walls, materials, params);
-    // Settle with a larger step (still 0.25 of the critical √(m/k) = 1.18e-5 s) and damping.
+    // Settle with a larger step (0.25 of the critical √(m/k) = 1.18e-5 s) and damping 0.3:
+    // local damping also damps gravity, and at 0.7 a loose packing creeps for a long time
+    // (tests/deposition.rs); the benchmark itself runs at the model's 0.7.
     w.params.dt = 3e-6;
+    w.params.damping = 0.3;
     let t0 = Instant::now();
     let mut k = 0;
     loop {
@@ -103,6 +106,7 @@ pub fn settled_packing(n: usize, log: &mut dyn FnMut(String)) -> World {
         w.walls[0].force.z.abs() / (w.state.bodies.mass.iter().sum::<f64>() * 9.81)
     ));
     w.params.dt = 1e-6;
+    w.params.damping = 0.7;
     w
 }
 

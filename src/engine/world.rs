@@ -181,7 +181,13 @@ impl World {
                 .zip(out.par_iter_mut())
                 .with_min_len(1024)
                 .for_each(|((&(i, j), h), o)| {
-                    *o = sphere_sphere(&kin, materials, i as usize, j as usize, h, dt);
+                    match sphere_sphere(&kin, materials, i as usize, j as usize, h, dt) {
+                        Some(c) => *o = c,
+                        // Not touching: write only if the slot still holds an old contact, so
+                        // far candidate pairs cost a read and no store.
+                        None if o.fn_mag != 0.0 => *o = Contribution::default(),
+                        None => {}
+                    }
                 });
         }
         // Sphere–wall contacts.
@@ -194,7 +200,13 @@ impl World {
                 .zip(out.par_iter_mut())
                 .with_min_len(1024)
                 .for_each(|((&(s, w), h), o)| {
-                    *o = sphere_wall(&kin, materials, &walls[w as usize], s as usize, h, dt);
+                    match sphere_wall(&kin, materials, &walls[w as usize], s as usize, h, dt) {
+                        Some(c) => *o = c,
+                        // Not touching: write only if the slot still holds an old contact, so
+                        // far candidate pairs cost a read and no store.
+                        None if o.fn_mag != 0.0 => *o = Contribution::default(),
+                        None => {}
+                    }
                 });
         }
         self.accumulate();
@@ -242,7 +254,13 @@ impl World {
             .zip(out.par_iter_mut())
             .with_min_len(1024)
             .for_each(|((&(i, j), h), o)| {
-                *o = sphere_sphere(&kin, materials, i as usize, j as usize, h, dt);
+                match sphere_sphere(&kin, materials, i as usize, j as usize, h, dt) {
+                    Some(c) => *o = c,
+                    // Not touching: write only if the slot still holds an old contact, so
+                    // far candidate pairs cost a read and no store.
+                    None if o.fn_mag != 0.0 => *o = Contribution::default(),
+                    None => {}
+                }
             });
     }
 
@@ -430,7 +448,7 @@ fn sphere_sphere(
     j: usize,
     h: &mut contact::History,
     dt: f64,
-) -> Contribution {
+) -> Option<Contribution> {
     let (xi, xj) = (k.pos[i], k.pos[j]);
     let (ri, rj) = (k.radius[i], k.radius[j]);
     let d = xj - xi;
@@ -438,7 +456,7 @@ fn sphere_sphere(
     let sum = ri + rj;
     if dist_sq >= sum * sum {
         h.active = false;
-        return Contribution::default();
+        return None;
     }
     let dist = dist_sq.sqrt();
     let overlap = sum - dist;
@@ -459,14 +477,14 @@ fn sphere_sphere(
         omega_sum: wi + wj,
     };
     let f = contact::update(law, h, &g, dt, ri, Some(rj));
-    Contribution {
+    Some(Contribution {
         force: f.force,
         torque1: ci.cross(&f.force),
         torque2: -cj.cross(&f.force),
         point: c,
         fn_mag: f.fn_mag,
         energy: f.energy,
-    }
+    })
 }
 
 #[inline]
@@ -477,15 +495,15 @@ fn sphere_wall(
     s: usize,
     h: &mut contact::History,
     dt: f64,
-) -> Contribution {
+) -> Option<Contribution> {
     let (x, r) = (k.pos[s], k.radius[s]);
     let Some(geo) = wall.geometry(&x, r, 0.0) else {
         h.active = false;
-        return Contribution::default();
+        return None;
     };
     if geo.overlap <= 0.0 {
         h.active = false;
-        return Contribution::default();
+        return None;
     }
     let n = geo.normal;
     let c = x + n * (r - 0.5 * geo.overlap);
@@ -503,12 +521,12 @@ fn sphere_wall(
         omega_sum: w,
     };
     let f = contact::update(law, h, &g, dt, r, None);
-    Contribution {
+    Some(Contribution {
         force: f.force,
         torque1: cs.cross(&f.force),
         torque2: -(c - wall.reference()).cross(&f.force),
         point: c,
         fn_mag: f.fn_mag,
         energy: f.energy,
-    }
+    })
 }
