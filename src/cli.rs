@@ -29,6 +29,22 @@ pub enum Command {
     },
     /// Read and validate a scenario file without running it; prints the derived time step.
     Check { scenario: PathBuf },
+    /// Uniaxial tension of one rubber fibre: force against elongation, stiffness and apparent
+    /// Young's modulus for each treatment of the linear contact between bonded spheres.
+    FibreTension {
+        /// Target strain of the 4 mm fibre.
+        #[arg(long, default_value_t = 0.2)]
+        strain: f64,
+        /// Pulling speed (m/s).
+        #[arg(long, default_value_t = 0.01)]
+        velocity: f64,
+        /// Run folder (default: runs/fibre-tension).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Replace an existing run folder.
+        #[arg(long)]
+        force: bool,
+    },
     /// Benchmark: the 20,000-sphere settled packing of the engine-core issue, sphere-steps per second
     /// on 1 and 2 threads and the bare contact-kernel floor.
     Bench {

@@ -7,9 +7,11 @@
 //! - [`scenario`]: ready-made test set-ups (a registry).
 //! - [`harness`]: export of states and cross-checks against YADE and LIGGGHTS.
 
+pub mod analysis;
 pub mod bench;
 pub mod driver;
 pub mod engine;
 pub mod io;
 pub mod physics;
+pub mod scenario;
 pub mod units;

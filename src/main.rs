@@ -80,6 +80,38 @@ fn try_main(cli: Cli) -> Result<()> {
             );
             Ok(())
         }
+        Command::FibreTension {
+            strain,
+            velocity,
+            out,
+            force,
+        } => {
+            use sandrubber::physics::bond::parallel_bond::LinearPart;
+            if !(strain > 0.0 && strain <= 1.0) {
+                anyhow::bail!("--strain must be in (0, 1], got {strain}");
+            }
+            if !(velocity > 0.0 && velocity.is_finite()) {
+                anyhow::bail!("--velocity must be > 0 m/s, got {velocity}");
+            }
+            let dir = out.unwrap_or_else(|| PathBuf::from("runs/fibre-tension"));
+            driver::prepare_dir(&dir, force)?;
+            let opts = sandrubber::scenario::fibre_tension::Options {
+                strain,
+                velocity,
+                parts: vec![
+                    LinearPart::Compression,
+                    LinearPart::Bilateral,
+                    LinearPart::None,
+                ],
+            };
+            let table = sandrubber::scenario::fibre_tension::run(&opts, &dir)?;
+            println!("{table}");
+            println!(
+                "wrote {} (tension.csv, tension.png, summary.txt, series.pvd)",
+                dir.display()
+            );
+            Ok(())
+        }
         Command::Bench {
             spheres,
             steps,

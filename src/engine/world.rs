@@ -5,6 +5,7 @@ use super::integrate::{self, KineticEnergy};
 use super::state::State;
 use super::wall::Wall;
 use super::{grid, Vec3};
+use crate::physics::bond::parallel_bond::{self as pbond, BondParams, BondState, LinearPart};
 use crate::physics::contact::{self, Geometry, PairLaw};
 use rayon::prelude::*;
 
@@ -46,6 +47,26 @@ pub struct Params {
     pub rotation: integrate::RotationScheme,
 }
 
+/// A rubber fibre: a chain of consecutive spheres (each a free body) joined by bonds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fibre {
+    pub first_sphere: u32,
+    pub spheres: u32,
+    pub first_bond: u32,
+    /// Length along the chain of sphere centres when the fibre was made.
+    pub rest_length: f64,
+}
+
+/// The bonds of all fibres, sorted by `(i, j)` with `i < j`.
+#[derive(Debug, Clone, Default)]
+pub struct Bonds {
+    pub params: BondParams,
+    pub pairs: Vec<(u32, u32)>,
+    pub state: Vec<BondState>,
+    /// This step's contributions; `fn_mag` holds the bond normal force, tension positive.
+    pub out: Vec<Contribution>,
+}
+
 /// Counters and per-step observables.
 #[derive(Debug, Clone, Default)]
 pub struct Stats {
@@ -66,6 +87,11 @@ pub struct World {
     pub contacts: PairList,
     /// Sphere–wall candidates `(sphere, wall)`.
     pub wall_contacts: PairList,
+    pub bonds: Bonds,
+    pub fibres: Vec<Fibre>,
+    /// Constant external loads `(body, force, moment)` added every step (tip loads in the fibre
+    /// calibration tests; a user-applied load).
+    pub external: Vec<(u32, Vec3, Vec3)>,
     pub stats: Stats,
     build_pos: Vec<Vec3>,
     build_wall_disp: Vec<Vec3>,
@@ -93,10 +119,56 @@ impl World {
             step: 0,
             contacts: PairList::default(),
             wall_contacts: PairList::default(),
+            bonds: Bonds::default(),
+            fibres: Vec::new(),
+            external: Vec::new(),
             stats: Stats::default(),
             build_pos: Vec::new(),
             build_wall_disp: Vec::new(),
             built: false,
+        }
+    }
+
+    /// Joins the spheres `first..first+n` (consecutive, each a free body) into a fibre by bonds
+    /// between neighbours, made at the current positions: every bond starts unloaded and the
+    /// linear part of the contact between bonded spheres takes the present overlap as reference.
+    pub fn add_fibre(&mut self, first: u32, n: u32) {
+        let sp = &self.state.spheres;
+        let first_bond = self.bonds.pairs.len() as u32;
+        let mut len = 0.0;
+        for k in first..first + n - 1 {
+            let (i, j) = (k as usize, k as usize + 1);
+            let d = sp.pos[j] - sp.pos[i];
+            let dist = d.norm();
+            len += dist;
+            self.bonds.pairs.push((k, k + 1));
+            self.bonds.state.push(BondState {
+                intact: true,
+                fresh: true,
+                section: pbond::Section::new(&self.bonds.params, sp.radius[i], sp.radius[j]),
+                reference_overlap: sp.radius[i] + sp.radius[j] - dist,
+                normal: d / dist,
+                ..Default::default()
+            });
+            self.bonds.out.push(Contribution::default());
+        }
+        self.fibres.push(Fibre {
+            first_sphere: first,
+            spheres: n,
+            first_bond,
+            rest_length: len,
+        });
+        self.built = false;
+    }
+
+    /// Marks the candidate pairs that are bonded, so their linear contact acts as
+    /// `bonds.params.linear_part` says.
+    fn mark_bonded_pairs(&mut self) {
+        let part = self.bonds.params.linear_part;
+        for (p, b) in self.bonds.pairs.iter().zip(&self.bonds.state) {
+            if let Ok(k) = self.contacts.pairs.binary_search(p) {
+                self.contacts.hist[k].bond = b.intact.then_some((b.reference_overlap, part));
+            }
         }
     }
 
@@ -131,7 +203,9 @@ impl World {
         let sp = &self.state.spheres;
         let pairs = grid::build_pairs(&sp.pos, &sp.radius, &sp.body, self.params.skin);
         self.contacts.replace(pairs);
+        self.mark_bonded_pairs();
         let skin = self.params.skin;
+        let sp = &self.state.spheres;
         let walls = &self.walls;
         let mut wpairs = Vec::new();
         for s in 0..sp.len() {
@@ -208,6 +282,38 @@ impl World {
                         None => {}
                     }
                 });
+        }
+        // Bonds.
+        {
+            let Bonds {
+                params,
+                pairs,
+                state,
+                out,
+            } = &mut self.bonds;
+            let params = &*params;
+            pairs
+                .par_iter()
+                .zip(state.par_iter_mut())
+                .zip(out.par_iter_mut())
+                .with_min_len(1024)
+                .for_each(|((&(i, j), b), o)| {
+                    *o = if b.intact {
+                        bond_force(&kin, params, b, i as usize, j as usize, dt).unwrap_or_default()
+                    } else {
+                        Contribution::default()
+                    };
+                });
+        }
+        // A bond that broke this step leaves an ordinary contact behind.
+        if self.bonds.params.tensile_strength.is_some() || self.bonds.params.cohesion.is_some() {
+            for (p, b) in self.bonds.pairs.iter().zip(&self.bonds.state) {
+                if !b.intact {
+                    if let Ok(k) = self.contacts.pairs.binary_search(p) {
+                        self.contacts.hist[k].bond = None;
+                    }
+                }
+            }
         }
         self.accumulate();
         for w in &mut self.walls {
@@ -298,6 +404,13 @@ impl World {
             wall.force -= o.force;
             wall.moment += o.torque2;
         }
+        for (&(i, j), o) in self.bonds.pairs.iter().zip(&self.bonds.out) {
+            let (i, j) = (i as usize, j as usize);
+            sp.force[i] += o.force;
+            sp.force[j] -= o.force;
+            sp.torque[i] += o.torque1;
+            sp.torque[j] += o.torque2;
+        }
         let bd = &mut self.state.bodies;
         let (spos, sforce, storque) = (&sp.pos, &sp.force, &sp.torque);
         bd.force
@@ -321,6 +434,10 @@ impl World {
                 *f = fs;
                 *t = ts;
             });
+        for &(b, f, m) in &self.external {
+            bd.force[b as usize] += f;
+            bd.torque[b as usize] += m;
+        }
     }
 
     /// Moves every sphere with its body: `x_s = X + q·local`, `v_s = V + ω × (q·local)`.
@@ -361,7 +478,8 @@ impl World {
     pub fn elastic_energy(&self) -> f64 {
         let a: f64 = self.contacts.out.iter().map(|o| o.energy).sum();
         let b: f64 = self.wall_contacts.out.iter().map(|o| o.energy).sum();
-        a + b
+        let c: f64 = self.bonds.out.iter().map(|o| o.energy).sum();
+        a + b + c
     }
 
     /// Gravitational potential energy `−Σ m g·x` (zero at the origin) at the current positions.
@@ -454,7 +572,13 @@ fn sphere_sphere(
     let d = xj - xi;
     let dist_sq = d.norm_squared();
     let sum = ri + rj;
-    if dist_sq >= sum * sum {
+    let (reference, tension) = match h.bond {
+        None => (0.0, false),
+        Some((_, LinearPart::None)) => return None,
+        Some((r, LinearPart::Compression)) => (r, false),
+        Some((r, LinearPart::Bilateral)) => (r, true),
+    };
+    if !tension && dist_sq >= (sum - reference) * (sum - reference) {
         h.active = false;
         return None;
     }
@@ -472,9 +596,10 @@ fn sphere_sphere(
         .expect("material pair validated at set-up");
     let g = Geometry {
         normal: n,
-        overlap,
+        overlap: overlap - reference,
         rel_vel,
         omega_sum: wi + wj,
+        tension,
     };
     let f = contact::update(law, h, &g, dt, ri, Some(rj));
     Some(Contribution {
@@ -519,6 +644,7 @@ fn sphere_wall(
         overlap: geo.overlap,
         rel_vel,
         omega_sum: w,
+        tension: false,
     };
     let f = contact::update(law, h, &g, dt, r, None);
     Some(Contribution {
@@ -527,6 +653,45 @@ fn sphere_wall(
         torque2: -(c - wall.reference()).cross(&f.force),
         point: c,
         fn_mag: f.fn_mag,
+        energy: f.energy,
+    })
+}
+
+#[inline]
+fn bond_force(
+    k: &Kin,
+    p: &BondParams,
+    b: &mut BondState,
+    i: usize,
+    j: usize,
+    dt: f64,
+) -> Option<Contribution> {
+    let (xi, xj) = (k.pos[i], k.pos[j]);
+    let (ri, rj) = (k.radius[i], k.radius[j]);
+    let d = xj - xi;
+    let dist = d.norm();
+    if dist == 0.0 {
+        return None;
+    }
+    let n = d / dist;
+    let overlap = ri + rj - dist;
+    let c = xi + n * (ri - 0.5 * overlap);
+    let (wi, wj) = (k.omega[k.body[i] as usize], k.omega[k.body[j] as usize]);
+    let (ci, cj) = (c - xi, c - xj);
+    let rel_vel = (k.vel[j] + wj.cross(&cj)) - (k.vel[i] + wi.cross(&ci));
+    let kin = pbond::BondKinematics {
+        normal: n,
+        rel_vel,
+        omega1: wi,
+        omega2: wj,
+    };
+    let f = pbond::update(p, b, &kin, dt)?;
+    Some(Contribution {
+        force: f.force,
+        torque1: ci.cross(&f.force) + f.moment,
+        torque2: -cj.cross(&f.force) - f.moment,
+        point: c,
+        fn_mag: b.f_n,
         energy: f.energy,
     })
 }

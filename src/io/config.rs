@@ -58,6 +58,31 @@ pub struct Scenario {
     pub clump: Vec<ClumpDef>,
     #[serde(default)]
     pub generate: Vec<GenerateDef>,
+    /// The parallel-bond law of fibres (default: Table 1, k̄n = k̄s = 9e8 N/m³, λ̄ = 1).
+    #[serde(default)]
+    pub bond: Option<crate::physics::bond::parallel_bond::BondParams>,
+    #[serde(default)]
+    pub fibre: Vec<FibreDef>,
+}
+
+/// A rubber fibre: `spheres` overlapping spheres of diameter `width` on a line of total length
+/// `length` (end to end), centred on `centre` along `direction`; neighbours are bonded.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FibreDef {
+    pub material: String,
+    pub centre: [Length; 3],
+    pub direction: [f64; 3],
+    pub length: Length,
+    pub width: Length,
+    #[serde(default = "seven")]
+    pub spheres: u32,
+    #[serde(default)]
+    pub velocity: [Velocity; 3],
+}
+
+fn seven() -> u32 {
+    7
 }
 
 fn default_materials() -> String {
@@ -1139,6 +1164,55 @@ fn build(sc: Scenario, text: &str, file: &str, dir: &Path) -> Result<Loaded, Con
         let f = format!("generate[{k}]");
         generate(file, &f, g, &mat, &mut rng, &mut specs)?;
     }
+    let n_before_fibres = specs.len();
+    let mut fibre_sizes = Vec::new();
+    for (k, fd) in sc.fibre.iter().enumerate() {
+        let f = format!("fibre[{k}]");
+        let m = mat(&format!("{f}.material"), &fd.material)?;
+        let dir = unit_vector(file, &format!("{f}.direction"), &fd.direction)?;
+        let c = finite3(file, &format!("{f}.centre"), v3(&fd.centre))?;
+        if !positive(fd.width.0) {
+            return Err(ConfigError::new(
+                file,
+                format!("{f}.width"),
+                format!("must be > 0 m, got {}", fd.width.0),
+            ));
+        }
+        if !(fd.length.0 > fd.width.0 && fd.length.0.is_finite()) {
+            return Err(ConfigError::new(
+                file,
+                format!("{f}.length"),
+                format!(
+                    "must exceed the width {} m, got {}",
+                    fd.width.0, fd.length.0
+                ),
+            ));
+        }
+        if fd.spheres < 2 {
+            return Err(ConfigError::new(
+                file,
+                format!("{f}.spheres"),
+                format!("must be ≥ 2, got {}", fd.spheres),
+            ));
+        }
+        let r = 0.5 * fd.width.0;
+        let span = fd.length.0 - fd.width.0;
+        let step = span / (fd.spheres - 1) as f64;
+        for q in 0..fd.spheres {
+            let x = c + dir * (-0.5 * span + step * q as f64);
+            specs.push((
+                BodySpec {
+                    spheres: vec![(x, r)],
+                    material: m,
+                    velocity: v3v(&fd.velocity),
+                    omega: Vec3::zeros(),
+                    blocked: 0,
+                },
+                f.clone(),
+            ));
+        }
+        fibre_sizes.push(fd.spheres);
+    }
     if specs.is_empty() {
         return Err(ConfigError::new(
             file,
@@ -1212,6 +1286,25 @@ fn build(sc: Scenario, text: &str, file: &str, dir: &Path) -> Result<Loaded, Con
         .cloned()
         .fold(f64::INFINITY, f64::min);
     let rmax = state.spheres.radius.iter().cloned().fold(0.0, f64::max);
+    let bond_params = sc.bond.unwrap_or_default();
+    if !(positive(bond_params.kn_bar)
+        && positive(bond_params.ks_bar)
+        && positive(bond_params.radius_multiplier))
+    {
+        return Err(ConfigError::new(
+            file,
+            "bond",
+            format!(
+                "kn_bar, ks_bar (N/m³) and radius_multiplier must be > 0, got {}, {}, {}",
+                bond_params.kn_bar, bond_params.ks_bar, bond_params.radius_multiplier
+            ),
+        ));
+    }
+    // Sphere index of the first fibre sphere: fibres were added after every other body.
+    let first_fibre_sphere: u32 = specs[..n_before_fibres]
+        .iter()
+        .map(|(s, _)| s.spheres.len() as u32)
+        .sum();
 
     // Critical time step: min over spheres of √(m_s/k_max), m_s the mass of the sphere alone
     // (conservative for clumps) and k_max the stiffest law it can meet (other spheres, walls).
@@ -1250,6 +1343,27 @@ fn build(sc: Scenario, text: &str, file: &str, dir: &Path) -> Result<Loaded, Con
                         materials.names[a as usize], materials.names[b as usize], r, k
                     );
                 }
+            }
+        }
+    }
+    // Bonds: axial √(m/(k̄n·A')), shear √(m/(k̄s·A')) and bending √(I_s/(k̄n·I)) of a fibre sphere.
+    if !fibre_sizes.is_empty() {
+        let s0 = first_fibre_sphere as usize;
+        let r = state.spheres.radius[s0];
+        let m = state.bodies.mass[state.spheres.body[s0] as usize];
+        let sec = crate::physics::bond::parallel_bond::Section::new(&bond_params, r, r);
+        let kax = bond_params.kn_bar.max(bond_params.ks_bar) * sec.area;
+        let i_s = 0.4 * m * r * r;
+        for (dtc, what) in [
+            ((m / kax).sqrt(), "fibre bonds (axial/shear)"),
+            (
+                (i_s / (bond_params.kn_bar * sec.i)).sqrt(),
+                "fibre bonds (bending)",
+            ),
+        ] {
+            if dtc < dt_crit {
+                dt_crit = dtc;
+                crit_what = what.to_string();
             }
         }
     }
@@ -1339,8 +1453,15 @@ fn build(sc: Scenario, text: &str, file: &str, dir: &Path) -> Result<Loaded, Con
         skin,
         rotation: sim.rotation_scheme,
     };
+    let mut world = World::new(state, walls, materials, params);
+    world.bonds.params = bond_params;
+    let mut first = first_fibre_sphere;
+    for n in fibre_sizes {
+        world.add_fibre(first, n);
+        first += n;
+    }
     Ok(Loaded {
-        world: World::new(state, walls, materials, params),
+        world,
         steps,
         output: sc.output.clone(),
         seed: sim.seed,

@@ -114,6 +114,10 @@ pub fn history_row(world: &World) -> Vec<f64> {
         r.extend(w.moment.iter());
         r.extend(w.displacement.iter());
     }
+    if !world.fibres.is_empty() {
+        let d = crate::analysis::fibre::descriptors(world);
+        r.extend([d.length_ratio, d.mean_bending_angle, d.a_t, d.r_tc]);
+    }
     r
 }
 
@@ -296,6 +300,50 @@ pub fn write_frame(
         let name = format!("clumps_{k:06}.vtu");
         vtk::write_points_vtu(&dir.join(&name), &pts, &fields)?;
         out.push(("clumps".to_string(), name));
+    }
+    // Fibres as polylines through their sphere centres.
+    if !world.fibres.is_empty() {
+        let states = crate::analysis::fibre::fibre_states(world);
+        let mut fpts = Vec::new();
+        let mut lines = Vec::new();
+        let (mut angle, mut force) = (Vec::new(), Vec::new());
+        let (mut fid, mut ratio, mut mean_angle) = (Vec::new(), Vec::new(), Vec::new());
+        for (fi, (f, st)) in world.fibres.iter().zip(&states).enumerate() {
+            let start = fpts.len() as u32;
+            let n = f.spheres as usize;
+            for q in 0..n {
+                fpts.push(arr(&sp.pos[f.first_sphere as usize + q]));
+                angle.push(st.vertex_angles[q]);
+                // Vertex value: mean internal axial force of the adjacent bonds.
+                let a = &st.axial_forces;
+                let v = match q {
+                    0 => a[0],
+                    q if q == n - 1 => a[n - 2],
+                    q => 0.5 * (a[q - 1] + a[q]),
+                };
+                force.push(v);
+            }
+            lines.push((start..start + n as u32).collect());
+            fid.push(fi as i64);
+            ratio.push(st.length_ratio);
+            mean_angle.push(st.mean_bending_angle);
+        }
+        let name = format!("fibres_{k:06}.vtp");
+        vtk::write_lines_vtp(
+            &dir.join(&name),
+            &fpts,
+            &lines,
+            &[
+                Field::scalar("bending_angle_deg", angle),
+                Field::scalar("bond_force", force),
+            ],
+            &[
+                Field::int("fibre", fid),
+                Field::scalar("length_ratio", ratio),
+                Field::scalar("mean_bending_angle_deg", mean_angle),
+            ],
+        )?;
+        out.push(("fibres".to_string(), name));
     }
     // Walls as surfaces.
     if !world.walls.is_empty() {

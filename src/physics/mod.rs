@@ -5,5 +5,6 @@
 //! fixed when it forms ([`contact::PairLaw::birth`]); forces are updated every step
 //! ([`contact::update`]).
 
+pub mod bond;
 pub mod contact;
 pub mod forcing;

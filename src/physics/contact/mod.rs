@@ -63,6 +63,9 @@ pub struct History {
     pub shear: Vec3,
     /// Normal at the previous step, to rotate `shear` into the new tangent plane.
     pub normal: Vec3,
+    /// For two spheres joined by a fibre bond: the overlap when bonded and how the linear part
+    /// acts (see [`crate::physics::bond::parallel_bond::LinearPart`]); `None` for ordinary pairs.
+    pub bond: Option<(f64, crate::physics::bond::parallel_bond::LinearPart)>,
 }
 
 impl PairLaw {
@@ -100,6 +103,8 @@ pub struct Geometry {
     pub rel_vel: Vec3,
     /// Sum of the two angular velocities (for the twist part of the spring rotation).
     pub omega_sum: Vec3,
+    /// The normal spring may pull (the bilateral linear part inside a fibre); otherwise no tension.
+    pub tension: bool,
 }
 
 /// What a contact exerts this step.
@@ -107,7 +112,7 @@ pub struct Geometry {
 pub struct ContactForce {
     /// Total force on sphere 1 (normal + shear).
     pub force: Vec3,
-    /// Normal force magnitude (≥ 0).
+    /// Normal force, compression positive (negative only for a bilateral linear part in a fibre).
     pub fn_mag: f64,
     /// Elastic energy stored in the contact springs.
     pub energy: f64,
@@ -138,22 +143,27 @@ pub fn update(
         h.shear -= h.shear.cross(&twist);
     }
     h.normal = g.normal;
-    let fn_mag = normal_linear::force(h.params.kn, g.overlap);
+    let fn_signed = if g.tension {
+        h.params.kn * g.overlap
+    } else {
+        normal_linear::force(h.params.kn, g.overlap)
+    };
+    let fn_mag = fn_signed.abs();
     let vt = g.rel_vel - g.normal * g.normal.dot(&g.rel_vel);
     match law.tangential {
         Tangential::Coulomb { .. } => {
             tangential_coulomb::update(&mut h.shear, &vt, h.params.ks, h.params.mu, fn_mag, dt)
         }
     }
-    let energy = 0.5 * fn_mag * g.overlap
+    let energy = 0.5 * fn_signed * g.overlap
         + if h.params.ks > 0.0 {
             0.5 * h.shear.norm_squared() / h.params.ks
         } else {
             0.0
         };
     ContactForce {
-        force: -(g.normal * fn_mag + h.shear),
-        fn_mag,
+        force: -(g.normal * fn_signed + h.shear),
+        fn_mag: fn_signed,
         energy,
     }
 }

@@ -1,0 +1,3 @@
+//! Micro-scale descriptors computed from a world's state.
+
+pub mod fibre;

@@ -1,0 +1,266 @@
+//! Probes: the quantities a cross-check case records, defined once and evaluated the same way by
+//! our engine (here), by the YADE scripts (`yade_scripts/sandrubber_yade.py`, from the probe list
+//! in `state.json`) and by the LIGGGHTS inputs (by hand, one variable per column).
+//!
+//! Every probe is read at the instant of step `n`, after the contact forces of step `n` and before
+//! the integration that follows (YADE: a `PyRunner` between `InteractionLoop` and
+//! `NewtonIntegrator`): positions and forces are those of `t_n = n·dt`, velocities are the leapfrog
+//! half-step values `v(n−½)` unless the probe says "sync". Indices: `sphere` is the sphere id of
+//! `state.json` (our sphere index), `body` the body id (our body index), `wall` the wall index.
+//!
+//! | kind | value |
+//! |---|---|
+//! | `contact_fn {a, b}` | `|F_n|` of the contact between spheres `a`, `b` (0 when not touching) |
+//! | `contact_overlap {a, b}` | `r_a + r_b − |x_b − x_a|` (negative when apart) |
+//! | `wall_force {wall, axis}` | component of the force the spheres exert on the wall |
+//! | `disp {body, axis}` | `x(n) − x(0)` of the body centre of mass |
+//! | `vel {body, axis}` | `v(n−½)` |
+//! | `vel_sync {body, axis}` | `v(n) = ½(v(n−½) + v(n+½))`, the velocity-Verlet velocity (LIGGGHTS) |
+//! | `omega {body, axis}` | global `ω(n−½)` |
+//! | `omega_sync {body, axis}` | `ω(n) = ½(ω(n−½) + ω(n+½))` |
+//! | `rot {body, comp}` | rotation since the start `ΔR = q(n)·q(0)⁻¹` as a quaternion `(w, x, y, z)`, sign with `w ≥ 0`; independent of the body-frame convention, so codes whose principal frames differ by a constant rotation agree |
+//! | `contacts` | number of touching sphere–sphere contacts between different bodies |
+//! | `coordination` | `Z = 2·N_c/N_b`, `N_c` touching pairs of bodies, `N_b` bodies (walls not counted) |
+//! | `solid_fraction {lo, hi}` | sphere volume inside the box `[lo, hi]` (exact sphere–slab cuts in `z`, centres in `x`, `y`) over the box volume |
+
+use crate::engine::integrate;
+use crate::engine::world::World;
+use crate::engine::{Quat, Vec3};
+use serde::{Deserialize, Serialize};
+
+/// A Cartesian component.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Axis {
+    X,
+    Y,
+    Z,
+}
+
+impl Axis {
+    pub fn index(self) -> usize {
+        match self {
+            Axis::X => 0,
+            Axis::Y => 1,
+            Axis::Z => 2,
+        }
+    }
+}
+
+/// A quaternion component.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum QComp {
+    W,
+    X,
+    Y,
+    Z,
+}
+
+/// One recorded quantity (see the module table).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Probe {
+    ContactFn { a: usize, b: usize },
+    ContactOverlap { a: usize, b: usize },
+    WallForce { wall: usize, axis: Axis },
+    Disp { body: usize, axis: Axis },
+    Vel { body: usize, axis: Axis },
+    VelSync { body: usize, axis: Axis },
+    Omega { body: usize, axis: Axis },
+    OmegaSync { body: usize, axis: Axis },
+    Rot { body: usize, comp: QComp },
+    Contacts,
+    Coordination,
+    SolidFraction { lo: [f64; 3], hi: [f64; 3] },
+}
+
+/// A probe and the name of its history column (with its unit, e.g. `fn_N`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Column {
+    pub name: String,
+    pub probe: Probe,
+    /// Axis label for plots, with units.
+    pub label: String,
+}
+
+impl Column {
+    pub fn new(name: &str, label: &str, probe: Probe) -> Self {
+        Column {
+            name: name.to_string(),
+            probe,
+            label: label.to_string(),
+        }
+    }
+}
+
+/// What a probe needs that the world does not keep: the initial orientations.
+#[derive(Debug, Clone)]
+pub struct Recorder {
+    q0: Vec<Quat>,
+    needs_sync: bool,
+}
+
+impl Recorder {
+    /// Remembers the initial orientations of `world` (call before the first step).
+    pub fn new(world: &World, columns: &[Column]) -> Self {
+        Recorder {
+            q0: world.state.bodies.ori.clone(),
+            needs_sync: columns.iter().any(|c| {
+                matches!(
+                    c.probe,
+                    Probe::VelSync { .. } | Probe::OmegaSync { .. }
+                )
+            }),
+        }
+    }
+
+    /// Evaluates every column at the current instant (between `compute_forces` and `integrate`).
+    pub fn row(&self, world: &World, columns: &[Column]) -> Vec<f64> {
+        let sync = self.needs_sync.then(|| sync_velocities(world));
+        columns
+            .iter()
+            .map(|c| self.value(world, &c.probe, sync.as_ref()))
+            .collect()
+    }
+
+    fn value(&self, w: &World, p: &Probe, sync: Option<&(Vec<Vec3>, Vec<Vec3>)>) -> f64 {
+        let b = &w.state.bodies;
+        let sp = &w.state.spheres;
+        let get = |v: &[Vec3], k: usize, a: Axis| v.get(k).map_or(f64::NAN, |x| x[a.index()]);
+        match *p {
+            Probe::ContactFn { a, b: bb } => {
+                let key = (a.min(bb) as u32, a.max(bb) as u32);
+                match w.contacts.pairs.binary_search(&key) {
+                    Ok(k) if w.contacts.hist[k].active => w.contacts.out[k].fn_mag,
+                    _ => 0.0,
+                }
+            }
+            Probe::ContactOverlap { a, b: bb } => {
+                if a >= sp.len() || bb >= sp.len() {
+                    return f64::NAN;
+                }
+                sp.radius[a] + sp.radius[bb] - (sp.pos[bb] - sp.pos[a]).norm()
+            }
+            Probe::WallForce { wall, axis } => w
+                .walls
+                .get(wall)
+                .map_or(f64::NAN, |x| x.force[axis.index()]),
+            Probe::Disp { body, axis } => {
+                if body >= b.len() {
+                    return f64::NAN;
+                }
+                (b.pos[body] - b.pos0[body])[axis.index()]
+            }
+            Probe::Vel { body, axis } => get(&b.vel, body, axis),
+            Probe::Omega { body, axis } => get(&b.omega, body, axis),
+            Probe::VelSync { body, axis } => sync.map_or(f64::NAN, |s| get(&s.0, body, axis)),
+            Probe::OmegaSync { body, axis } => sync.map_or(f64::NAN, |s| get(&s.1, body, axis)),
+            Probe::Rot { body, comp } => {
+                let (Some(q), Some(q0)) = (b.ori.get(body), self.q0.get(body)) else {
+                    return f64::NAN;
+                };
+                let mut d = (q * q0.inverse()).into_inner();
+                if d.w < 0.0 {
+                    d = -d;
+                }
+                match comp {
+                    QComp::W => d.w,
+                    QComp::X => d.i,
+                    QComp::Y => d.j,
+                    QComp::Z => d.k,
+                }
+            }
+            Probe::Contacts => w
+                .contacts
+                .pairs
+                .iter()
+                .zip(&w.contacts.hist)
+                .filter(|((i, j), h)| h.active && sp.body[*i as usize] != sp.body[*j as usize])
+                .count() as f64,
+            Probe::Coordination => w.coordination(),
+            Probe::SolidFraction { lo, hi } => solid_fraction(&sp.pos, &sp.radius, lo, hi),
+        }
+    }
+}
+
+/// Velocities and angular velocities synchronised with the positions of the current step,
+/// `½(v(n−½) + v(n+½))`, from a copy of the integrator's update (the world is not changed).
+pub fn sync_velocities(w: &World) -> (Vec<Vec3>, Vec<Vec3>) {
+    let s = integrate::Settings {
+        dt: w.params.dt,
+        gravity: w.params.gravity,
+        damping: w.params.damping,
+        rotation: w.params.rotation,
+    };
+    let b = &w.state.bodies;
+    (0..b.len())
+        .map(|k| {
+            let (mut x, mut v, mut om, mut l, mut q) =
+                (b.pos[k], b.vel[k], b.omega[k], b.ang_mom[k], b.ori[k]);
+            integrate::advance_body(
+                &s,
+                b.mass[k],
+                &b.inertia[k],
+                b.aspherical[k],
+                b.blocked[k],
+                &b.force[k],
+                &b.torque[k],
+                &mut x,
+                &mut v,
+                &mut om,
+                &mut l,
+                &mut q,
+            );
+            ((b.vel[k] + v) * 0.5, (b.omega[k] + om) * 0.5)
+        })
+        .unzip()
+}
+
+/// Volume of the ball `(c, r)` between the planes `z = z0` and `z = z1`:
+/// `π ∫ (r² − (z − c_z)²) dz` over the clipped interval.
+pub fn ball_slab_volume(cz: f64, r: f64, z0: f64, z1: f64) -> f64 {
+    let a = (z0 - cz).max(-r);
+    let b = (z1 - cz).min(r);
+    if b <= a {
+        return 0.0;
+    }
+    std::f64::consts::PI * (r * r * (b - a) - (b * b * b - a * a * a) / 3.0)
+}
+
+/// Solid fraction of the box `[lo, hi]`: spheres whose centre lies inside the box in `x` and `y`
+/// count with their exact volume between `lo.z` and `hi.z`. (Meant for a box spanning the whole
+/// cross-section of a container, where the `x`, `y` cut is by the walls themselves.)
+pub fn solid_fraction(pos: &[Vec3], radius: &[f64], lo: [f64; 3], hi: [f64; 3]) -> f64 {
+    let vol: f64 = pos
+        .iter()
+        .zip(radius)
+        .filter(|(p, _)| p.x >= lo[0] && p.x <= hi[0] && p.y >= lo[1] && p.y <= hi[1])
+        .map(|(p, &r)| ball_slab_volume(p.z, r, lo[2], hi[2]))
+        .sum();
+    vol / ((hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn slab_volume_of_whole_and_half_ball() {
+        let v = 4.0 / 3.0 * std::f64::consts::PI;
+        assert!((ball_slab_volume(0.0, 1.0, -5.0, 5.0) - v).abs() < 1e-14);
+        assert!((ball_slab_volume(0.0, 1.0, 0.0, 5.0) - v / 2.0).abs() < 1e-14);
+        assert_eq!(ball_slab_volume(0.0, 1.0, 2.0, 3.0), 0.0);
+    }
+
+    #[test]
+    fn probe_json_round_trip() {
+        let p = Probe::WallForce {
+            wall: 0,
+            axis: Axis::Z,
+        };
+        let s = serde_json::to_string(&p).unwrap();
+        assert_eq!(s, r#"{"kind":"wall_force","wall":0,"axis":"z"}"#);
+        assert_eq!(serde_json::from_str::<Probe>(&s).unwrap(), p);
+    }
+}

@@ -1,0 +1,3 @@
+//! Bonds inside a rubber fibre.
+
+pub mod parallel_bond;
