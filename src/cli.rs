@@ -45,6 +45,39 @@ pub enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// Sliding test: lowest particle–block friction that keeps a particle static on a slope, by
+    /// bisection, for a set of irregular grains (mean and spread) and a sliding block.
+    Sliding {
+        /// Slope angle in degrees.
+        #[arg(long, default_value_t = 27.5)]
+        angle: f64,
+        /// Number of grain shapes.
+        #[arg(long, default_value_t = 20)]
+        shapes: usize,
+        /// Seed of the grain shapes.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long)]
+        force: bool,
+    },
+    /// Column collapse: a column of spheres released on a frictional floor; the angle of repose
+    /// from a line fitted to the heap surface.
+    Collapse {
+        /// Grain–grain and grain–floor friction.
+        #[arg(long, default_value_t = 0.55)]
+        mu: f64,
+        /// Number of spheres in the column.
+        #[arg(long, default_value_t = 800)]
+        spheres: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long)]
+        force: bool,
+    },
     /// Benchmark: the 20,000-sphere settled packing of the engine-core issue, sphere-steps per second
     /// on 1 and 2 threads and the bare contact-kernel floor.
     Bench {

@@ -87,10 +87,10 @@ fn try_main(cli: Cli) -> Result<()> {
             force,
         } => {
             use sandrubber::physics::bond::parallel_bond::LinearPart;
-            if !(strain > 0.0 && strain <= 1.0) {
+            if strain.is_nan() || strain <= 0.0 || strain > 1.0 {
                 anyhow::bail!("--strain must be in (0, 1], got {strain}");
             }
-            if !(velocity > 0.0 && velocity.is_finite()) {
+            if !velocity.is_finite() || velocity <= 0.0 {
                 anyhow::bail!("--velocity must be > 0 m/s, got {velocity}");
             }
             let dir = out.unwrap_or_else(|| PathBuf::from("runs/fibre-tension"));
@@ -108,6 +108,62 @@ fn try_main(cli: Cli) -> Result<()> {
             println!("{table}");
             println!(
                 "wrote {} (tension.csv, tension.png, summary.txt, series.pvd)",
+                dir.display()
+            );
+            Ok(())
+        }
+        Command::Sliding {
+            angle,
+            shapes,
+            seed,
+            out,
+            force,
+        } => {
+            if angle.is_nan() || angle <= 0.0 || angle >= 89.0 {
+                anyhow::bail!("--angle must be between 0 and 89 degrees, got {angle}");
+            }
+            if shapes == 0 {
+                anyhow::bail!("--shapes must be at least 1");
+            }
+            let dir = out.unwrap_or_else(|| PathBuf::from("runs/sliding"));
+            driver::prepare_dir(&dir, force)?;
+            let o = sandrubber::scenario::sliding::Options {
+                angle_deg: angle,
+                ..Default::default()
+            };
+            let t = sandrubber::scenario::sliding::run(&o, shapes, seed, &dir)?;
+            println!("{t}");
+            println!(
+                "wrote {} (sliding.csv, sliding.png, summary.txt)",
+                dir.display()
+            );
+            Ok(())
+        }
+        Command::Collapse {
+            mu,
+            spheres,
+            seed,
+            out,
+            force,
+        } => {
+            if !mu.is_finite() || mu < 0.0 {
+                anyhow::bail!("--mu must be ≥ 0, got {mu}");
+            }
+            if !(50..=20_000).contains(&spheres) {
+                anyhow::bail!("--spheres must be between 50 and 20000, got {spheres}");
+            }
+            let dir = out.unwrap_or_else(|| PathBuf::from("runs/collapse"));
+            driver::prepare_dir(&dir, force)?;
+            let o = sandrubber::scenario::collapse::Options {
+                mu,
+                spheres,
+                seed,
+                ..Default::default()
+            };
+            let t = sandrubber::scenario::collapse::run(&o, &dir)?;
+            println!("{t}");
+            println!(
+                "wrote {} (profile.csv, collapse.png, summary.txt)",
                 dir.display()
             );
             Ok(())

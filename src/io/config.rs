@@ -1178,7 +1178,7 @@ fn build(sc: Scenario, text: &str, file: &str, dir: &Path) -> Result<Loaded, Con
                 format!("must be > 0 m, got {}", fd.width.0),
             ));
         }
-        if !(fd.length.0 > fd.width.0 && fd.length.0.is_finite()) {
+        if !fd.length.0.is_finite() || fd.length.0 <= fd.width.0 {
             return Err(ConfigError::new(
                 file,
                 format!("{f}.length"),

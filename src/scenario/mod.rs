@@ -1,3 +1,5 @@
 //! Ready-made test set-ups (calibration tests of the paper).
 
+pub mod collapse;
 pub mod fibre_tension;
+pub mod sliding;
