@@ -44,3 +44,23 @@ fn irregular_grains_need_friction_of_the_order_of_tan_theta() {
         "flat grains should mostly stand on the slope at μ = 1"
     );
 }
+
+#[test]
+fn a_fibre_lying_down_the_slope_slides_at_tan_theta() {
+    // A straight fibre lies on 7 contacts and cannot roll: it slides when μ < tanθ, like a block.
+    let o = Options {
+        e_star: 1.1e6,
+        kappa: 1.461,
+        density: 1700.0,
+        ..Default::default()
+    };
+    let mu = sliding::critical_mu(&o, &Particle::Fibre).expect("static at μ = 1");
+    let want = o.angle_deg.to_radians().tan();
+    eprintln!("fibre: critical μ {mu:.4}, tan θ {want:.4}");
+    // As for the block (bisection tolerance above, detection threshold δ below), with δ larger
+    // for the 4 mm fibre (the threshold is 1 % of its size): δ ≈ 1e-3.
+    assert!(
+        mu >= want - 1.5e-3 && mu - want <= o.tolerance,
+        "μ {mu} vs {want}"
+    );
+}

@@ -5,11 +5,14 @@
 //! Procedure per trial μ: the particle is placed touching the block (a plane) and settled under
 //! gravity normal to the block with μ = 1 and damping 0.7; then gravity is tilted by θ (the slope)
 //! and μ set to the trial value (for the contacts already formed too). Movement criterion: the
-//! particle's centre moves down the slope by more than 1 % of its size during the second half of
-//! a `watch`-second window (the first half lets a grain rock onto its final contacts), watched
-//! without local damping. An elastic shear spring alone moves it by `m·g·sinθ/ks`, ~1e-8 m here,
-//! far below that; a uniform slip is missed only if `μ > tanθ − δ` with
-//! `δ = 8·0.01·size/(3·g·cosθ·watch²)`, 1.5e-4 for a 1 mm sphere at 20° and the default 0.1 s.
+//! particle's centre moves down the slope by more than 1 % of its smallest sphere's diameter
+//! during the second half of a `watch`-second window (the first half lets a grain rock onto its
+//! final contacts), with the model's local damping 0.7 on (undamped, the sudden tilt makes a chain
+//! of contacts ring and creep by repeated slips, which is not sliding). An elastic shear spring
+//! alone moves it by `m·g·sinθ/ks`, ~1e-8 m here, far below that. A uniform slip, whose
+//! acceleration damping scales by 0.3, is missed only if `μ > tanθ − δ` with
+//! `δ = 0.01·d_min/(0.375·0.3·g·cosθ·watch²)`, 2.4e-4 for 1 mm spheres at 20° and the default
+//! 0.2 s.
 
 use crate::engine::clump::{self, InertiaRule};
 use crate::engine::state::{dof, BodySpec, State};
@@ -26,6 +29,9 @@ pub enum Particle {
     BlockedSphere { radius: f64 },
     /// A rigid clump of spheres `(centre, radius)` (a sand grain).
     Clump(Vec<(Vec3, f64)>),
+    /// A 1 × 1 × 4 mm rubber fibre of 7 bonded spheres lying along the slope's fall line
+    /// (Table 1 bond law).
+    Fibre,
 }
 
 /// Settings.
@@ -48,7 +54,7 @@ impl Default for Options {
             angle_deg: 27.5,
             tolerance: 0.005,
             settle: 0.05,
-            watch: 0.1,
+            watch: 0.2,
             e_star: 2.19e6,
             kappa: 1.46,
             density: 2650.0,
@@ -67,7 +73,11 @@ fn law(o: &Options, mu: f64) -> PairLaw {
 }
 
 fn build(o: &Options, p: &Particle) -> (World, f64) {
+    if let Particle::Fibre = p {
+        return build_fibre(o);
+    }
     let (spheres, blocked) = match p {
+        Particle::Fibre => unreachable!("handled above"),
         Particle::BlockedSphere { radius } => (
             vec![(Vec3::new(0.0, 0.0, *radius), *radius)],
             dof::RX | dof::RY | dof::RZ,
@@ -128,6 +138,66 @@ fn build(o: &Options, p: &Particle) -> (World, f64) {
     (World::new(state, vec![wall], materials, params), size)
 }
 
+fn build_fibre(o: &Options) -> (World, f64) {
+    let mut state = State::default();
+    let r = 0.5e-3;
+    for k in 0..7 {
+        let spec = BodySpec {
+            spheres: vec![(Vec3::new(-1.5e-3 + 0.5e-3 * k as f64, 0.0, r), r)],
+            material: 0,
+            velocity: Vec3::zeros(),
+            omega: Vec3::zeros(),
+            blocked: 0,
+        };
+        let props = clump::mass_properties(&spec.spheres, o.density, InertiaRule::default());
+        state.add_body(&spec, &props);
+    }
+    let rubber = PairLaw {
+        normal: Normal::Linear {
+            e_star: 1.1e6,
+            rule: StiffnessRule::Pfc,
+        },
+        tangential: Tangential::Coulomb {
+            kappa: 1.461,
+            mu: 0.71,
+        },
+    };
+    let materials = MaterialTable {
+        names: vec!["particle".into(), "block".into()],
+        density: vec![o.density, 1100.0],
+        laws: vec![
+            Some(rubber),
+            Some(law(o, 1.0)),
+            Some(law(o, 1.0)),
+            Some(law(o, 1.0)),
+        ],
+    };
+    let wall = Wall::new(
+        "block",
+        WallShape::Plane {
+            point: Vec3::zeros(),
+            normal: Vec3::z(),
+        },
+        WallMotion::Fixed,
+        1,
+    );
+    let m = o.density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    let k = law(o, 1.0)
+        .birth(r, None)
+        .kn
+        .max(9e8 * std::f64::consts::PI * r * r);
+    let params = Params {
+        dt: 0.2 * (m / k).sqrt(),
+        gravity: Vec3::new(0.0, 0.0, -9.81),
+        damping: 0.7,
+        skin: 0.2 * r,
+        rotation: Default::default(),
+    };
+    let mut w = World::new(state, vec![wall], materials, params);
+    w.add_fibre(0, 7);
+    (w, 2.0 * r)
+}
+
 /// True when the particle stays put on the slope with friction `mu`.
 pub fn is_static(o: &Options, p: &Particle, mu: f64) -> bool {
     let (mut w, size) = build(o, p);
@@ -137,10 +207,8 @@ pub fn is_static(o: &Options, p: &Particle, mu: f64) -> bool {
     }
     let th = o.angle_deg.to_radians();
     w.params.gravity = Vec3::new(9.81 * th.sin(), 0.0, -9.81 * th.cos());
-    // Watch without local damping: it would scale a slow slip's acceleration by 1 − 0.7 and so
-    // hide it within the watch time; the onset of sliding does not depend on it.
-    w.params.damping = 0.0;
-    w.materials.laws = vec![Some(law(o, mu)); 4];
+    let pp = w.materials.laws[0];
+    w.materials.laws = vec![pp, Some(law(o, mu)), Some(law(o, mu)), Some(law(o, mu))];
     for h in w.wall_contacts.hist.iter_mut() {
         h.params.mu = mu;
     }
@@ -228,6 +296,21 @@ pub fn run(
         sphere
             .map(|m| format!("{m}"))
             .unwrap_or("moves_at_1".into())
+    )
+    .ok();
+    let fibre = critical_mu(
+        &Options {
+            e_star: 1.1e6,
+            kappa: 1.461,
+            density: 1700.0,
+            ..o.clone()
+        },
+        &Particle::Fibre,
+    );
+    writeln!(
+        csv,
+        "rubber_fibre,7,{}",
+        fibre.map(|m| format!("{m}")).unwrap_or("moves_at_1".into())
     )
     .ok();
     let mut mus = Vec::new();
