@@ -15,8 +15,7 @@ use std::time::Instant;
 
 const R: f64 = 0.5e-3;
 
-/// Builds the packing: spheres on a loose cubic lattice (spacing 2.3 r) with horizontal jitter
-/// (±0.12 r), in a box, then settled under gravity.
+/// Builds the packing: spheres on a loose cubic lattice with jitter, in a box, then settled.
 pub fn settled_packing(n: usize, log: &mut dyn FnMut(String)) -> World {
     let law = PairLaw {
         normal: Normal::LinearFixed { kn: 1e4 },
@@ -31,14 +30,14 @@ pub fn settled_packing(n: usize, log: &mut dyn FnMut(String)) -> World {
         laws: vec![Some(law)],
     };
     let side = (n as f64 / 20.0).sqrt().ceil() as usize; // about 20 layers
-    let spacing = 2.0 * R * 1.15;
+    let spacing = 2.0 * R * 1.02;
     let width = side as f64 * spacing;
     let mut rng = rand_pcg::Pcg64::seed_from_u64(2024);
     let mut state = State::default();
     for k in 0..n {
         let (ix, iy, iz) = (k % side, (k / side) % side, k / (side * side));
         let jitter =
-            Vec3::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), 0.0) * (0.12 * R);
+            Vec3::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), 0.0) * (0.005 * R);
         let c = Vec3::new(
             (ix as f64 + 0.5) * spacing,
             (iy as f64 + 0.5) * spacing,
@@ -79,54 +78,31 @@ pub fn settled_packing(n: usize, log: &mut dyn FnMut(String)) -> World {
         rotation: Default::default(),
     };
     let mut w = World::new(state, walls, materials, params);
-    // Settle with a soft spring (kn = 1e3 N/m, dt = 1e-5 s = 0.27 of its critical step) and
-    // damping 0.3 — local damping also damps gravity, and at 0.7 a loose packing creeps for a long
-    // time (tests/deposition.rs) — then stiffen every contact to the benchmark's 1e4 N/m and relax.
-    let soft = PairLaw {
-        normal: Normal::LinearFixed { kn: 1e3 },
-        tangential: Tangential::Coulomb {
-            kappa: 1.5,
-            mu: 0.5,
-        },
-    };
-    w.materials.laws = vec![Some(soft)];
-    w.params.dt = 1e-5;
-    w.params.damping = 0.3;
+    // Settle with a larger step (still 0.25 of the critical √(m/k) = 1.18e-5 s) and damping.
+    w.params.dt = 3e-6;
     let t0 = Instant::now();
-    let weight: f64 = w.state.bodies.mass.iter().sum::<f64>() * 9.81;
     let mut k = 0;
     loop {
         w.step();
         k += 1;
         if k % 2000 == 0 {
+            let ke = w.kinetic_energy();
+            let weight: f64 = w.state.bodies.mass.iter().sum::<f64>() * 9.81;
             let ratio = w.walls[0].force.z.abs() / weight;
-            if k >= 10_000 && (ratio - 1.0).abs() < 0.01 {
+            if k >= 6000 && (ratio - 1.0).abs() < 0.02 && ke < 1e-9 * weight * R {
                 break;
             }
-            if k >= 60_000 {
+            if k >= 40_000 {
                 break;
             }
         }
     }
-    w.materials.laws = vec![Some(law)];
-    for h in w
-        .contacts
-        .hist
-        .iter_mut()
-        .chain(w.wall_contacts.hist.iter_mut())
-    {
-        h.params = law.birth(R, Some(R));
-    }
-    w.params.dt = 1e-6;
-    for _ in 0..3000 {
-        w.step();
-    }
     log(format!(
-        "settled {n} spheres in {k} soft steps + 3000 stiff steps ({:.1} s); bottom wall carries {:.4} of the weight",
+        "settled {n} spheres in {k} steps ({:.1} s); bottom wall carries {:.4} of the weight",
         t0.elapsed().as_secs_f64(),
-        w.walls[0].force.z.abs() / weight
+        w.walls[0].force.z.abs() / (w.state.bodies.mass.iter().sum::<f64>() * 9.81)
     ));
-    w.params.damping = 0.7;
+    w.params.dt = 1e-6;
     w
 }
 
