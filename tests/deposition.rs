@@ -5,22 +5,8 @@ use sandrubber::engine::Vec3;
 use sandrubber::io::config;
 use std::path::Path;
 
-fn box_walls(mat: &str, side: f64, height: f64) -> String {
-    let mut s = String::new();
-    for (name, point, normal) in [
-        ("bottom", [0.0, 0.0, 0.0], [0, 0, 1]),
-        ("top", [0.0, 0.0, height], [0, 0, -1]),
-        ("xmin", [0.0, 0.0, 0.0], [1, 0, 0]),
-        ("xmax", [side, 0.0, 0.0], [-1, 0, 0]),
-        ("ymin", [0.0, 0.0, 0.0], [0, 1, 0]),
-        ("ymax", [0.0, side, 0.0], [0, -1, 0]),
-    ] {
-        s += &format!(
-            "[[wall]]\nname = \"{name}\"\nmaterial = \"{mat}\"\nshape = {{ kind = \"plane\", point = {point:?}, normal = {normal:?} }}\n"
-        );
-    }
-    s
-}
+mod common;
+use common::box_walls;
 
 /// Grains with μ = 0.5 between them and frictionless walls (so the side walls carry no weight).
 fn scenario(bodies: &str, side: f64, height: f64, steps: u64) -> String {

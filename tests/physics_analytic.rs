@@ -6,6 +6,9 @@ use sandrubber::engine::Vec3;
 use sandrubber::io::config;
 use std::path::Path;
 
+mod common;
+use common::box_walls;
+
 fn world(toml: &str) -> (World, u64) {
     let l = config::from_str(toml, "test.toml", Path::new(".")).unwrap_or_else(|e| panic!("{e}"));
     (l.world, l.steps)
@@ -427,23 +430,6 @@ region = {{ min = [0, 0, 0], max = [0.02, 0.02, 0.02] }}
         w.integrate();
     }
     worst
-}
-
-pub fn box_walls(mat: &str, side: f64, height: f64) -> String {
-    let mut s = String::new();
-    for (name, point, normal) in [
-        ("bottom", [0.0, 0.0, 0.0], [0, 0, 1]),
-        ("top", [0.0, 0.0, height], [0, 0, -1]),
-        ("xmin", [0.0, 0.0, 0.0], [1, 0, 0]),
-        ("xmax", [side, 0.0, 0.0], [-1, 0, 0]),
-        ("ymin", [0.0, 0.0, 0.0], [0, 1, 0]),
-        ("ymax", [0.0, side, 0.0], [0, -1, 0]),
-    ] {
-        s += &format!(
-            "[[wall]]\nname = \"{name}\"\nmaterial = \"{mat}\"\nshape = {{ kind = \"plane\", point = {point:?}, normal = {normal:?} }}\n"
-        );
-    }
-    s
 }
 
 #[test]

@@ -108,6 +108,38 @@ struct Kin<'a> {
     omega: &'a [Vec3],
 }
 
+impl<'a> Kin<'a> {
+    fn of(st: &'a State) -> Self {
+        Kin {
+            pos: &st.spheres.pos,
+            vel: &st.spheres.vel,
+            radius: &st.spheres.radius,
+            body: &st.spheres.body,
+            material: &st.spheres.material,
+            omega: &st.bodies.omega,
+        }
+    }
+}
+
+/// All sphere–sphere contacts of `list`, in parallel; each task writes only its own entry.
+fn sphere_contacts(kin: &Kin, materials: &MaterialTable, list: &mut PairList, dt: f64) {
+    let PairList { pairs, hist, out } = list;
+    pairs
+        .par_iter()
+        .zip(hist.par_iter_mut())
+        .zip(out.par_iter_mut())
+        .with_min_len(1024)
+        .for_each(|((&(i, j), h), o)| {
+            match sphere_sphere(kin, materials, i as usize, j as usize, h, dt) {
+                Some(c) => *o = c,
+                // Not touching: write only if the slot still holds an old contact, so far
+                // candidate pairs cost a read and no store.
+                None if o.fn_mag != 0.0 => *o = Contribution::default(),
+                None => {}
+            }
+        });
+}
+
 impl World {
     pub fn new(state: State, walls: Vec<Wall>, materials: MaterialTable, params: Params) -> Self {
         World {
@@ -236,34 +268,10 @@ impl World {
             self.rebuild_lists();
         }
         let dt = self.params.dt;
-        let st = &self.state;
-        let kin = Kin {
-            pos: &st.spheres.pos,
-            vel: &st.spheres.vel,
-            radius: &st.spheres.radius,
-            body: &st.spheres.body,
-            material: &st.spheres.material,
-            omega: &st.bodies.omega,
-        };
+        let kin = Kin::of(&self.state);
         let materials = &self.materials;
         // Sphere–sphere contacts, in parallel; each writes only its own entry.
-        {
-            let PairList { pairs, hist, out } = &mut self.contacts;
-            pairs
-                .par_iter()
-                .zip(hist.par_iter_mut())
-                .zip(out.par_iter_mut())
-                .with_min_len(1024)
-                .for_each(|((&(i, j), h), o)| {
-                    match sphere_sphere(&kin, materials, i as usize, j as usize, h, dt) {
-                        Some(c) => *o = c,
-                        // Not touching: write only if the slot still holds an old contact, so
-                        // far candidate pairs cost a read and no store.
-                        None if o.fn_mag != 0.0 => *o = Contribution::default(),
-                        None => {}
-                    }
-                });
-        }
+        sphere_contacts(&kin, materials, &mut self.contacts, dt);
         // Sphere–wall contacts.
         {
             let walls = &self.walls;
@@ -343,31 +351,9 @@ impl World {
     /// integration): the floor against which a full step is measured.
     pub fn contact_kernel_only(&mut self) {
         let dt = self.params.dt;
-        let st = &self.state;
-        let kin = Kin {
-            pos: &st.spheres.pos,
-            vel: &st.spheres.vel,
-            radius: &st.spheres.radius,
-            body: &st.spheres.body,
-            material: &st.spheres.material,
-            omega: &st.bodies.omega,
-        };
+        let kin = Kin::of(&self.state);
         let materials = &self.materials;
-        let PairList { pairs, hist, out } = &mut self.contacts;
-        pairs
-            .par_iter()
-            .zip(hist.par_iter_mut())
-            .zip(out.par_iter_mut())
-            .with_min_len(1024)
-            .for_each(|((&(i, j), h), o)| {
-                match sphere_sphere(&kin, materials, i as usize, j as usize, h, dt) {
-                    Some(c) => *o = c,
-                    // Not touching: write only if the slot still holds an old contact, so
-                    // far candidate pairs cost a read and no store.
-                    None if o.fn_mag != 0.0 => *o = Contribution::default(),
-                    None => {}
-                }
-            });
+        sphere_contacts(&kin, materials, &mut self.contacts, dt);
     }
 
     /// Sums contact contributions per sphere, then per body, in a fixed order.
