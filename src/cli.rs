@@ -78,6 +78,34 @@ pub enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// Cross-check against YADE and LIGGGHTS: exports each case's initial state (state.json), runs
+    /// our engine and compares its histories with the committed references in reference/<case>/
+    /// (or, with --live, with fresh YADE/LIGGGHTS runs). Prints one table per case: max and RMS
+    /// difference relative to the reference's largest magnitude, tolerance, pass/fail. Writes
+    /// plots, our VTK series and (live) YADE's into DIR/<case>/. Exits 2 if any case fails.
+    Crosscheck {
+        /// Case ids (see --list); default: every quick case.
+        cases: Vec<String>,
+        /// Every case, including the statistical deposition (slow live: ~1 min per seed).
+        #[arg(long, conflicts_with = "cases")]
+        all: bool,
+        /// Run YADE (yade -n -x) and LIGGGHTS in scratch folders instead of reading the committed
+        /// references; also reports how far the live result is from the committed one.
+        #[arg(long)]
+        live: bool,
+        /// With --live: store the live results as the committed references (reference/<case>/).
+        #[arg(long, requires = "live")]
+        write_reference: bool,
+        /// List the cases and exit.
+        #[arg(long)]
+        list: bool,
+        /// Output folder.
+        #[arg(long, required_unless_present = "list")]
+        out: Option<PathBuf>,
+        /// Folder of the committed references (default: reference/ of the source tree).
+        #[arg(long)]
+        reference: Option<PathBuf>,
+    },
     /// Benchmark: the 20,000-sphere settled packing of the engine-core issue, sphere-steps per second
     /// on 1 and 2 threads and the bare contact-kernel floor.
     Bench {

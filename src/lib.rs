@@ -11,6 +11,7 @@ pub mod analysis;
 pub mod bench;
 pub mod driver;
 pub mod engine;
+pub mod harness;
 pub mod io;
 pub mod physics;
 pub mod scenario;

@@ -168,6 +168,58 @@ fn try_main(cli: Cli) -> Result<()> {
             );
             Ok(())
         }
+        Command::Crosscheck {
+            cases,
+            all,
+            live,
+            write_reference,
+            list,
+            out,
+            reference,
+        } => {
+            use sandrubber::harness;
+            if list {
+                print!("{}", harness::list());
+                return Ok(());
+            }
+            let out = out.context("--out DIR is required")?;
+            let opts = harness::Options {
+                cases,
+                all,
+                live: if live {
+                    vec![harness::cases::Code::Yade, harness::cases::Code::Liggghts]
+                } else {
+                    Vec::new()
+                },
+                write_reference,
+                out: out.clone(),
+                reference_dir: reference.unwrap_or_else(harness::default_reference_dir),
+                artefacts: true,
+            };
+            harness::select(&opts.cases, opts.all)?;
+            println!("{}\n", harness::RELATIVE);
+            let reports = harness::crosscheck(&opts, &mut |l| eprintln!("{l}"))?;
+            let mut failed = Vec::new();
+            for r in &reports {
+                println!("{}", r.text(harness::compare::sci, true));
+                if !r.passed() {
+                    failed.push(r.id.clone());
+                }
+            }
+            println!(
+                "wrote {} (summary.txt, per case: state.json, histories, plots/, VTK)",
+                out.display()
+            );
+            if !failed.is_empty() {
+                anyhow::bail!(
+                    "{} of {} case(s) failed: {}",
+                    failed.len(),
+                    reports.len(),
+                    failed.join(", ")
+                );
+            }
+            Ok(())
+        }
         Command::Bench {
             spheres,
             steps,

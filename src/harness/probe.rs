@@ -13,6 +13,7 @@
 //! | `contact_fn {a, b}` | `|F_n|` of the contact between spheres `a`, `b` (0 when not touching) |
 //! | `contact_overlap {a, b}` | `r_a + r_b − |x_b − x_a|` (negative when apart) |
 //! | `wall_force {wall, axis}` | component of the force the spheres exert on the wall |
+//! | `wall_load {wall, axis}` | the same over the total weight `Σ m·|g|` of the bodies |
 //! | `disp {body, axis}` | `x(n) − x(0)` of the body centre of mass |
 //! | `vel {body, axis}` | `v(n−½)` |
 //! | `vel_sync {body, axis}` | `v(n) = ½(v(n−½) + v(n+½))`, the velocity-Verlet velocity (LIGGGHTS) |
@@ -64,6 +65,7 @@ pub enum Probe {
     ContactFn { a: usize, b: usize },
     ContactOverlap { a: usize, b: usize },
     WallForce { wall: usize, axis: Axis },
+    WallLoad { wall: usize, axis: Axis },
     Disp { body: usize, axis: Axis },
     Vel { body: usize, axis: Axis },
     VelSync { body: usize, axis: Axis },
@@ -106,12 +108,9 @@ impl Recorder {
     pub fn new(world: &World, columns: &[Column]) -> Self {
         Recorder {
             q0: world.state.bodies.ori.clone(),
-            needs_sync: columns.iter().any(|c| {
-                matches!(
-                    c.probe,
-                    Probe::VelSync { .. } | Probe::OmegaSync { .. }
-                )
-            }),
+            needs_sync: columns
+                .iter()
+                .any(|c| matches!(c.probe, Probe::VelSync { .. } | Probe::OmegaSync { .. })),
         }
     }
 
@@ -146,6 +145,12 @@ impl Recorder {
                 .walls
                 .get(wall)
                 .map_or(f64::NAN, |x| x.force[axis.index()]),
+            Probe::WallLoad { wall, axis } => {
+                let weight: f64 = b.mass.iter().sum::<f64>() * w.params.gravity.norm();
+                w.walls
+                    .get(wall)
+                    .map_or(f64::NAN, |x| x.force[axis.index()] / weight)
+            }
             Probe::Disp { body, axis } => {
                 if body >= b.len() {
                     return f64::NAN;

@@ -274,7 +274,10 @@ pub fn export(
             }
             pairs.push(PairExport {
                 contact: "sphere-sphere",
-                materials: [mats.names[a as usize].clone(), mats.names[b as usize].clone()],
+                materials: [
+                    mats.names[a as usize].clone(),
+                    mats.names[b as usize].clone(),
+                ],
                 wall: None,
                 normal: law.normal,
                 tangential: law.tangential,
@@ -351,7 +354,9 @@ pub fn export(
             let (first, n) = bd.members[b];
             let q = bd.ori[b];
             let r = q.to_rotation_matrix();
-            let t = r.matrix() * nalgebra::Matrix3::from_diagonal(&bd.inertia[b]) * r.matrix().transpose();
+            let t = r.matrix()
+                * nalgebra::Matrix3::from_diagonal(&bd.inertia[b])
+                * r.matrix().transpose();
             ClumpExport {
                 id: c,
                 body: b,

@@ -133,7 +133,11 @@ fn radius_range(world: &World) -> Vec<Option<(f64, f64)>> {
 
 /// Unit vectors spanning the plane with normal `n`: exact axes for an axis-aligned normal.
 pub fn plane_basis(n: &Vec3) -> (Vec3, Vec3) {
-    let helper = if n.x.abs() < 0.9 { Vec3::x() } else { Vec3::y() };
+    let helper = if n.x.abs() < 0.9 {
+        Vec3::x()
+    } else {
+        Vec3::y()
+    };
     let t1 = n.cross(&helper).normalize();
     let t2 = n.cross(&t1);
     (t1, t2)
@@ -332,8 +336,8 @@ impl YadeMapping {
                 continue;
             };
             let ma = &self.materials[ya];
-            for b in 0..mats.len() {
-                let (Some((blo, bhi)), Some(yb)) = (ranges[b], self.sphere_material[b]) else {
+            for (b, (range_b, yade_b)) in ranges.iter().zip(&self.sphere_material).enumerate() {
+                let (Some((blo, bhi)), Some(yb)) = (*range_b, *yade_b) else {
                     continue;
                 };
                 let mb = &self.materials[yb];
@@ -341,7 +345,11 @@ impl YadeMapping {
                 for (r1, r2) in [(alo, blo), (ahi, bhi), (alo, bhi)] {
                     let p = law.birth(r1, Some(r2));
                     let y = ip2(ma.young, r1, ma.poisson, mb.young, r2, mb.poisson);
-                    test((p.kn, p.ks), y, &format!("'{}'–'{}'", mats.names[a], mats.names[b]))?;
+                    test(
+                        (p.kn, p.ks),
+                        y,
+                        &format!("'{}'–'{}'", mats.names[a], mats.names[b]),
+                    )?;
                 }
             }
             for f in &self.facets {

@@ -1,0 +1,951 @@
+//! The cross-check cases: each a scenario (TOML text, read by [`crate::io::config::from_str`]
+//! exactly like a user's file), the history columns it records, and per reference code the
+//! quantities compared with their tolerances and the reason for each tolerance.
+//!
+//! All contact laws use the stiffness rule `"yade"` (`kn = 2·E*·r1·r2/(r1 + r2)`, plane
+//! `kn = E*·r`), which YADE's Ip2 reproduces exactly from material parameters (see
+//! [`super::yade_map`]), and `hooke/stiffness` in LIGGGHTS reproduces with the same `kn` (one
+//! radius per case there). Values are SI; the scenarios are generated with shortest round-trip
+//! float formatting, so the numbers below are the numbers simulated.
+
+use super::probe::{Axis, Column, Probe, QComp};
+use crate::engine::{Quat, Vec3};
+
+/// A reference code.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Code {
+    Yade,
+    Liggghts,
+}
+
+impl Code {
+    /// Lower-case name used in file names (`yade_history.csv`).
+    pub fn key(self) -> &'static str {
+        match self {
+            Code::Yade => "yade",
+            Code::Liggghts => "liggghts",
+        }
+    }
+    /// Display name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Code::Yade => "YADE",
+            Code::Liggghts => "LIGGGHTS",
+        }
+    }
+    /// The executable.
+    pub fn program(self) -> &'static str {
+        match self {
+            Code::Yade => "yade",
+            Code::Liggghts => "liggghts",
+        }
+    }
+    /// The reference history file name.
+    pub fn history_file(self) -> String {
+        format!("{}_history.csv", self.key())
+    }
+}
+
+/// One compared quantity.
+#[derive(Debug, Clone)]
+pub struct Check {
+    /// History column.
+    pub column: &'static str,
+    /// Pass when the max relative difference is at most this (ensembles: at most
+    /// `max(tolerance, relative spread)`, see [`Kind::Ensemble`]).
+    pub tolerance: f64,
+    /// Why the tolerance is what it is, or the known cause of a difference.
+    pub note: &'static str,
+}
+
+/// A reference code of a case and what is compared against it.
+#[derive(Debug, Clone)]
+pub struct Reference {
+    pub code: Code,
+    /// File name of the script (in `yade_scripts/`, or `yade_scripts/liggghts/`).
+    pub script: &'static str,
+    pub checks: Vec<Check>,
+}
+
+/// Deterministic history, or a statistical case over seeds.
+#[derive(Debug, Clone)]
+pub enum Kind {
+    /// One run per code from the identical state; histories compared step by step.
+    Deterministic,
+    /// One run per seed and code. Compared: the ensemble means of each quantity over the last
+    /// `window` fraction of the run. Tolerance: the larger of the check's tolerance and the
+    /// *spread*, `max(range_ours, range_ref)`, the largest max−min over the seeds of one code of
+    /// the per-seed window means, all relative to `|mean_ref|`.
+    Ensemble { seeds: &'static [u64], window: f64 },
+}
+
+/// One cross-check case.
+#[derive(Debug, Clone)]
+pub struct Case {
+    pub id: &'static str,
+    /// Number in the harness issue (1, 2a, …).
+    pub number: &'static str,
+    pub title: &'static str,
+    /// What it tests and how it is set up.
+    pub about: &'static str,
+    pub kind: Kind,
+    /// Part of the default selection (the others run with `--all` or by name).
+    pub quick: bool,
+    /// Steps between VTK frames of our run and of the YADE run.
+    pub vtk_every: u64,
+    /// Scenario TOML for a seed.
+    pub scenario: fn(u64) -> String,
+    pub columns: Vec<Column>,
+    pub references: Vec<Reference>,
+}
+
+impl Case {
+    /// The seeds to run (one for deterministic cases).
+    pub fn seeds(&self) -> Vec<u64> {
+        match &self.kind {
+            Kind::Deterministic => vec![0],
+            Kind::Ensemble { seeds, .. } => seeds.to_vec(),
+        }
+    }
+    pub fn reference(&self, code: Code) -> Option<&Reference> {
+        self.references.iter().find(|r| r.code == code)
+    }
+}
+
+const RHO: f64 = 2650.0;
+const R: f64 = 1e-3;
+
+/// Materials "glass" (spheres) and "plate" (walls), rule "yade", κ = 1.25.
+fn materials(e_star: f64, mu_ss: f64, mu_sw: f64) -> String {
+    format!(
+        r#"materials = "none"
+[[material]]
+name = "glass"
+density = {RHO:e}
+[[material]]
+name = "plate"
+density = 7850.0
+[[pair]]
+materials = ["glass", "glass"]
+normal = {{ model = "linear", e_star = {e_star:e}, rule = "yade" }}
+tangential = {{ model = "coulomb", kappa = 1.25, mu = {mu_ss:e} }}
+[[pair]]
+materials = ["glass", "plate"]
+normal = {{ model = "linear", e_star = {e_star:e}, rule = "yade" }}
+tangential = {{ model = "coulomb", kappa = 1.25, mu = {mu_sw:e} }}
+"#
+    )
+}
+
+fn floor_wall() -> &'static str {
+    r#"[[wall]]
+name = "floor"
+material = "plate"
+shape = { kind = "plane", point = [0.0, 0.0, 0.0], normal = [0.0, 0.0, 1.0] }
+"#
+}
+
+/// Mass of a sphere as our engine computes it (`ρ·4/3·π·r³`).
+fn sphere_mass(r: f64) -> f64 {
+    RHO * (4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
+}
+
+fn v(x: f64, y: f64, z: f64) -> String {
+    format!("[{x:e}, {y:e}, {z:e}]")
+}
+
+fn scen_normal_impact(_seed: u64) -> String {
+    // Gap 1.003 µm (no step lands on the exact touch), closing speed 0.2 m/s: contact from step 101; kn = E*·r/1 = 3e5 N/m,
+    // duration π√(m*/kn) = 1.35e-5 s = 270 steps.
+    let c = R + 0.5015e-6;
+    format!(
+        r#"{mats}
+[simulation]
+steps = 500
+dt = 5e-8
+gravity = [0.0, 0.0, 0.0]
+damping = 0.0
+[output]
+history_every = 1
+[[sphere]]
+centre = {c0}
+radius = {R:e}
+material = "glass"
+velocity = [0.1, 0.0, 0.0]
+[[sphere]]
+centre = {c1}
+radius = {R:e}
+material = "glass"
+velocity = [-0.1, 0.0, 0.0]
+"#,
+        mats = materials(3e8, 0.5, 0.5),
+        c0 = v(-c, 0.0, 0.0),
+        c1 = v(c, 0.0, 0.0),
+    )
+}
+
+/// Oblique impact: incidence speed and the tangent of the incidence angle (from the normal).
+const OBLIQUE_VN: f64 = 0.2;
+const OBLIQUE_VT: f64 = 0.1;
+
+fn scen_oblique_impact(_seed: u64) -> String {
+    format!(
+        r#"{mats}
+[simulation]
+steps = 600
+dt = 5e-8
+gravity = [0.0, 0.0, 0.0]
+damping = 0.0
+[output]
+history_every = 1
+{floor}
+[[sphere]]
+centre = {c}
+radius = {R:e}
+material = "glass"
+velocity = {vel}
+"#,
+        mats = materials(3e8, 0.5, 0.3),
+        floor = floor_wall(),
+        c = v(0.0, 0.0, R + 0.5e-6),
+        vel = v(OBLIQUE_VT, 0.0, -OBLIQUE_VN),
+    )
+}
+
+fn scen_slide_roll(_seed: u64) -> String {
+    // Resting on the floor at its equilibrium overlap δ = m·g/kn, launched at 0.1 m/s without
+    // spin: slides (Ft = μ·m·g) until v = ω·r at t = 2·v0/(7·μ·g) = 9.7 ms, then rolls.
+    let e = 1e7;
+    let kn = e * R;
+    let delta = sphere_mass(R) * 9.81 / kn;
+    format!(
+        r#"{mats}
+[simulation]
+steps = 15000
+dt = 1e-6
+gravity = [0.0, 0.0, -9.81]
+damping = 0.0
+[output]
+history_every = 10
+{floor}
+[[sphere]]
+centre = {c}
+radius = {R:e}
+material = "glass"
+velocity = [0.1, 0.0, 0.0]
+"#,
+        mats = materials(e, 0.5, 0.3),
+        floor = floor_wall(),
+        c = v(0.0, 0.0, R - delta),
+    )
+}
+
+fn scen_settle(_seed: u64) -> String {
+    format!(
+        r#"{mats}
+[simulation]
+steps = 12000
+dt = 1e-6
+gravity = [0.0, 0.0, -9.81]
+damping = 0.7
+[output]
+history_every = 5
+{floor}
+[[sphere]]
+centre = {c}
+radius = {R:e}
+material = "glass"
+"#,
+        mats = materials(1e7, 0.5, 0.3),
+        floor = floor_wall(),
+        c = v(0.0, 0.0, R + 10e-6),
+    )
+}
+
+/// Member centres of the case-4 clump in its own frame: a 1.6 × 1.4 mm rectangle of r = 1 mm
+/// spheres. Edge neighbours overlap, diagonal ones do not, so no point lies in three members and
+/// our union mass properties are exact to round-off (closed-form lenses); the D2h symmetry makes
+/// the union's centre and principal axes those of YADE's sum of members, so YADE's clump frame is
+/// ours up to a relabelling of the axes, and our exact mass and inertia can be imposed on it.
+pub const CLUMP_MEMBERS: [[f64; 2]; 4] = [
+    [0.8e-3, 0.7e-3],
+    [-0.8e-3, 0.7e-3],
+    [-0.8e-3, -0.7e-3],
+    [0.8e-3, -0.7e-3],
+];
+
+fn scen_clump_drop(_seed: u64) -> String {
+    let axis = nalgebra::Unit::new_normalize(Vec3::new(1.0, 2.0, 0.5));
+    let q = Quat::from_axis_angle(&axis, 0.5);
+    let local: Vec<Vec3> = CLUMP_MEMBERS
+        .iter()
+        .map(|m| q.transform_vector(&Vec3::new(m[0], m[1], 0.0)))
+        .collect();
+    let low = local.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
+    let centre = Vec3::new(0.0, 0.0, R + 20e-6 - low);
+    let members: Vec<String> = local
+        .iter()
+        .map(|p| {
+            let c = centre + p;
+            format!("[{:e}, {:e}, {:e}, {R:e}]", c.x, c.y, c.z)
+        })
+        .collect();
+    format!(
+        r#"{mats}
+[simulation]
+steps = 30000
+dt = 1e-6
+gravity = [0.0, 0.0, -9.81]
+damping = 0.7
+rotation_scheme = "yade"
+[output]
+history_every = 10
+{floor}
+[[clump]]
+material = "glass"
+spheres = [{members}]
+velocity = [0.01, 0.0, -0.02]
+omega = [3.0, -2.0, 1.0]
+"#,
+        mats = materials(1e7, 0.5, 0.4),
+        floor = floor_wall(),
+        members = members.join(", "),
+    )
+}
+
+/// Side of the deposition box and the height of the generation region, m.
+pub const BOX_SIDE: f64 = 8e-3;
+pub const BOX_FILL: f64 = 16e-3;
+
+fn scen_deposit(seed: u64) -> String {
+    let s = BOX_SIDE;
+    let mut walls = String::new();
+    for (name, p, n) in [
+        ("bottom", [0.0, 0.0, 0.0], [0.0, 0.0, 1.0]),
+        ("xmin", [0.0, 0.0, 0.0], [1.0, 0.0, 0.0]),
+        ("xmax", [s, 0.0, 0.0], [-1.0, 0.0, 0.0]),
+        ("ymin", [0.0, 0.0, 0.0], [0.0, 1.0, 0.0]),
+        ("ymax", [0.0, s, 0.0], [0.0, -1.0, 0.0]),
+    ] {
+        walls += &format!(
+            "[[wall]]\nname = \"{name}\"\nmaterial = \"plate\"\nshape = {{ kind = \"plane\", point = {}, normal = {} }}\n",
+            v(p[0], p[1], p[2]),
+            v(n[0], n[1], n[2])
+        );
+    }
+    format!(
+        r#"{mats}
+[simulation]
+steps = 60000
+dt = 5e-6
+gravity = [0.0, 0.0, -9.81]
+damping = 0.3
+seed = {seed}
+[output]
+history_every = 200
+{walls}
+[[generate]]
+kind = "random_spheres"
+count = 500
+radius_min = 0.45e-3
+radius_max = 0.55e-3
+material = "glass"
+region = {{ min = [0.0, 0.0, 0.0], max = {top} }}
+"#,
+        mats = materials(2e6, 0.5, 0.0),
+        top = v(s, s, BOX_FILL),
+    )
+}
+
+fn col(name: &str, label: &str, probe: Probe) -> Column {
+    Column::new(name, label, probe)
+}
+
+const SPREAD: &str = "chaotic: statistical, tolerance = spread over seeds";
+const ROUND_OFF: &str = "same law, integrator and step: round-off only";
+const LIGGGHTS_SLIDE: &str =
+    "round-off (LIGGGHTS keeps the shear displacement, we the shear force); \
+the start velocities make up for LIGGGHTS' set-up step, which leaves the shear history alone \
+(else 2.5e-2 in wall_fx_N, 5e-5 in the spin)";
+const SYNC: &str =
+    "full-step value v(n−½) + ½dt·a(n) (YADE: rebuilt from the step's forces): round-off only";
+const CLUMP_ROUND_OFF: &str = "same law, YADE's aspherical leapfrog, our exact mass and inertia: \
+round-off (quaternion arithmetic in another order), amplified at each of the 7 impacts";
+const LIGGGHTS_DIGITS: &str =
+    "velocity Verlet = leapfrog; LIGGGHTS prints 15 significant digits: round-off only";
+
+/// Every case, in order.
+pub fn all() -> Vec<Case> {
+    use Axis::*;
+    let disp = |name: &str, label: &str, body, axis| col(name, label, Probe::Disp { body, axis });
+    vec![
+        Case {
+            id: "normal_impact",
+            number: "1",
+            title: "Two-sphere normal impact",
+            about: "Two equal glass spheres (r = 1 mm, 2650 kg/m³) approach head-on at ±0.1 m/s \
+                    from a 1 µm gap, no gravity, no damping; kn = E*·r = 3e5 N/m (rule \"yade\"), \
+                    dt = 5e-8 s (270 steps in contact). Normal force, overlap, displacements and \
+                    velocity over the whole contact.",
+            kind: Kind::Deterministic,
+            quick: true,
+            vtk_every: 20,
+            scenario: scen_normal_impact,
+            columns: vec![
+                col("fn_N", "normal force [N]", Probe::ContactFn { a: 0, b: 1 }),
+                col(
+                    "overlap_m",
+                    "overlap [m]",
+                    Probe::ContactOverlap { a: 0, b: 1 },
+                ),
+                disp("s0_ux_m", "displacement of sphere 0 [m]", 0, X),
+                disp("s1_ux_m", "displacement of sphere 1 [m]", 1, X),
+                col(
+                    "s0_vx_mps",
+                    "velocity of sphere 0 (half step) [m/s]",
+                    Probe::Vel { body: 0, axis: X },
+                ),
+                col(
+                    "s0_vx_sync_mps",
+                    "velocity of sphere 0 (full step) [m/s]",
+                    Probe::VelSync { body: 0, axis: X },
+                ),
+            ],
+            references: vec![
+                Reference {
+                    code: Code::Yade,
+                    script: "normal_impact.py",
+                    checks: vec![
+                        Check {
+                            column: "fn_N",
+                            tolerance: 1e-6,
+                            note: ROUND_OFF,
+                        },
+                        Check {
+                            column: "overlap_m",
+                            tolerance: 1e-6,
+                            note: ROUND_OFF,
+                        },
+                        Check {
+                            column: "s0_ux_m",
+                            tolerance: 1e-6,
+                            note: ROUND_OFF,
+                        },
+                        Check {
+                            column: "s1_ux_m",
+                            tolerance: 1e-6,
+                            note: ROUND_OFF,
+                        },
+                        Check {
+                            column: "s0_vx_mps",
+                            tolerance: 1e-6,
+                            note: ROUND_OFF,
+                        },
+                        Check {
+                            column: "s0_vx_sync_mps",
+                            tolerance: 1e-6,
+                            note: SYNC,
+                        },
+                    ],
+                },
+                Reference {
+                    code: Code::Liggghts,
+                    script: "normal_impact.in",
+                    checks: vec![
+                        Check {
+                            column: "fn_N",
+                            tolerance: 1e-6,
+                            note: LIGGGHTS_DIGITS,
+                        },
+                        Check {
+                            column: "overlap_m",
+                            tolerance: 1e-6,
+                            note: LIGGGHTS_DIGITS,
+                        },
+                        Check {
+                            column: "s0_ux_m",
+                            tolerance: 1e-6,
+                            note: LIGGGHTS_DIGITS,
+                        },
+                        Check {
+                            column: "s1_ux_m",
+                            tolerance: 1e-6,
+                            note: LIGGGHTS_DIGITS,
+                        },
+                        Check {
+                            column: "s0_vx_sync_mps",
+                            tolerance: 1e-6,
+                            note: LIGGGHTS_DIGITS,
+                        },
+                    ],
+                },
+            ],
+        },
+        Case {
+            id: "oblique_impact",
+            number: "2a",
+            title: "Oblique impact on a plane with friction",
+            about: "A glass sphere (r = 1 mm) hits the floor at 0.2 m/s normal and 0.1 m/s \
+                    tangential speed (tan θ = 0.5), no spin, no gravity, no damping; \
+                    kn = 3e5 N/m, ks = kn/1.25, μ = 0.3. The contact slides (|Ft| = μ·Fn) for its \
+                    first 75 steps while the spin builds up, sticks (the tangential spring holds \
+                    the contact point, the force reverses) from step 126, and slides backwards \
+                    from step 356 as Fn falls; the sphere leaves spinning. Normal and tangential \
+                    force, spin, velocities, displacements.",
+            kind: Kind::Deterministic,
+            quick: true,
+            vtk_every: 20,
+            scenario: scen_oblique_impact,
+            columns: vec![
+                col(
+                    "wall_fz_N",
+                    "normal force on the floor [N]",
+                    Probe::WallForce { wall: 0, axis: Z },
+                ),
+                col(
+                    "wall_fx_N",
+                    "tangential force on the floor [N]",
+                    Probe::WallForce { wall: 0, axis: X },
+                ),
+                col(
+                    "wy_radps",
+                    "spin ω_y (half step) [rad/s]",
+                    Probe::Omega { body: 0, axis: Y },
+                ),
+                col(
+                    "vx_mps",
+                    "velocity v_x (half step) [m/s]",
+                    Probe::Vel { body: 0, axis: X },
+                ),
+                col(
+                    "vz_mps",
+                    "velocity v_z (half step) [m/s]",
+                    Probe::Vel { body: 0, axis: Z },
+                ),
+                col(
+                    "wy_sync_radps",
+                    "spin ω_y (full step) [rad/s]",
+                    Probe::OmegaSync { body: 0, axis: Y },
+                ),
+                col(
+                    "vx_sync_mps",
+                    "velocity v_x (full step) [m/s]",
+                    Probe::VelSync { body: 0, axis: X },
+                ),
+                disp("ux_m", "displacement x [m]", 0, X),
+                disp("uz_m", "displacement z [m]", 0, Z),
+            ],
+            references: vec![
+                Reference {
+                    code: Code::Yade,
+                    script: "oblique_impact.py",
+                    checks: vec![
+                        Check {
+                            column: "wall_fz_N",
+                            tolerance: 1e-6,
+                            note: ROUND_OFF,
+                        },
+                        Check {
+                            column: "wall_fx_N",
+                            tolerance: 1e-6,
+                            note: ROUND_OFF,
+                        },
+                        Check {
+                            column: "wy_radps",
+                            tolerance: 1e-6,
+                            note: ROUND_OFF,
+                        },
+                        Check {
+                            column: "vx_mps",
+                            tolerance: 1e-6,
+                            note: ROUND_OFF,
+                        },
+                        Check {
+                            column: "vz_mps",
+                            tolerance: 1e-6,
+                            note: ROUND_OFF,
+                        },
+                        Check {
+                            column: "ux_m",
+                            tolerance: 1e-6,
+                            note: ROUND_OFF,
+                        },
+                        Check {
+                            column: "uz_m",
+                            tolerance: 1e-6,
+                            note: ROUND_OFF,
+                        },
+                        Check {
+                            column: "wy_sync_radps",
+                            tolerance: 1e-6,
+                            note: SYNC,
+                        },
+                        Check {
+                            column: "vx_sync_mps",
+                            tolerance: 1e-6,
+                            note: SYNC,
+                        },
+                    ],
+                },
+                Reference {
+                    code: Code::Liggghts,
+                    script: "oblique_impact.in",
+                    checks: vec![
+                        Check {
+                            column: "wall_fz_N",
+                            tolerance: 1e-6,
+                            note: LIGGGHTS_DIGITS,
+                        },
+                        Check {
+                            column: "wall_fx_N",
+                            tolerance: 1e-6,
+                            note: LIGGGHTS_DIGITS,
+                        },
+                        Check {
+                            column: "wy_sync_radps",
+                            tolerance: 1e-6,
+                            note: LIGGGHTS_DIGITS,
+                        },
+                        Check {
+                            column: "vx_sync_mps",
+                            tolerance: 1e-6,
+                            note: LIGGGHTS_DIGITS,
+                        },
+                        Check {
+                            column: "ux_m",
+                            tolerance: 1e-6,
+                            note: LIGGGHTS_DIGITS,
+                        },
+                        Check {
+                            column: "uz_m",
+                            tolerance: 1e-6,
+                            note: LIGGGHTS_DIGITS,
+                        },
+                    ],
+                },
+            ],
+        },
+        Case {
+            id: "slide_roll",
+            number: "2b",
+            title: "Sliding into rolling on a plane",
+            about: "A glass sphere (r = 1 mm) resting on the floor at its equilibrium overlap is \
+                    launched at 0.1 m/s without spin, gravity on, no damping; kn = E*·r = 1e4 N/m, \
+                    μ = 0.3. It slides with Ft = μ·m·g while the spin grows, until v = ω·r at \
+                    t = 2v0/(7μg) = 9.7 ms, then rolls with the tangential spring ringing: \
+                    friction force, spin, velocity over 15 ms.",
+            kind: Kind::Deterministic,
+            quick: true,
+            vtk_every: 1000,
+            scenario: scen_slide_roll,
+            columns: vec![
+                col(
+                    "wall_fx_N",
+                    "tangential force on the floor [N]",
+                    Probe::WallForce { wall: 0, axis: X },
+                ),
+                col(
+                    "wall_fz_N",
+                    "normal force on the floor [N]",
+                    Probe::WallForce { wall: 0, axis: Z },
+                ),
+                col(
+                    "wy_radps",
+                    "spin ω_y (half step) [rad/s]",
+                    Probe::Omega { body: 0, axis: Y },
+                ),
+                col(
+                    "vx_mps",
+                    "velocity v_x (half step) [m/s]",
+                    Probe::Vel { body: 0, axis: X },
+                ),
+                disp("ux_m", "displacement x [m]", 0, X),
+                col(
+                    "wy_sync_radps",
+                    "spin ω_y (full step) [rad/s]",
+                    Probe::OmegaSync { body: 0, axis: Y },
+                ),
+                col(
+                    "vx_sync_mps",
+                    "velocity v_x (full step) [m/s]",
+                    Probe::VelSync { body: 0, axis: X },
+                ),
+            ],
+            references: vec![
+                Reference {
+                    code: Code::Yade,
+                    script: "slide_roll.py",
+                    checks: ["wall_fx_N", "wall_fz_N", "wy_radps", "vx_mps", "ux_m"]
+                        .into_iter()
+                        .map(|c| Check {
+                            column: c,
+                            tolerance: 1e-6,
+                            note: ROUND_OFF,
+                        })
+                        .collect(),
+                },
+                Reference {
+                    code: Code::Liggghts,
+                    script: "slide_roll.in",
+                    checks: [
+                        "wall_fx_N",
+                        "wall_fz_N",
+                        "wy_sync_radps",
+                        "vx_sync_mps",
+                        "ux_m",
+                    ]
+                    .into_iter()
+                    .map(|c| Check {
+                        column: c,
+                        tolerance: 1e-6,
+                        note: LIGGGHTS_SLIDE,
+                    })
+                    .collect(),
+                },
+            ],
+        },
+        Case {
+            id: "settle_damped",
+            number: "3",
+            title: "Sphere settling on a plane with local damping 0.7",
+            about: "A glass sphere (r = 1 mm) released 10 µm above the floor, gravity 9.81 m/s², \
+                    local damping 0.7 (on gravity too, as YADE's NewtonIntegrator), \
+                    kn = 1e4 N/m: it falls at 0.3·g, bounces and settles; floor force, height \
+                    and velocity over 12 ms until the force equals the weight.",
+            kind: Kind::Deterministic,
+            quick: true,
+            vtk_every: 1000,
+            scenario: scen_settle,
+            columns: vec![
+                col(
+                    "wall_fz_N",
+                    "force on the floor [N]",
+                    Probe::WallForce { wall: 0, axis: Z },
+                ),
+                disp("uz_m", "displacement z [m]", 0, Z),
+                col(
+                    "vz_mps",
+                    "velocity v_z (half step) [m/s]",
+                    Probe::Vel { body: 0, axis: Z },
+                ),
+            ],
+            references: vec![Reference {
+                code: Code::Yade,
+                script: "settle_damped.py",
+                checks: vec![
+                    Check {
+                        column: "wall_fz_N",
+                        tolerance: 1e-6,
+                        note: ROUND_OFF,
+                    },
+                    Check {
+                        column: "uz_m",
+                        tolerance: 1e-6,
+                        note: ROUND_OFF,
+                    },
+                    Check {
+                        column: "vz_mps",
+                        tolerance: 1e-6,
+                        note: ROUND_OFF,
+                    },
+                ],
+            }],
+        },
+        Case {
+            id: "clump_drop",
+            number: "4",
+            title: "Clump dropped on a plane",
+            about: "A rigid clump of four r = 1 mm spheres (a 1.6 × 1.4 mm rectangle, edge \
+                    neighbours overlapping) tilted by 0.5 rad about (1, 2, 0.5), dropped from \
+                    20 µm with v = (0.01, 0, −0.02) m/s and ω = (3, −2, 1) rad/s on the floor \
+                    (μ = 0.4, kn = 1e4 N/m), gravity, damping 0.7, 30 ms. Exact union mass and \
+                    inertia (imposed on YADE's clump), YADE's aspherical leapfrog \
+                    (rotation_scheme = \"yade\"): centre displacement, rotation since the start, \
+                    angular velocity and floor force.",
+            kind: Kind::Deterministic,
+            quick: true,
+            vtk_every: 500,
+            scenario: scen_clump_drop,
+            columns: vec![
+                disp("ux_m", "displacement x [m]", 0, X),
+                disp("uy_m", "displacement y [m]", 0, Y),
+                disp("uz_m", "displacement z [m]", 0, Z),
+                col(
+                    "rot_w",
+                    "rotation since start, w",
+                    Probe::Rot {
+                        body: 0,
+                        comp: QComp::W,
+                    },
+                ),
+                col(
+                    "rot_x",
+                    "rotation since start, x",
+                    Probe::Rot {
+                        body: 0,
+                        comp: QComp::X,
+                    },
+                ),
+                col(
+                    "rot_y",
+                    "rotation since start, y",
+                    Probe::Rot {
+                        body: 0,
+                        comp: QComp::Y,
+                    },
+                ),
+                col(
+                    "rot_z",
+                    "rotation since start, z",
+                    Probe::Rot {
+                        body: 0,
+                        comp: QComp::Z,
+                    },
+                ),
+                col(
+                    "wx_radps",
+                    "ω_x (half step) [rad/s]",
+                    Probe::Omega { body: 0, axis: X },
+                ),
+                col(
+                    "wy_radps",
+                    "ω_y (half step) [rad/s]",
+                    Probe::Omega { body: 0, axis: Y },
+                ),
+                col(
+                    "wz_radps",
+                    "ω_z (half step) [rad/s]",
+                    Probe::Omega { body: 0, axis: Z },
+                ),
+                col(
+                    "wall_fx_N",
+                    "force on the floor x [N]",
+                    Probe::WallForce { wall: 0, axis: X },
+                ),
+                col(
+                    "wall_fy_N",
+                    "force on the floor y [N]",
+                    Probe::WallForce { wall: 0, axis: Y },
+                ),
+                col(
+                    "wall_fz_N",
+                    "force on the floor z [N]",
+                    Probe::WallForce { wall: 0, axis: Z },
+                ),
+            ],
+            references: vec![Reference {
+                code: Code::Yade,
+                script: "clump_drop.py",
+                checks: [
+                    "ux_m",
+                    "uy_m",
+                    "uz_m",
+                    "rot_w",
+                    "rot_x",
+                    "rot_y",
+                    "rot_z",
+                    "wx_radps",
+                    "wy_radps",
+                    "wz_radps",
+                    "wall_fx_N",
+                    "wall_fy_N",
+                    "wall_fz_N",
+                ]
+                .into_iter()
+                .map(|c| Check {
+                    column: c,
+                    tolerance: 1e-6,
+                    note: CLUMP_ROUND_OFF,
+                })
+                .collect(),
+            }],
+        },
+        Case {
+            id: "deposit",
+            number: "6",
+            title: "500 spheres deposited in a box (statistical)",
+            about: "500 glass spheres (r = 0.45–0.55 mm uniform) generated at random in an \
+                    8 × 8 × 16 mm region of a box with frictionless walls, μ = 0.5 between \
+                    spheres, kn = E*·r̄ with E* = 2 MPa, gravity, damping 0.3, 0.3 s: both codes \
+                    start from the identical state of each seed and diverge by chaos; compared \
+                    are the ensemble means over the last 20 % of the run of the solid fraction \
+                    (1–3 mm above the floor), the coordination number and the wall forces over \
+                    the weight.",
+            kind: Kind::Ensemble {
+                seeds: &[1, 2, 3, 4],
+                window: 0.2,
+            },
+            quick: false,
+            vtk_every: 5000,
+            scenario: scen_deposit,
+            columns: vec![
+                col(
+                    "solid_fraction",
+                    "solid fraction, 1–3 mm above the floor",
+                    Probe::SolidFraction {
+                        lo: [0.0, 0.0, 1e-3],
+                        hi: [BOX_SIDE, BOX_SIDE, 3e-3],
+                    },
+                ),
+                col("coordination", "coordination number", Probe::Coordination),
+                col("contacts", "sphere–sphere contacts", Probe::Contacts),
+                col(
+                    "bottom_fz_N",
+                    "force on the floor [N]",
+                    Probe::WallForce { wall: 0, axis: Z },
+                ),
+                col(
+                    "bottom_load",
+                    "force on the floor / weight",
+                    Probe::WallLoad { wall: 0, axis: Z },
+                ),
+                col(
+                    "xmin_load",
+                    "force on the xmin wall / weight",
+                    Probe::WallLoad { wall: 1, axis: X },
+                ),
+                col(
+                    "ymin_load",
+                    "force on the ymin wall / weight",
+                    Probe::WallLoad { wall: 3, axis: Y },
+                ),
+            ],
+            references: vec![Reference {
+                code: Code::Yade,
+                script: "deposit.py",
+                checks: vec![
+                    Check {
+                        column: "solid_fraction",
+                        tolerance: 1e-3,
+                        note: SPREAD,
+                    },
+                    Check {
+                        column: "coordination",
+                        tolerance: 1e-3,
+                        note: SPREAD,
+                    },
+                    Check {
+                        column: "bottom_load",
+                        tolerance: 1e-3,
+                        note: "→ 1 once settled (frictionless side walls); spread over seeds",
+                    },
+                    Check {
+                        column: "xmin_load",
+                        tolerance: 1e-3,
+                        note: SPREAD,
+                    },
+                    Check {
+                        column: "ymin_load",
+                        tolerance: 1e-3,
+                        note: SPREAD,
+                    },
+                ],
+            }],
+        },
+    ]
+}
+
+/// The case named `id`.
+pub fn find(id: &str) -> Option<Case> {
+    all().into_iter().find(|c| c.id == id)
+}

@@ -1,0 +1,406 @@
+# Common part of the sandrubber cross-check scripts for YADE 2023.02a (`yade -n -x <case>.py state.json`).
+#
+# Reads `state.json` written by `sandrubber crosscheck` (format in reference/README.md), builds the
+# identical initial state, runs it with the same time step and records the same probes into
+# `yade_history.csv` (columns `step,time_s,<probes>`, numbers as %.17g), plus a ParaView series
+# (`series.pvd` + `vtk/spheres_NNNNNN.vtu`, plain XML, physical time) and `yade_checks.json`
+# (the stiffnesses YADE actually gave each contact type, against ours).
+#
+# How our laws map onto YADE (the numbers come precomputed in state.json["yade"], see
+# src/harness/yade_map.rs): "Method A" -- the stiffness is produced by Ip2_FrictMat_FrictMat_FrictPhys
+# itself from `young` and `poisson` (= 1/kappa), in the same step the contact first acts; friction
+# angles per material pair through MatchMaker; planes are single large facets (Ig2_Facet_Sphere_ScGeom
+# puts the contact point mid-overlap, as we do); Ig2_Sphere_Sphere_ScGeom(avoidGranularRatcheting=False)
+# so the relative velocity is taken at the contact point (YADE.md section 1).
+#
+# Every probe is read by a PyRunner placed between InteractionLoop and NewtonIntegrator, i.e. at the
+# positions and forces of step n with the half-step velocities v(n-1/2), as in our engine.
+
+import json
+import math
+import os
+import sys
+
+from yade import *  # noqa: F401,F403  (O, the engines and functors, FrictMat, MatchMaker)
+from yade import utils
+from yade.minieigenHP import Matrix3, Quaternion, Vector3
+
+FORMAT = "sandrubber-state/1"
+
+def sign(x):
+    return 1.0 if x > 0 else (-1.0 if x < 0 else 0.0)
+
+
+def fail(msg):
+    sys.stderr.write("sandrubber_yade: error: %s\n" % msg)
+    sys.stderr.flush()
+    sys.exit(3)
+
+
+def load_state(path):
+    try:
+        with open(path) as f:
+            st = json.load(f)
+    except (OSError, ValueError) as e:
+        fail("cannot read %s: %s" % (path, e))
+    if st.get("format") != FORMAT:
+        fail("%s: expected format %s, got %r" % (path, FORMAT, st.get("format")))
+    if st.get("yade") is None:
+        fail("the case cannot be mapped onto YADE: %s" % st.get("yade_unmapped"))
+    return st
+
+
+def v3(a):
+    return Vector3(float(a[0]), float(a[1]), float(a[2]))
+
+
+def quat_wxyz(q):
+    """(w, x, y, z) of a minieigen Quaternion (whose indexing is x, y, z, w)."""
+    return (q[3], q[0], q[1], q[2])
+
+
+def ball_slab_volume(cz, r, z0, z1):
+    a = max(z0 - cz, -r)
+    b = min(z1 - cz, r)
+    if b <= a:
+        return 0.0
+    return math.pi * (r * r * (b - a) - (b * b * b - a * a * a) / 3.0)
+
+
+def our_law(pair, r1, r2):
+    """kn, ks, mu of our law `pair` (state.json) at contact birth; r2 None for a wall
+    (src/physics/contact/normal_linear.rs)."""
+    n, t = pair["normal"], pair["tangential"]
+    if n["model"] == "linear_fixed":
+        kn = n["kn"]
+    elif n["rule"] == "yade":
+        kn = n["e_star"] * r1 if r2 is None else 2.0 * n["e_star"] * r1 * r2 / (r1 + r2)
+    else:
+        kn = math.pi * r1 * n["e_star"] if r2 is None else math.pi * min(r1, r2) ** 2 * n["e_star"] / (r1 + r2)
+    return kn, kn / t["kappa"], t["mu"]
+
+
+class Case:
+    """The YADE scene of one state.json, and the recorder of its probes."""
+
+    def __init__(self, st):
+        self.st = st
+        self.sphere_id = {}  # our sphere id -> YADE body id
+        self.body_id = {}  # our body id -> YADE body id (sphere or clump)
+        self.body_of = {}  # YADE id of a sphere -> our body id
+        self.wall_id = {}  # our wall index -> YADE facet id
+        self.radius = {}  # YADE sphere id -> radius
+        self.material = {}  # YADE sphere id -> our material name
+        self.wall_name = {}  # YADE facet id -> our wall name
+        # All probes; the full-step velocities (vel_sync, omega_sync) are rebuilt from the step's
+        # forces as NewtonIntegrator will use them (spherical bodies; NaN for clumps).
+        self.probes = st["probes"]
+        self.rows = []
+        self.frames = []
+        self.checked = set()
+        self.seen = []
+        self.worst = 0.0
+        self.build()
+
+    # --- scene -------------------------------------------------------------------------------
+    def build(self):
+        st = self.st
+        ym = st["yade"]
+        O.reset()
+        mat_ids = []
+        for m in ym["materials"]:
+            mat_ids.append(O.materials.append(FrictMat(
+                young=m["young"], poisson=m["poisson"], density=m["density"],
+                frictionAngle=0.0, label=str(m["name"]))))
+        matches = [(mat_ids[i], mat_ids[j], ang) for (i, j, ang) in ym["friction_angles"]]
+        names = [m["name"] for m in st["materials"]]
+        sphere_mat = {}
+        for k, yi in enumerate(ym["sphere_material"]):
+            if yi is not None:
+                sphere_mat[names[k]] = mat_ids[yi]
+
+        spheres = st["spheres"]
+        clumps = {c["id"]: c for c in st["clumps"]}
+        done_clumps = set()
+        for s in spheres:
+            if s["clump"] < 0:
+                b = utils.sphere(Vector3(s["x"], s["y"], s["z"]), s["r"], material=sphere_mat[s["material"]])
+                yid = O.bodies.append(b)
+                b.state.mass = s["mass"]
+                b.state.inertia = Vector3(s["inertia"], s["inertia"], s["inertia"])
+                b.state.vel = Vector3(s["vx"], s["vy"], s["vz"])
+                b.state.angVel = Vector3(s["wx"], s["wy"], s["wz"])
+                b.state.blockedDOFs = str(s["blocked"])
+                self.sphere_id[s["id"]] = yid
+                self.body_id[s["body"]] = yid
+                self.body_of[yid] = s["body"]
+                self.radius[yid] = s["r"]
+                self.material[yid] = s["material"]
+            elif s["clump"] not in done_clumps:
+                c = clumps[s["clump"]]
+                done_clumps.add(c["id"])
+                self.add_clump(c, spheres, sphere_mat)
+        for f in ym["facets"]:
+            w = st["walls"][f["wall"]]
+            fb = utils.facet([v3(p) for p in f["vertices"]], material=mat_ids[f["material"]], fixed=True)
+            fid = O.bodies.append(fb)
+            fb.state.vel = v3(f["velocity"])
+            self.wall_id[w["id"]] = fid
+            self.wall_name[fid] = w["name"]
+        self.pos0 = {b: Vector3(O.bodies[y].state.pos) for b, y in self.body_id.items()}
+        self.q0 = {b: Quaternion(O.bodies[y].state.ori) for b, y in self.body_id.items()}
+
+        O.dt = st["dt"]
+        O.engines = [
+            ForceResetter(),
+            InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Facet_Aabb()]),
+            InteractionLoop(
+                [Ig2_Sphere_Sphere_ScGeom(avoidGranularRatcheting=False), Ig2_Facet_Sphere_ScGeom()],
+                [Ip2_FrictMat_FrictMat_FrictPhys(frictAngle=MatchMaker(matches=matches))],
+                [Law2_ScGeom_FrictPhys_CundallStrack()],
+            ),
+            PyRunner(command="_sandrubber_step()", iterPeriod=1, initRun=True),
+            NewtonIntegrator(damping=st["damping"], gravity=v3(st["gravity"]), label="newton"),
+        ]
+        if st["rotation_scheme"] != "yade" and st["clumps"]:
+            print("sandrubber_yade: note: our run uses rotation_scheme = %r; YADE's aspherical "
+                  "integrator is the 'yade' scheme" % st["rotation_scheme"])
+
+    def add_clump(self, c, spheres, sphere_mat):
+        members = [spheres[i] for i in c["members"]]
+        bodies = [utils.sphere(Vector3(s["x"], s["y"], s["z"]), s["r"], material=sphere_mat[s["material"]])
+                  for s in members]
+        cid, ids = O.bodies.appendClumped(bodies, discretization=0)
+        cb = O.bodies[cid]
+        # YADE's clump frame is the principal frame of its sum-of-members inertia. We impose our
+        # exact (union) mass and inertia; that is only consistent if YADE's centre and principal
+        # axes are ours (true by symmetry for the cases shipped), which is checked here.
+        cy = cb.state.pos
+        cc = v3(c["centre"])
+        size = max(s["r"] for s in members)
+        if (cy - cc).norm() > 1e-12 * size:
+            fail("clump %d: YADE's centre %s differs from ours %s by %g m: the clump is not symmetric "
+                 "enough to impose our mass properties" % (c["id"], cy, cc, (cy - cc).norm()))
+        # Our inertia tensor (global axes) seen in YADE's body frame: I_b = R^T I_g R.
+        rot = cb.state.ori.toRotationMatrix()
+        ig = Matrix3(*[x for row in c["inertia_tensor"] for x in row])
+        ib = rot.transpose() * ig * rot
+        off = max(abs(ib[i, j]) for i in range(3) for j in range(3) if i != j)
+        if off > 1e-10 * (ib[0, 0] + ib[1, 1] + ib[2, 2]):
+            fail("clump %d: our inertia tensor is not diagonal in YADE's clump frame (off-diagonal "
+                 "%g): principal axes differ" % (c["id"], off))
+        cb.state.mass = c["mass"]
+        cb.state.inertia = Vector3(ib[0, 0], ib[1, 1], ib[2, 2])
+        # updateProperties zeroes the velocities: set them after appendClumped. The aspherical
+        # integrator advances the angular momentum, which is not derived from angVel: set it too.
+        cb.state.vel = v3(c["velocity"])
+        cb.state.angVel = v3(c["omega"])
+        cb.state.angMom = v3(c["angular_momentum"])
+        cb.state.blockedDOFs = str(c["blocked"])
+        self.body_id[c["body"]] = cid
+        for s, yid in zip(members, ids):
+            self.sphere_id[s["id"]] = yid
+            self.body_of[yid] = c["body"]
+            self.radius[yid] = s["r"]
+            self.material[yid] = s["material"]
+        print("sandrubber_yade: clump %d: YADE sum-of-members mass would be %.17g, ours (imposed) %.17g; "
+              "principal moments imposed %s" % (c["id"], sum(O.bodies[i].state.mass for i in ids),
+                                                c["mass"], cb.state.inertia))
+
+    # --- probes ------------------------------------------------------------------------------
+    def probe(self, p):
+        k = p["kind"]
+        ax = {"x": 0, "y": 1, "z": 2}
+        if k == "contact_fn":
+            a, b = self.sphere_id[p["a"]], self.sphere_id[p["b"]]
+            try:
+                i = O.interactions[a, b]
+            except IndexError:
+                return 0.0
+            if not i.isReal:
+                return 0.0
+            return i.phys.normalForce.norm()
+        if k == "contact_overlap":
+            a, b = self.sphere_id[p["a"]], self.sphere_id[p["b"]]
+            d = (O.bodies[b].state.pos - O.bodies[a].state.pos).norm()
+            return self.radius[a] + self.radius[b] - d
+        if k == "wall_force":
+            return O.forces.f(self.wall_id[p["wall"]], sync=True)[ax[p["axis"]]]
+        if k == "wall_load":
+            weight = sum(O.bodies[y].state.mass for y in self.body_id.values()) * v3(self.st["gravity"]).norm()
+            return O.forces.f(self.wall_id[p["wall"]], sync=True)[ax[p["axis"]]] / weight
+        if k in ("disp", "vel", "omega", "rot"):
+            st = O.bodies[self.body_id[p["body"]]].state
+            if k == "disp":
+                return (st.pos - self.pos0[p["body"]])[ax[p["axis"]]]
+            if k == "vel":
+                return st.vel[ax[p["axis"]]]
+            if k == "omega":
+                return st.angVel[ax[p["axis"]]]
+            q = st.ori * self.q0[p["body"]].conjugate()
+            w = quat_wxyz(q)
+            if w[0] < 0:
+                w = tuple(-x for x in w)
+            return w["wxyz".index(p["comp"])]
+        if k in ("vel_sync", "omega_sync"):
+            return self.sync(p)
+        if k in ("contacts", "coordination"):
+            n = 0
+            pairs = set()
+            for i in O.interactions:
+                if not i.isReal or i.id1 not in self.body_of or i.id2 not in self.body_of:
+                    continue
+                ba, bb = self.body_of[i.id1], self.body_of[i.id2]
+                if ba == bb or i.geom.penetrationDepth <= 0:
+                    continue
+                n += 1
+                pairs.add((min(ba, bb), max(ba, bb)))
+            if k == "contacts":
+                return float(n)
+            return 2.0 * len(pairs) / len(self.body_id)
+        if k == "solid_fraction":
+            lo, hi = p["lo"], p["hi"]
+            vol = 0.0
+            for yid, r in self.radius.items():
+                x = O.bodies[yid].state.pos
+                if lo[0] <= x[0] <= hi[0] and lo[1] <= x[1] <= hi[1]:
+                    vol += ball_slab_volume(x[2], r, lo[2], hi[2])
+            return vol / ((hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2]))
+        raise ValueError("probe kind %r is not implemented for YADE" % k)
+
+    def sync(self, p):
+        """v(n) = v(n-1/2) + dt/2 a(n), with a(n) damped as NewtonIntegrator.cundallDamp2nd does
+        (a_i *= 1 - d sign(a_i (v_i + dt/2 a_i))), gravity included; NaN for clumps."""
+        yid = self.body_id[p["body"]]
+        b = O.bodies[yid]
+        if b.isClump:
+            return float("nan")
+        i = {"x": 0, "y": 1, "z": 2}[p["axis"]]
+        st, dt, d = b.state, O.dt, self.st["damping"]
+        if p["kind"] == "vel_sync":
+            v = st.vel[i]
+            a = O.forces.f(yid, sync=True)[i] / st.mass + self.st["gravity"][i]
+        else:
+            v = st.angVel[i]
+            a = O.forces.t(yid, sync=True)[i] / st.inertia[i]
+        a *= 1.0 - d * sign(a * (v + 0.5 * dt * a))
+        return v + 0.5 * dt * a
+
+    def step(self):
+        st = self.st
+        n = O.iter
+        last = st["steps"] - 1
+        if n % st["record_every"] == 0 or n == last:
+            self.rows.append([n, O.time] + [self.probe(c["probe"]) for c in self.probes])
+            if len(self.seen) < 50:
+                self.check_stiffness()
+        ve = st["vtk_every"]
+        if n == 0 or n == last or (ve > 0 and n % ve == 0):
+            self.frame()
+
+    # --- checks ------------------------------------------------------------------------------
+    def check_stiffness(self):
+        """kn, ks, tan(phi) YADE gave each new contact (up to 50), against our law at its radii."""
+        seen = self.seen
+        for i in O.interactions:
+            if len(seen) >= 50:
+                break
+            if not i.isReal or (i.id1, i.id2) in self.checked:
+                continue
+            self.checked.add((i.id1, i.id2))
+            ra, rb = self.radius.get(i.id1), self.radius.get(i.id2)
+            if ra is not None and rb is not None:
+                mats = sorted([self.material[i.id1], self.material[i.id2]])
+                pair = [p for p in self.st["pairs"] if p["contact"] == "sphere-sphere" and sorted(p["materials"]) == mats]
+                r1, r2 = ra, rb
+            else:
+                sph, fac = (i.id1, i.id2) if ra is not None else (i.id2, i.id1)
+                wall = self.wall_name.get(fac)
+                pair = [p for p in self.st["pairs"] if p["contact"] == "sphere-wall" and p["wall"] == wall
+                        and p["materials"][0] == self.material.get(sph)]
+                r1, r2 = self.radius[sph], None
+            if not pair:
+                continue
+            kn, ks, mu = our_law(pair[0], r1, r2)
+            ph = i.phys
+            d = max(abs(ph.kn - kn) / kn, abs(ph.ks - ks) / ks,
+                    abs(ph.tangensOfFrictionAngle - mu) / mu if mu > 0 else abs(ph.tangensOfFrictionAngle))
+            self.worst = max(self.worst, d)
+            seen.append({"contact": pair[0]["contact"], "radii": [r1, r2], "yade": [ph.kn, ph.ks, ph.tangensOfFrictionAngle],
+                         "ours": [kn, ks, mu], "rel_mismatch": d})
+        self.checks = {"compared_contacts": len(seen), "max_rel_mismatch": self.worst, "contacts": seen}
+
+    # --- output ------------------------------------------------------------------------------
+    def frame(self, vtkdir="vtk"):
+        if not os.path.isdir(vtkdir):
+            os.makedirs(vtkdir)
+        k = len(self.frames)
+        name = "spheres_%06d.vtu" % k
+        ids = sorted(self.radius)
+        pts, rad, bid, vel, ang, frc = [], [], [], [], [], []
+        for yid in ids:
+            s = O.bodies[yid].state
+            pts.append(s.pos)
+            rad.append(self.radius[yid])
+            bid.append(self.body_of[yid])
+            vel.append(s.vel)
+            ang.append(s.angVel)
+            frc.append(O.forces.f(yid, sync=True))
+        n = len(ids)
+
+        def vec(rows):
+            return "\n".join("%.17g %.17g %.17g" % (r[0], r[1], r[2]) for r in rows)
+
+        with open(os.path.join(vtkdir, name), "w") as f:
+            f.write('<?xml version="1.0"?>\n<VTKFile type="UnstructuredGrid" version="0.1" byte_order="LittleEndian">\n'
+                    '<UnstructuredGrid>\n<Piece NumberOfPoints="%d" NumberOfCells="%d">\n' % (n, n))
+            f.write('<Points>\n<DataArray type="Float64" NumberOfComponents="3" format="ascii">\n%s\n</DataArray>\n</Points>\n' % vec(pts))
+            f.write('<Cells>\n<DataArray type="Int64" Name="connectivity" format="ascii">\n%s\n</DataArray>\n'
+                    % " ".join(str(i) for i in range(n)))
+            f.write('<DataArray type="Int64" Name="offsets" format="ascii">\n%s\n</DataArray>\n'
+                    % " ".join(str(i + 1) for i in range(n)))
+            f.write('<DataArray type="UInt8" Name="types" format="ascii">\n%s\n</DataArray>\n</Cells>\n'
+                    % " ".join("1" for _ in range(n)))
+            f.write('<PointData Scalars="radius">\n')
+            f.write('<DataArray type="Float64" Name="radius" format="ascii">\n%s\n</DataArray>\n'
+                    % " ".join("%.17g" % r for r in rad))
+            f.write('<DataArray type="Int64" Name="id" format="ascii">\n%s\n</DataArray>\n'
+                    % " ".join(str(b) for b in bid))
+            for nm, rows in (("v", vel), ("w", ang), ("force", frc)):
+                f.write('<DataArray type="Float64" Name="%s" NumberOfComponents="3" format="ascii">\n%s\n</DataArray>\n'
+                        % (nm, vec(rows)))
+            f.write('</PointData>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n')
+        self.frames.append((O.time, "vtk/" + name))
+
+    def write(self, csv_path="yade_history.csv", pvd_path="series.pvd"):
+        cols = ["step", "time_s"] + [c["name"] for c in self.probes]
+        with open(csv_path, "w") as f:
+            f.write(",".join(cols) + "\n")
+            for r in self.rows:
+                f.write("%d,%s\n" % (r[0], ",".join("%.17g" % x for x in r[1:])))
+        with open(pvd_path, "w") as f:
+            f.write('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">\n<Collection>\n')
+            for t, name in self.frames:
+                f.write('<DataSet timestep="%.17g" group="" part="0" name="spheres" file="%s"/>\n' % (t, name))
+            f.write('</Collection>\n</VTKFile>\n')
+        with open("yade_checks.json", "w") as f:
+            json.dump(getattr(self, "checks", {}), f, indent=1)
+
+
+def main(expect_case):
+    """Runs the state.json named on the command line (default ./state.json) for case `expect_case`."""
+    path = sys.argv[1] if len(sys.argv) > 1 else "state.json"
+    st = load_state(path)
+    if st["case"] != expect_case:
+        fail("%s is for case %r, this script is for %r" % (path, st["case"], expect_case))
+    case = Case(st)
+    import __main__
+    __main__._sandrubber_step = case.step
+    print("sandrubber_yade: case %s, %d spheres, %d clumps, %d facets, dt = %.17g s, %d steps"
+          % (st["case"], len(case.radius), len(st["clumps"]), len(case.wall_id), O.dt, st["steps"]))
+    O.run(st["steps"], True)
+    case.write()
+    chk = getattr(case, "checks", {})
+    print("sandrubber_yade: wrote yade_history.csv (%d rows), series.pvd (%d frames); stiffness check: "
+          "%d contacts, max relative mismatch %.3g" % (len(case.rows), len(case.frames),
+                                                       chk.get("compared_contacts", 0), chk.get("max_rel_mismatch", 0.0)))
