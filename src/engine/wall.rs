@@ -7,7 +7,8 @@ use super::Vec3;
 #[derive(Debug, Clone, PartialEq)]
 pub enum WallShape {
     /// Infinite plane through `point` with unit `normal` pointing into the granular domain.
-    /// Spheres interact with its front side only.
+    /// It acts as a half-space: a sphere whose centre has crossed behind it still gets the
+    /// (large) overlap `r − (x − point)·normal` and is pushed back out.
     Plane { point: Vec3, normal: Vec3 },
     /// Inner surface of a finite cylinder: axis through `base` along unit `axis`, `radius`,
     /// extent `0 ≤ (x − base)·axis ≤ height`. A sphere interacts while its centre lies in the extent.
