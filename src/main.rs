@@ -163,7 +163,7 @@ fn try_main(cli: Cli) -> Result<()> {
             let t = sandrubber::scenario::collapse::run(&o, &dir)?;
             println!("{t}");
             println!(
-                "wrote {} (profile.csv, collapse.png, summary.txt)",
+                "wrote {} (profile.csv, collapse.png, summary.txt, series.pvd)",
                 dir.display()
             );
             Ok(())

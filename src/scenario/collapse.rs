@@ -107,6 +107,15 @@ region = {{ min = [{mh}, {mh}, 0], max = [{h}, {h}, {height}] }}
 
 /// Runs the collapse and measures the heap.
 pub fn run_collapse(o: &Options) -> Heap {
+    run_collapse_with(o, None).expect("no output requested")
+}
+
+/// Runs the collapse; with `vtk`, writes the column before release and the final heap as a
+/// ParaView series into that folder.
+pub fn run_collapse_with(
+    o: &Options,
+    vtk: Option<&Path>,
+) -> Result<Heap, crate::io::output::OutputError> {
     let mut w = config::from_str(&scenario(o), "collapse (built in)", Path::new("."))
         .expect("built-in scenario is valid")
         .world;
@@ -118,6 +127,23 @@ pub fn run_collapse(o: &Options) -> Heap {
     for _ in 0..40_000 {
         w.step();
     }
+    let mut pvd = vtk.map(|d| crate::io::vtk::PvdSeries::new(&d.join("series.pvd")));
+    let mut frame =
+        |w: &crate::engine::world::World, k: usize| -> Result<(), crate::io::output::OutputError> {
+            if let (Some(d), Some(p)) = (vtk, pvd.as_mut()) {
+                for (part, (name, file)) in crate::io::output::write_frame(w, &d.join("vtk"), k)?
+                    .iter()
+                    .enumerate()
+                {
+                    p.add(w.time, part as u32, name, &format!("vtk/{file}"));
+                }
+                p.write()?;
+            }
+            Ok(())
+        };
+    w.compute_forces();
+    frame(&w, 0)?;
+    w.integrate();
     w.walls.truncate(1);
     w.rebuild_lists();
     w.params.damping = 0.7;
@@ -127,7 +153,9 @@ pub fn run_collapse(o: &Options) -> Heap {
             break;
         }
     }
-    measure(&w)
+    w.compute_forces();
+    frame(&w, 1)?;
+    Ok(measure(&w))
 }
 
 fn measure(w: &crate::engine::world::World) -> Heap {
@@ -171,9 +199,10 @@ fn measure(w: &crate::engine::world::World) -> Heap {
     }
 }
 
-/// Runs and writes `profile.csv`, `collapse.png`, `summary.txt`.
+/// Runs and writes `profile.csv`, `collapse.png`, `summary.txt` and `series.pvd` (column before
+/// release, final heap).
 pub fn run(o: &Options, dir: &Path) -> Result<String, crate::io::output::OutputError> {
-    let heap = run_collapse(o);
+    let heap = run_collapse_with(o, Some(dir))?;
     let mut csv = String::from("radius_m,surface_height_m\n");
     for (x, h) in &heap.profile {
         writeln!(csv, "{x:e},{h:e}").ok();
