@@ -134,7 +134,7 @@ fn try_main(cli: Cli) -> Result<()> {
             let t = sandrubber::scenario::sliding::run(&o, shapes, seed, &dir)?;
             println!("{t}");
             println!(
-                "wrote {} (sliding.csv, sliding.png, summary.txt)",
+                "wrote {} (sliding.csv, sliding.png, summary.txt, series.pvd)",
                 dir.display()
             );
             Ok(())

@@ -200,6 +200,12 @@ fn build_fibre(o: &Options) -> (World, f64) {
 
 /// True when the particle stays put on the slope with friction `mu`.
 pub fn is_static(o: &Options, p: &Particle, mu: f64) -> bool {
+    trial(o, p, mu).0
+}
+
+/// One trial: whether the particle stayed put, and the world at the end of the trial (or at the
+/// moment it was seen moving).
+pub fn trial(o: &Options, p: &Particle, mu: f64) -> (bool, World) {
     let (mut w, size) = build(o, p);
     let dt = w.params.dt;
     for _ in 0..(o.settle / dt) as usize {
@@ -222,10 +228,10 @@ pub fn is_static(o: &Options, p: &Particle, mu: f64) -> bool {
     for _ in n / 2..n {
         w.step();
         if (w.state.bodies.pos[0].x - x0.x) > 0.01 * size {
-            return false;
+            return (false, w);
         }
     }
-    true
+    (true, w)
 }
 
 /// Lowest μ in [0, 1] that keeps the particle static (bisection); `None` if it moves at μ = 1.
@@ -329,6 +335,35 @@ pub fn run(
         }
     }
     crate::io::atomic::write_atomic(&dir.join("sliding.csv"), csv.as_bytes())?;
+    // VTK: the block sphere and the fibre at the end of a trial at their critical μ (resting on
+    // the slope), one frame each, so they can be inspected in ParaView (the .pvd time is the
+    // frame index here: 0 the block, 1 the fibre; they are separate trials).
+    let mut pvd = crate::io::vtk::PvdSeries::new(&dir.join("series.pvd"));
+    let fibre_opts = Options {
+        e_star: 1.1e6,
+        kappa: 1.461,
+        density: 1700.0,
+        ..o.clone()
+    };
+    for (k, (opts, part, mu)) in [
+        (o, Particle::BlockedSphere { radius: 0.5e-3 }, sphere),
+        (&fibre_opts, Particle::Fibre, fibre),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        if let Some(mu) = mu {
+            let (_, mut w) = trial(opts, &part, mu);
+            w.compute_forces();
+            for (no, (name, file)) in crate::io::output::write_frame(&w, &dir.join("vtk"), k)?
+                .iter()
+                .enumerate()
+            {
+                pvd.add(k as f64, no as u32, name, &format!("vtk/{file}"));
+            }
+        }
+    }
+    pvd.write()?;
     let n = mus.len() as f64;
     let mean = mus.iter().sum::<f64>() / n;
     let sd = (mus.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0)).sqrt();
