@@ -100,3 +100,39 @@ fn missing_reference_is_a_clear_error() {
     );
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn fibre_state_exports_the_bonds_and_the_tip_load() {
+    // Case 8: 6 bonds of r = 0.5 mm spheres, kn = k̄n·A' = 9e8·π·r², kr = k̄n·π·r⁴/4,
+    // ktw = k̄s·π·r⁴/2; the pulled sphere is blocked and moves at 1 mm/s.
+    let case = harness::cases::find("fibre_tension").unwrap();
+    let run = harness::run_ours(&case, 0, None).unwrap();
+    let st: serde_json::Value = serde_json::from_str(&run.state_json).unwrap();
+    let bonds = st["bonds"].as_array().unwrap();
+    assert_eq!(bonds.len(), 6);
+    let (r, pi) = (0.5e-3_f64, std::f64::consts::PI);
+    for (k, b) in bonds.iter().enumerate() {
+        assert_eq!(b["spheres"], serde_json::json!([k, k + 1]));
+        let rel = |key: &str, want: f64| (b[key].as_f64().unwrap() / want - 1.0).abs();
+        assert!(rel("kn", 9e8 * pi * r * r) < 1e-15, "{b}");
+        assert!(rel("ks", 9e8 * pi * r * r) < 1e-15, "{b}");
+        assert!(rel("kr", 9e8 * pi * r.powi(4) / 4.0) < 1e-15, "{b}");
+        assert!(rel("ktw", 9e8 * pi * r.powi(4) / 2.0) < 1e-15, "{b}");
+        assert_eq!(b["linear_part"], "none");
+    }
+    assert_eq!(st["fibres"][0]["spheres"].as_array().unwrap().len(), 7);
+    assert_eq!(st["spheres"][0]["blocked"], "xyzXYZ");
+    assert_eq!(st["spheres"][6]["blocked"], "xyzXYZ");
+    assert_eq!(st["spheres"][6]["vz"], 1e-3);
+    assert!(st.get("loads").is_none());
+    // Case 8b: the tip load is exported; cases without fibres have no bond keys.
+    let case = harness::cases::find("fibre_cantilever").unwrap();
+    let st: serde_json::Value =
+        serde_json::from_str(&harness::run_ours(&case, 0, None).unwrap().state_json).unwrap();
+    assert_eq!(st["loads"][0]["body"], 6);
+    assert_eq!(st["loads"][0]["force"], serde_json::json!([0.0, 0.0, 1e-5]));
+    let case = harness::cases::find("settle_damped").unwrap();
+    let st: serde_json::Value =
+        serde_json::from_str(&harness::run_ours(&case, 0, None).unwrap().state_json).unwrap();
+    assert!(st.get("bonds").is_none() && st.get("fibres").is_none() && st.get("loads").is_none());
+}

@@ -108,10 +108,21 @@ class Case:
         ym = st["yade"]
         O.reset()
         mat_ids = []
-        for m in ym["materials"]:
-            mat_ids.append(O.materials.append(FrictMat(
-                young=m["young"], poisson=m["poisson"], density=m["density"],
-                frictionAngle=0.0, label=str(m["name"]))))
+        self.bonded = bool(st.get("bonds"))
+        for k, m in enumerate(ym["materials"]):
+            if self.bonded:
+                # Fibres (YADE.md section 4): CohFrictMat with the moment law; the cohesion is only
+                # set on the bonds (make_bonds), so other contacts stay frictional. One friction
+                # angle per material (Ip2_CohFrictMat takes the smaller of the two).
+                own = [a for (i, j, a) in ym["friction_angles"] if i == k and j == k]
+                mat_ids.append(O.materials.append(CohFrictMat(
+                    young=m["young"], poisson=m["poisson"], density=m["density"],
+                    frictionAngle=own[0] if own else 0.0, isCohesive=True, normalCohesion=1e30,
+                    shearCohesion=1e30, momentRotationLaw=True, fragile=False, label=str(m["name"]))))
+            else:
+                mat_ids.append(O.materials.append(FrictMat(
+                    young=m["young"], poisson=m["poisson"], density=m["density"],
+                    frictionAngle=0.0, label=str(m["name"]))))
         matches = [(mat_ids[i], mat_ids[j], ang) for (i, j, ang) in ym["friction_angles"]]
         names = [m["name"] for m in st["materials"]]
         sphere_mat = {}
@@ -151,17 +162,66 @@ class Case:
         self.q0 = {b: Quaternion(O.bodies[y].state.ori) for b, y in self.body_id.items()}
 
         O.dt = st["dt"]
-        O.engines = [
-            ForceResetter(),
-            InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Facet_Aabb()]),
-            InteractionLoop(
+        if self.bonded:
+            loop = InteractionLoop(
+                [Ig2_Sphere_Sphere_ScGeom6D(avoidGranularRatcheting=False), Ig2_Facet_Sphere_ScGeom6D()],
+                [Ip2_CohFrictMat_CohFrictMat_CohFrictPhys(setCohesionNow=True, label="ip2coh")],
+                [Law2_ScGeom6D_CohFrictPhys_CohesionMoment(useIncrementalForm=True, label="law2coh")],
+            )
+        else:
+            loop = InteractionLoop(
                 [Ig2_Sphere_Sphere_ScGeom(avoidGranularRatcheting=False), Ig2_Facet_Sphere_ScGeom()],
                 [Ip2_FrictMat_FrictMat_FrictPhys(frictAngle=MatchMaker(matches=matches))],
                 [Law2_ScGeom_FrictPhys_CundallStrack()],
-            ),
+            )
+        O.engines = [
+            ForceResetter(),
+            InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Facet_Aabb()]),
+            loop,
             PyRunner(command="_sandrubber_step()", iterPeriod=1, initRun=True),
             NewtonIntegrator(damping=st["damping"], gravity=v3(st["gravity"]), label="newton"),
         ]
+        self.bond_pairs = set()
+        if self.bonded:
+            self.make_bonds()
+        for ld in st.get("loads", []):
+            yid = self.body_id[ld["body"]]
+            O.forces.setPermF(yid, v3(ld["force"]))
+            O.forces.setPermT(yid, v3(ld["moment"]))
+
+    def make_bonds(self):
+        """Creates the bond interactions before the first step (utils.createInteraction runs Ig2 and
+        Ip2 at the initial positions), sets our kn, ks, kr, ktw and the reference penetration
+        `unp` (so a bond at rest carries no force, as ours), then stops Ip2 making later contacts
+        cohesive. Only the bond acts between neighbours: linear_part must be "none"."""
+        for b in self.st["bonds"]:
+            if b["linear_part"] != "none":
+                fail("bond %d: linear_part %r has no YADE mapping here (only \"none\")" % (b["id"], b["linear_part"]))
+            a, c = self.sphere_id[b["spheres"][0]], self.sphere_id[b["spheres"][1]]
+            i = utils.createInteraction(a, c)
+            ph = i.phys
+            ph.kn, ph.ks, ph.kr, ph.ktw = b["kn"], b["ks"], b["kr"], b["ktw"]
+            ph.unp = i.geom.penetrationDepth
+            ph.cohesionBroken = False
+            ph.momentRotationLaw = True
+            self.bond_pairs.add((min(a, c), max(a, c)))
+        ip2coh.setCohesionNow = False
+        print("sandrubber_yade: %d bonds made (kn %.17g, ks %.17g, kr %.17g, ktw %.17g)"
+              % (len(self.bond_pairs), b["kn"], b["ks"], b["kr"], b["ktw"]))
+
+    def check_bonds(self):
+        """Every interaction that is not a bond must not be cohesive (spheres k, k+2 of a fibre
+        touch at rest): counted, and made cohesionless if Ip2 made it cohesive."""
+        n = 0
+        for i in O.interactions:
+            if not i.isReal or (min(i.id1, i.id2), max(i.id1, i.id2)) in self.bond_pairs:
+                continue
+            if not i.phys.cohesionBroken:
+                i.phys.cohesionBroken = True
+                i.phys.normalAdhesion = 0.0
+                i.phys.shearAdhesion = 0.0
+                n += 1
+        return n
         if st["rotation_scheme"] != "yade" and st["clumps"]:
             print("sandrubber_yade: note: our run uses rotation_scheme = %r; YADE's aspherical "
                   "integrator is the 'yade' scheme" % st["rotation_scheme"])
@@ -244,6 +304,8 @@ class Case:
             return w["wxyz".index(p["comp"])]
         if k in ("vel_sync", "omega_sync"):
             return self.sync(p)
+        if k == "body_force":
+            return O.forces.f(self.body_id[p["body"]], sync=True)[ax[p["axis"]]]
         if k in ("contacts", "coordination"):
             n = 0
             pairs = set()
@@ -290,6 +352,10 @@ class Case:
         st = self.st
         n = O.iter
         last = st["steps"] - 1
+        if self.bonded:
+            made = self.check_bonds()
+            if made:
+                print("sandrubber_yade: step %d: %d non-bond interactions made cohesionless" % (n, made))
         if n % st["record_every"] == 0 or n == last:
             self.rows.append([n, O.time] + [self.probe(c["probe"]) for c in self.probes])
             if len(self.seen) < 50:
@@ -306,6 +372,8 @@ class Case:
             if len(seen) >= 50:
                 break
             if not i.isReal or (i.id1, i.id2) in self.checked:
+                continue
+            if (min(i.id1, i.id2), max(i.id1, i.id2)) in self.bond_pairs:
                 continue
             self.checked.add((i.id1, i.id2))
             ra, rb = self.radius.get(i.id1), self.radius.get(i.id2)

@@ -9,6 +9,8 @@
 //! float formatting, so the numbers below are the numbers simulated.
 
 use super::probe::{Axis, Column, Probe, QComp};
+use crate::engine::state::dof;
+use crate::engine::world::World;
 use crate::engine::{Quat, Vec3};
 
 /// A reference code.
@@ -95,6 +97,9 @@ pub struct Case {
     pub vtk_every: u64,
     /// Scenario TOML for a seed.
     pub scenario: fn(u64) -> String,
+    /// What the scenario text cannot say, set in code on the built world before the state is
+    /// exported (blocked DOFs, prescribed velocities, external loads).
+    pub setup: fn(&mut World),
     pub columns: Vec<Column>,
     pub references: Vec<Reference>,
 }
@@ -357,6 +362,83 @@ region = {{ min = [0.0, 0.0, 0.0], max = {top} }}
     )
 }
 
+/// Speed at which the last sphere of the case-8 fibre is pulled, m/s.
+pub const FIBRE_PULL_SPEED: f64 = 1e-3;
+
+/// Case 8: one fibre of 7 spheres (0.5 mm, 1 × 1 × 4 mm, along z), Table 1 bond law with the bond
+/// alone between neighbours, no gravity, no damping (with local damping 0.7 the sign switches of
+/// the damping of the nearly unaccelerated free spheres amplify round-off to 8e-4 in the force,
+/// see `reference/README.md`); the pull is set by [`setup_fibre_tension`].
+fn scen_fibre_tension(_seed: u64) -> String {
+    r#"[simulation]
+steps = 20000
+dt = 2e-6
+gravity = [0.0, 0.0, 0.0]
+damping = 0.0
+[output]
+history_every = 20
+[bond]
+kn_bar = 9e8
+ks_bar = 9e8
+linear_part = "none"
+[[fibre]]
+material = "rubber"
+centre = [0.0, 0.0, 0.0]
+direction = [0.0, 0.0, 1.0]
+length = "4 mm"
+width = "1 mm"
+"#
+    .to_string()
+}
+
+/// Tip force of the case-8b cantilever, N (z, across the fibre).
+pub const FIBRE_TIP_FORCE: f64 = 1e-5;
+
+/// Case 8b: the case-8 fibre along x, damping 0.7; clamp and tip load by [`setup_fibre_cantilever`].
+fn scen_fibre_cantilever(_seed: u64) -> String {
+    r#"[simulation]
+steps = 30000
+dt = 2e-6
+gravity = [0.0, 0.0, 0.0]
+damping = 0.7
+[output]
+history_every = 20
+[bond]
+kn_bar = 9e8
+ks_bar = 9e8
+linear_part = "none"
+[[fibre]]
+material = "rubber"
+centre = [0.0, 0.0, 0.0]
+direction = [1.0, 0.0, 0.0]
+length = "4 mm"
+width = "1 mm"
+"#
+    .to_string()
+}
+
+/// First sphere clamped, constant force [`FIBRE_TIP_FORCE`] along z on the last.
+fn setup_fibre_cantilever(w: &mut World) {
+    let last = w.state.bodies.len() - 1;
+    w.state.bodies.blocked[0] = dof::ALL;
+    w.external.push((
+        last as u32,
+        Vec3::new(0.0, 0.0, FIBRE_TIP_FORCE),
+        Vec3::zeros(),
+    ));
+}
+
+fn no_setup(_w: &mut World) {}
+
+/// First sphere fixed, last sphere blocked and moved at [`FIBRE_PULL_SPEED`] along the fibre.
+fn setup_fibre_tension(w: &mut World) {
+    let last = w.state.bodies.len() - 1;
+    w.state.bodies.blocked[0] = dof::ALL;
+    w.state.bodies.blocked[last] = dof::ALL;
+    w.state.bodies.vel[last] = Vec3::new(0.0, 0.0, FIBRE_PULL_SPEED);
+    w.state.update_all_members();
+}
+
 fn col(name: &str, label: &str, probe: Probe) -> Column {
     Column::new(name, label, probe)
 }
@@ -371,6 +453,12 @@ const SYNC: &str =
     "full-step value v(n−½) + ½dt·a(n) (YADE: rebuilt from the step's forces): round-off only";
 const CLUMP_ROUND_OFF: &str = "same law, YADE's aspherical leapfrog, our exact mass and inertia: \
 round-off (quaternion arithmetic in another order), amplified at each of the 7 impacts";
+const FIBRE_TENSION: &str = "YADE CohFrictPhys (kn = k̄n·A', unp = initial penetration, k/k+2 \
+contacts not cohesive), YADE's total normal form against our incremental bond: the same in a \
+straight pull, round-off accumulated over 20000 steps";
+const FIBRE_CANTILEVER: &str = "same bond law (YADE: incremental moment law); differences grow \
+from round-off during the damped transient (sign switches of local damping 0.7); at rest the \
+codes agree to 1e-7 except the second-order tip_ux_m (7e-4): see reference/README.md";
 const LIGGGHTS_DIGITS: &str =
     "velocity Verlet = leapfrog; LIGGGHTS prints 15 significant digits: round-off only";
 
@@ -391,6 +479,7 @@ pub fn all() -> Vec<Case> {
             quick: true,
             vtk_every: 20,
             scenario: scen_normal_impact,
+            setup: no_setup,
             columns: vec![
                 col("fn_N", "normal force [N]", Probe::ContactFn { a: 0, b: 1 }),
                 col(
@@ -496,6 +585,7 @@ pub fn all() -> Vec<Case> {
             quick: true,
             vtk_every: 20,
             scenario: scen_oblique_impact,
+            setup: no_setup,
             columns: vec![
                 col(
                     "wall_fz_N",
@@ -638,6 +728,7 @@ pub fn all() -> Vec<Case> {
             quick: true,
             vtk_every: 1000,
             scenario: scen_slide_roll,
+            setup: no_setup,
             columns: vec![
                 col(
                     "wall_fx_N",
@@ -716,6 +807,7 @@ pub fn all() -> Vec<Case> {
             quick: true,
             vtk_every: 1000,
             scenario: scen_settle,
+            setup: no_setup,
             columns: vec![
                 col(
                     "wall_fz_N",
@@ -766,6 +858,7 @@ pub fn all() -> Vec<Case> {
             quick: true,
             vtk_every: 500,
             scenario: scen_clump_drop,
+            setup: no_setup,
             columns: vec![
                 disp("ux_m", "displacement x [m]", 0, X),
                 disp("uy_m", "displacement y [m]", 0, Y),
@@ -878,6 +971,7 @@ pub fn all() -> Vec<Case> {
             quick: false,
             vtk_every: 5000,
             scenario: scen_deposit,
+            setup: no_setup,
             columns: vec![
                 col(
                     "solid_fraction",
@@ -940,6 +1034,108 @@ pub fn all() -> Vec<Case> {
                         note: SPREAD,
                     },
                 ],
+            }],
+        },
+        Case {
+            id: "fibre_tension",
+            number: "8",
+            title: "Bonded fibre in tension",
+            about: "One rubber fibre of 7 spheres (r = 0.5 mm, 1 × 1 × 4 mm along z) joined by 6 \
+                    linear parallel bonds (k̄n = k̄s = 9e8 N/m³: kn = k̄n·A' = 706.9 N/m, \
+                    linear_part = \"none\": the bond alone between neighbours), no gravity, \
+                    no damping, dt = 2e-6 s. Sphere 0 fixed, sphere 6 blocked and pulled at \
+                    1 mm/s along the fibre for 40 ms (1 % strain): force on the pulled and the \
+                    fixed sphere (→ kn/6 = 117.8 N/m times the elongation) and the displacement \
+                    of the pulled and the middle sphere.",
+            kind: Kind::Deterministic,
+            quick: true,
+            vtk_every: 1000,
+            scenario: scen_fibre_tension,
+            setup: setup_fibre_tension,
+            columns: vec![
+                col(
+                    "tip_fz_N",
+                    "force on the pulled sphere z [N]",
+                    Probe::BodyForce { body: 6, axis: Z },
+                ),
+                col(
+                    "base_fz_N",
+                    "force on the fixed sphere z [N]",
+                    Probe::BodyForce { body: 0, axis: Z },
+                ),
+                disp("tip_uz_m", "displacement of the pulled sphere z [m]", 6, Z),
+                disp("mid_uz_m", "displacement of the middle sphere z [m]", 3, Z),
+                col(
+                    "mid_vz_mps",
+                    "velocity of the middle sphere z (half step) [m/s]",
+                    Probe::Vel { body: 3, axis: Z },
+                ),
+            ],
+            references: vec![Reference {
+                code: Code::Yade,
+                script: "fibre_tension.py",
+                checks: [
+                    "tip_fz_N",
+                    "base_fz_N",
+                    "tip_uz_m",
+                    "mid_uz_m",
+                    "mid_vz_mps",
+                ]
+                .into_iter()
+                .map(|c| Check {
+                    column: c,
+                    tolerance: 1e-6,
+                    note: FIBRE_TENSION,
+                })
+                .collect(),
+            }],
+        },
+        Case {
+            id: "fibre_cantilever",
+            number: "8b",
+            title: "Bonded fibre as a cantilever under a tip force",
+            about: "The case-8 fibre (7 spheres r = 0.5 mm, 6 parallel bonds k̄n = k̄s = 9e8 N/m³, \
+                    linear_part = \"none\") along x, no gravity, damping 0.7, dt = 2e-6 s: sphere 0 \
+                    clamped, a constant force of 1e-5 N along z on sphere 6 (World.external; YADE \
+                    O.forces.setPermF): tip deflection, rotation and axial displacement over 60 ms \
+                    as the damped fibre bends to rest (static chain of bending and shear springs: 4.13e-6 m).",
+            kind: Kind::Deterministic,
+            quick: true,
+            vtk_every: 1000,
+            scenario: scen_fibre_cantilever,
+            setup: setup_fibre_cantilever,
+            columns: vec![
+                disp("tip_uz_m", "tip deflection z [m]", 6, Z),
+                disp("tip_ux_m", "tip displacement x [m]", 6, X),
+                disp("mid_uz_m", "deflection of the middle sphere z [m]", 3, Z),
+                col(
+                    "tip_wy_radps",
+                    "tip ω_y (half step) [rad/s]",
+                    Probe::Omega { body: 6, axis: Y },
+                ),
+                col(
+                    "base_fz_N",
+                    "force on the clamped sphere z [N]",
+                    Probe::BodyForce { body: 0, axis: Z },
+                ),
+            ],
+            references: vec![Reference {
+                code: Code::Yade,
+                script: "fibre_cantilever.py",
+                checks: [
+                    ("tip_uz_m", 3e-3),
+                    ("tip_ux_m", 1e-2),
+                    ("mid_uz_m", 3e-3),
+                    ("tip_wy_radps", 1e-1),
+                    ("base_fz_N", 1e-1),
+                ]
+                .into_iter()
+                .map(|(c, tolerance)| Check {
+                    column: c,
+                    tolerance,
+                    note: FIBRE_CANTILEVER,
+                })
+                .collect(),
             }],
         },
     ]

@@ -45,6 +45,14 @@ pub const YADE_SCRIPTS: &[(&str, &str)] = &[
         include_str!("../../yade_scripts/clump_drop.py"),
     ),
     ("deposit.py", include_str!("../../yade_scripts/deposit.py")),
+    (
+        "fibre_tension.py",
+        include_str!("../../yade_scripts/fibre_tension.py"),
+    ),
+    (
+        "fibre_cantilever.py",
+        include_str!("../../yade_scripts/fibre_cantilever.py"),
+    ),
 ];
 
 /// The LIGGGHTS inputs, by file name.

@@ -112,15 +112,17 @@ pub struct OurRun {
     pub record_every: u64,
 }
 
-/// Builds the world of `case` for `seed` (its scenario through [`config::from_str`]).
+/// Builds the world of `case` for `seed` (its scenario through [`config::from_str`], then the
+/// case's `setup`).
 pub fn load_case(case: &Case, seed: u64) -> Result<config::Loaded, HarnessError> {
     let text = (case.scenario)(seed);
-    config::from_str(&text, &format!("<case {}>", case.id), Path::new(".")).map_err(|source| {
-        HarnessError::Scenario {
+    let mut loaded = config::from_str(&text, &format!("<case {}>", case.id), Path::new("."))
+        .map_err(|source| HarnessError::Scenario {
             case: case.id.to_string(),
             source,
-        }
-    })
+        })?;
+    (case.setup)(&mut loaded.world);
+    Ok(loaded)
 }
 
 /// Runs `case` for `seed` in our engine, recording its probes at steps `0, k, 2k, …` and the

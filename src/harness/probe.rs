@@ -20,6 +20,7 @@
 //! | `omega {body, axis}` | global `ω(n−½)` |
 //! | `omega_sync {body, axis}` | `ω(n) = ½(ω(n−½) + ω(n+½))` |
 //! | `rot {body, comp}` | rotation since the start `ΔR = q(n)·q(0)⁻¹` as a quaternion `(w, x, y, z)`, sign with `w ≥ 0`; independent of the body-frame convention, so codes whose principal frames differ by a constant rotation agree |
+//! | `body_force {body, axis}` | component of the contact, bond and external force on the body (gravity excluded; YADE: `O.forces.f`) |
 //! | `contacts` | number of touching sphere–sphere contacts between different bodies |
 //! | `coordination` | `Z = 2·N_c/N_b`, `N_c` touching pairs of bodies, `N_b` bodies (walls not counted) |
 //! | `solid_fraction {lo, hi}` | sphere volume inside the box `[lo, hi]` (exact sphere–slab cuts in `z`, centres in `x`, `y`) over the box volume |
@@ -72,6 +73,7 @@ pub enum Probe {
     Omega { body: usize, axis: Axis },
     OmegaSync { body: usize, axis: Axis },
     Rot { body: usize, comp: QComp },
+    BodyForce { body: usize, axis: Axis },
     Contacts,
     Coordination,
     SolidFraction { lo: [f64; 3], hi: [f64; 3] },
@@ -176,6 +178,7 @@ impl Recorder {
                     QComp::Z => d.k,
                 }
             }
+            Probe::BodyForce { body, axis } => get(&b.force, body, axis),
             Probe::Contacts => w
                 .contacts
                 .pairs

@@ -15,6 +15,7 @@ use crate::engine::integrate::RotationScheme;
 use crate::engine::wall::{WallMotion, WallShape};
 use crate::engine::world::World;
 use crate::engine::Vec3;
+use crate::physics::bond::parallel_bond::LinearPart;
 use crate::physics::contact::{Normal, PairLaw, StiffnessRule, Tangential};
 use serde::Serialize;
 
@@ -139,6 +140,43 @@ pub struct WallExport {
     pub motion: MotionExport,
 }
 
+/// One parallel bond (our incremental PFC linear parallel bond, `physics::bond::parallel_bond`):
+/// stiffnesses of the whole section, `kn = k̄n·A'`, `ks = k̄s·A'`, `kr = k̄n·I`, `ktw = k̄s·J`.
+#[derive(Debug, Clone, Serialize)]
+pub struct BondExport {
+    pub id: usize,
+    /// Sphere ids `(a, b)`, `a < b`.
+    pub spheres: [usize; 2],
+    /// Bond radius `R̄ = λ̄·min(r1, r2)`.
+    pub radius: f64,
+    pub kn: f64,
+    pub ks: f64,
+    pub kr: f64,
+    pub ktw: f64,
+    /// Overlap `r1 + r2 − d` when the bond was made (reference of the linear part).
+    pub reference_overlap: f64,
+    /// How the linear contact acts between the bonded spheres (`compression`, `bilateral`, `none`).
+    pub linear_part: String,
+}
+
+/// A constant external load on a body (`World::external`), added every step.
+#[derive(Debug, Clone, Serialize)]
+pub struct LoadExport {
+    pub body: usize,
+    pub force: [f64; 3],
+    pub moment: [f64; 3],
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct FibreExport {
+    pub id: usize,
+    /// Sphere ids along the fibre.
+    pub spheres: Vec<usize>,
+    /// Bond ids along the fibre.
+    pub bonds: Vec<usize>,
+    pub rest_length: f64,
+}
+
 #[derive(Debug, Clone, Serialize)]
 pub struct MaterialExport {
     pub name: String,
@@ -167,6 +205,16 @@ pub struct StateFile {
     pub spheres: Vec<SphereExport>,
     pub clumps: Vec<ClumpExport>,
     pub walls: Vec<WallExport>,
+    /// Parallel bonds between fibre neighbours (left out without fibres, so the states of the
+    /// cases without fibres are unchanged).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub bonds: Vec<BondExport>,
+    /// Fibres: their spheres and bonds in order (left out without fibres).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub fibres: Vec<FibreExport>,
+    /// Constant external loads on bodies (left out when there are none).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub loads: Vec<LoadExport>,
     /// The history columns (`step`, `time_s` first, then these).
     pub probes: Vec<Column>,
     /// Parameters for YADE (Method A), when the case maps exactly.
@@ -419,6 +467,41 @@ pub fn export(
             },
         })
         .collect();
+    let bp = &world.bonds.params;
+    let linear_part = match bp.linear_part {
+        LinearPart::Compression => "compression",
+        LinearPart::Bilateral => "bilateral",
+        LinearPart::None => "none",
+    };
+    let bonds = world
+        .bonds
+        .pairs
+        .iter()
+        .zip(&world.bonds.state)
+        .enumerate()
+        .map(|(k, (&(i, j), b))| BondExport {
+            id: k,
+            spheres: [i as usize, j as usize],
+            radius: b.section.radius,
+            kn: bp.kn_bar * b.section.area,
+            ks: bp.ks_bar * b.section.area,
+            kr: bp.kn_bar * b.section.i,
+            ktw: bp.ks_bar * b.section.j,
+            reference_overlap: b.reference_overlap,
+            linear_part: linear_part.to_string(),
+        })
+        .collect();
+    let fibres = world
+        .fibres
+        .iter()
+        .enumerate()
+        .map(|(k, f)| FibreExport {
+            id: k,
+            spheres: (f.first_sphere as usize..(f.first_sphere + f.spheres) as usize).collect(),
+            bonds: (f.first_bond as usize..(f.first_bond + f.spheres - 1) as usize).collect(),
+            rest_length: f.rest_length,
+        })
+        .collect();
     let mapping = YadeMapping::new(world);
     StateFile {
         format: FORMAT,
@@ -445,6 +528,17 @@ pub fn export(
         spheres,
         clumps,
         walls,
+        bonds,
+        fibres,
+        loads: world
+            .external
+            .iter()
+            .map(|&(b, f, m)| LoadExport {
+                body: b as usize,
+                force: a3(&f),
+                moment: a3(&m),
+            })
+            .collect(),
         probes: probes.to_vec(),
         yade: mapping.as_ref().ok().cloned(),
         yade_unmapped: mapping.err().map(|e: MapError| e.to_string()),
