@@ -1,6 +1,6 @@
 //! Rubber fibres (7 spheres + parallel bonds) against the analytic answers of the discrete chain.
 
-use sandrubber::analysis::fibre;
+use sandrubber::analysis::{fibre, fit};
 use sandrubber::engine::state::dof;
 use sandrubber::engine::world::World;
 use sandrubber::engine::Vec3;
@@ -70,13 +70,7 @@ fn tension_stiffness(linear_part: &str) -> f64 {
         }
         w.integrate();
     }
-    let n = xs.len() as f64;
-    let (mx, mf) = (xs.iter().sum::<f64>() / n, fs.iter().sum::<f64>() / n);
-    xs.iter()
-        .zip(&fs)
-        .map(|(x, f)| (x - mx) * (f - mf))
-        .sum::<f64>()
-        / xs.iter().map(|x| (x - mx).powi(2)).sum::<f64>()
+    fit::line(&xs, &fs).expect("the pull recorded points").0
 }
 
 #[test]

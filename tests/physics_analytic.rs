@@ -443,16 +443,11 @@ fn undamped_gas_energy_error_is_bounded_and_scales_as_dt_squared() {
     // statistic over a different sequence of collisions and neighbouring pairs of dt scatter
     // (ratios 2.5–7 seen); the slope over a factor 8 in dt is robust. Leapfrog is second order:
     // slope 2. Accept 1.7–2.3 (the scatter of the fit seen over seeds is ±0.2).
-    let n = dts.len() as f64;
     let xs: Vec<f64> = dts.iter().map(|d| d.ln()).collect();
     let ys: Vec<f64> = errs.iter().map(|e| e.ln()).collect();
-    let (mx, my) = (xs.iter().sum::<f64>() / n, ys.iter().sum::<f64>() / n);
-    let slope = xs
-        .iter()
-        .zip(&ys)
-        .map(|(x, y)| (x - mx) * (y - my))
-        .sum::<f64>()
-        / xs.iter().map(|x| (x - mx).powi(2)).sum::<f64>();
+    let slope = sandrubber::analysis::fit::line(&xs, &ys)
+        .expect("four points")
+        .0;
     eprintln!("order of the energy error: {slope:.2}");
     assert!(errs[0] < 1e-3, "energy error {} not bounded", errs[0]);
     assert!(

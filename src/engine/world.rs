@@ -5,7 +5,7 @@ use super::integrate::{self, KineticEnergy};
 use super::state::State;
 use super::wall::Wall;
 use super::{grid, Vec3};
-use crate::physics::bond::parallel_bond::{self as pbond, BondParams, BondState, LinearPart};
+use crate::physics::bond::parallel_bond::{self as pbond, BondParams, BondState};
 use crate::physics::contact::{self, Geometry, PairLaw};
 use rayon::prelude::*;
 
@@ -65,6 +65,18 @@ pub struct Bonds {
     pub state: Vec<BondState>,
     /// This step's contributions; `fn_mag` holds the bond normal force, tension positive.
     pub out: Vec<Contribution>,
+}
+
+impl Params {
+    /// The per-body integration settings these parameters imply.
+    pub fn integration(&self) -> integrate::Settings {
+        integrate::Settings {
+            dt: self.dt,
+            gravity: self.gravity,
+            damping: self.damping,
+            rotation: self.rotation,
+        }
+    }
 }
 
 /// Counters and per-step observables.
@@ -332,12 +344,7 @@ impl World {
     /// Second half of a step: moves bodies and walls to the next time.
     pub fn integrate(&mut self) {
         let dt = self.params.dt;
-        let settings = integrate::Settings {
-            dt,
-            gravity: self.params.gravity,
-            damping: self.params.damping,
-            rotation: self.params.rotation,
-        };
+        let settings = self.params.integration();
         integrate::advance_all(&settings, &mut self.state.bodies, &mut self.stats.kinetic);
         for w in &mut self.walls {
             w.advance(dt);
@@ -484,33 +491,36 @@ impl World {
     /// [`Self::integrate`]: the half-step velocities are advanced by half a step with the damped
     /// accelerations the integrator is about to use (so it matches [`Self::kinetic_energy`]).
     pub fn kinetic_energy_now(&self) -> f64 {
-        let s = integrate::Settings {
-            dt: self.params.dt,
-            gravity: self.params.gravity,
-            damping: self.params.damping,
-            rotation: self.params.rotation,
-        };
-        let b = &self.state.bodies;
-        (0..b.len())
+        (0..self.state.bodies.len())
             .map(|k| {
-                let mut st = (b.pos[k], b.vel[k], b.omega[k], b.ang_mom[k], b.ori[k]);
-                let e = integrate::advance_body(
-                    &s,
-                    b.mass[k],
-                    &b.inertia[k],
-                    b.aspherical[k],
-                    b.blocked[k],
-                    &b.force[k],
-                    &b.torque[k],
-                    &mut st.0,
-                    &mut st.1,
-                    &mut st.2,
-                    &mut st.3,
-                    &mut st.4,
-                );
+                let (e, _, _) = self.trial_advance(k);
                 e.translational + e.rotational
             })
             .sum()
+    }
+
+    /// Body `k`'s update of the coming [`Self::integrate`], done on a copy (the world is not
+    /// changed): its kinetic energy at the current time and its velocity and angular velocity at
+    /// the next half step. Valid between [`Self::compute_forces`] and [`Self::integrate`].
+    pub fn trial_advance(&self, k: usize) -> (KineticEnergy, Vec3, Vec3) {
+        let b = &self.state.bodies;
+        let (mut x, mut v, mut w, mut l, mut q) =
+            (b.pos[k], b.vel[k], b.omega[k], b.ang_mom[k], b.ori[k]);
+        let e = integrate::advance_body(
+            &self.params.integration(),
+            b.mass[k],
+            &b.inertia[k],
+            b.aspherical[k],
+            b.blocked[k],
+            &b.force[k],
+            &b.torque[k],
+            &mut x,
+            &mut v,
+            &mut w,
+            &mut l,
+            &mut q,
+        );
+        (e, v, w)
     }
 
     /// Number of sphere–sphere contacts currently touching.
@@ -560,9 +570,7 @@ fn sphere_sphere(
     let sum = ri + rj;
     let (reference, tension) = match h.bond {
         None => (0.0, false),
-        Some((_, LinearPart::None)) => return None,
-        Some((r, LinearPart::Compression)) => (r, false),
-        Some((r, LinearPart::Bilateral)) => (r, true),
+        Some((r, part)) => part.contact_terms(r)?,
     };
     if !tension && dist_sq >= (sum - reference) * (sum - reference) {
         h.active = false;

@@ -25,7 +25,6 @@
 //! | `coordination` | `Z = 2·N_c/N_b`, `N_c` touching pairs of bodies, `N_b` bodies (walls not counted) |
 //! | `solid_fraction {lo, hi}` | sphere volume inside the box `[lo, hi]` (exact sphere–slab cuts in `z`, centres in `x`, `y`) over the box volume |
 
-use crate::engine::integrate;
 use crate::engine::world::World;
 use crate::engine::{Quat, Vec3};
 use serde::{Deserialize, Serialize};
@@ -195,31 +194,10 @@ impl Recorder {
 /// Velocities and angular velocities synchronised with the positions of the current step,
 /// `½(v(n−½) + v(n+½))`, from a copy of the integrator's update (the world is not changed).
 pub fn sync_velocities(w: &World) -> (Vec<Vec3>, Vec<Vec3>) {
-    let s = integrate::Settings {
-        dt: w.params.dt,
-        gravity: w.params.gravity,
-        damping: w.params.damping,
-        rotation: w.params.rotation,
-    };
     let b = &w.state.bodies;
     (0..b.len())
         .map(|k| {
-            let (mut x, mut v, mut om, mut l, mut q) =
-                (b.pos[k], b.vel[k], b.omega[k], b.ang_mom[k], b.ori[k]);
-            integrate::advance_body(
-                &s,
-                b.mass[k],
-                &b.inertia[k],
-                b.aspherical[k],
-                b.blocked[k],
-                &b.force[k],
-                &b.torque[k],
-                &mut x,
-                &mut v,
-                &mut om,
-                &mut l,
-                &mut q,
-            );
+            let (_, v, om) = w.trial_advance(k);
             ((b.vel[k] + v) * 0.5, (b.omega[k] + om) * 0.5)
         })
         .unzip()

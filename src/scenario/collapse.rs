@@ -184,18 +184,19 @@ fn measure(w: &crate::engine::world::World) -> Heap {
         .collect();
     let rmax = profile.last().map(|p| p.0).unwrap_or(0.0);
     let (a, b) = (0.15 * rmax, 0.85 * rmax);
-    let pts: Vec<&(f64, f64)> = profile.iter().filter(|(x, _)| *x >= a && *x <= b).collect();
-    let n = pts.len() as f64;
-    let mx = pts.iter().map(|p| p.0).sum::<f64>() / n;
-    let my = pts.iter().map(|p| p.1).sum::<f64>() / n;
-    let slope = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>()
-        / pts.iter().map(|p| (p.0 - mx).powi(2)).sum::<f64>();
+    let (xs, ys): (Vec<f64>, Vec<f64>) = profile
+        .iter()
+        .filter(|(x, _)| *x >= a && *x <= b)
+        .cloned()
+        .unzip();
+    // Too few rings to fit (a heap a few grains wide): NaN, never a made-up angle.
+    let (slope, intercept) = crate::analysis::fit::line(&xs, &ys).unwrap_or((f64::NAN, f64::NAN));
     Heap {
         angle_deg: (-slope).atan().to_degrees(),
         profile,
         fit_range: (a, b),
         slope,
-        intercept: my - slope * mx,
+        intercept,
     }
 }
 

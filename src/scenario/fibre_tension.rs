@@ -104,14 +104,7 @@ pub fn pull(opts: &Options, part: LinearPart, vtk_dir: Option<&Path>) -> Result<
     // Fit over the second half (the first steps carry the start-up transient).
     let h = el.len() / 2;
     let (xs, ys) = (&el[h..], &f[h..]);
-    let n = xs.len() as f64;
-    let (mx, my) = (xs.iter().sum::<f64>() / n, ys.iter().sum::<f64>() / n);
-    let k = xs
-        .iter()
-        .zip(ys)
-        .map(|(x, y)| (x - mx) * (y - my))
-        .sum::<f64>()
-        / xs.iter().map(|x| (x - mx).powi(2)).sum::<f64>();
+    let k = crate::analysis::fit::line(xs, ys).map_or(f64::NAN, |(slope, _)| slope);
     let sec = Section::new(&w.bonds.params, 0.5e-3, 0.5e-3);
     let kb = w.bonds.params.kn_bar * sec.area;
     let law = w.materials.law(1, 1).expect("rubber pair");

@@ -35,6 +35,19 @@ pub enum LinearPart {
     None,
 }
 
+impl LinearPart {
+    /// How the linear contact between two bonded spheres acts, given the overlap they had when
+    /// bonded: `None` when it does not act at all, else `(reference overlap, may pull)`; the
+    /// contact then works on `overlap − reference`.
+    pub fn contact_terms(self, reference: f64) -> Option<(f64, bool)> {
+        match self {
+            LinearPart::None => None,
+            LinearPart::Compression => Some((reference, false)),
+            LinearPart::Bilateral => Some((reference, true)),
+        }
+    }
+}
+
 /// Parameters of the bond law.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
