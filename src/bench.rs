@@ -23,6 +23,7 @@ pub fn settled_packing(n: usize, log: &mut dyn FnMut(String)) -> World {
             kappa: 1.5,
             mu: 0.5,
         },
+        rolling: None,
     };
     let materials = MaterialTable {
         names: vec!["grain".into()],

@@ -106,6 +106,36 @@ pub enum Command {
         #[arg(long)]
         reference: Option<PathBuf>,
     },
+    /// Direct shear of a sand–rubber mixture in the split cylindrical box: 4-layer compaction,
+    /// servo-held normal stress, lower ring moved sideways. Default: the mini preset. Writes
+    /// shear.csv, summary.txt/json, plots and a VTK series into the run folder.
+    Shear {
+        /// Run file (TOML; may start from `preset = "mini"|"paper"`).
+        config: Option<PathBuf>,
+        /// Built-in preset when no file is given.
+        #[arg(long, default_value = "mini", value_parser = ["mini", "paper"])]
+        preset: String,
+        /// Rubber mass fraction (overrides the file), e.g. 0.1.
+        #[arg(long)]
+        rubber: Option<f64>,
+        /// Normal stress (overrides the file), e.g. "100 kPa" or 1e5.
+        #[arg(long)]
+        stress: Option<String>,
+        /// Grain representation: clumps, spheres, spheres_rolling.
+        #[arg(long, value_parser = ["clumps", "spheres", "spheres_rolling"])]
+        variant: Option<String>,
+        /// Seed of the specimen (overrides the file).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Run folder (default: runs/<name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..=512))]
+        threads: Option<u16>,
+        /// Replace an existing run folder.
+        #[arg(long)]
+        force: bool,
+    },
     /// Benchmark: the 20,000-sphere settled packing of the engine-core issue, sphere-steps per second
     /// on 1 and 2 threads and the bare contact-kernel floor.
     Bench {

@@ -80,6 +80,89 @@ fn try_main(cli: Cli) -> Result<()> {
             );
             Ok(())
         }
+        Command::Shear {
+            config,
+            preset,
+            rubber,
+            stress,
+            variant,
+            seed,
+            out,
+            threads,
+            force,
+        } => {
+            use sandrubber::scenario::shear::{self, config as sc};
+            let (text, file, base) = match &config {
+                Some(p) => (
+                    std::fs::read_to_string(p)
+                        .with_context(|| format!("{}: cannot read", p.display()))?,
+                    p.display().to_string(),
+                    p.parent().map(PathBuf::from).unwrap_or_default(),
+                ),
+                None => (
+                    format!("preset = \"{preset}\"\n"),
+                    format!("(preset {preset})"),
+                    PathBuf::from("."),
+                ),
+            };
+            let mut cfg = sc::from_str(&text, &file)?;
+            if rubber.is_some() || stress.is_some() || variant.is_some() || seed.is_some() {
+                if let Some(w) = rubber {
+                    cfg.specimen.rubber_fraction = w;
+                }
+                if let Some(s) = &stress {
+                    cfg.loading.normal_stress = sandrubber::units::Pressure(
+                        sandrubber::units::parse(s, sandrubber::units::Dim::Pressure)
+                            .map_err(|e| anyhow::anyhow!("--stress: {e}"))?,
+                    );
+                }
+                if let Some(v) = &variant {
+                    cfg.specimen.variant = match v.as_str() {
+                        "clumps" => sc::Variant::Clumps,
+                        "spheres" => sc::Variant::Spheres,
+                        _ => sc::Variant::SpheresRolling,
+                    };
+                }
+                if let Some(s) = seed {
+                    cfg.run.seed = s;
+                }
+                sc::validate(&cfg, "(command line)")?;
+            }
+            let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(&cfg.name));
+            driver::prepare_dir(&dir, force)?;
+            let (pool, n) = pool(threads)?;
+            let bar = ProgressBar::new(1000);
+            bar.set_style(
+                ProgressStyle::with_template("{msg:24} {bar:40} {percent:>3}%  elapsed {elapsed}")
+                    .expect("valid template"),
+            );
+            let mut last_stage = String::new();
+            let t0 = std::time::Instant::now();
+            let mut cb = |stage: &str, f: f64| {
+                if stage != last_stage {
+                    // One line per stage, so logs of non-interactive runs show the progress too.
+                    let line = format!("[{:7.1} s] {stage}", t0.elapsed().as_secs_f64());
+                    if bar.is_hidden() {
+                        eprintln!("{line}");
+                    } else {
+                        bar.println(line);
+                    }
+                    last_stage = stage.to_string();
+                }
+                bar.set_message(stage.to_string());
+                bar.set_position((f.clamp(0.0, 1.0) * 1000.0) as u64);
+            };
+            let (summary, _) = pool
+                .install(|| shear::execute(&cfg, &base, &dir, &mut cb))
+                .map_err(|e| anyhow::anyhow!(e))?;
+            bar.finish_and_clear();
+            println!("{summary}");
+            println!(
+                "wrote {} on {n} thread(s): shear.csv, summary.txt/json, tau.png, volumetric.png, coordination.png, strong_contacts.png, anisotropy.png, rose.png, vertical_section.png, fibre_*.png, series.pvd",
+                dir.display()
+            );
+            Ok(())
+        }
         Command::FibreTension {
             strain,
             velocity,

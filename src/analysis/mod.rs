@@ -1,4 +1,6 @@
-//! Micro-scale descriptors computed from a world's state.
+//! Micro-scale descriptors computed from a world's state, and features of measured curves.
 
+pub mod curve;
+pub mod fabric;
 pub mod fibre;
 pub mod fit;

@@ -1,4 +1,4 @@
-//! Walls: infinite planes and the inner surface of finite cylinders, each fixed, moved at a
+//! Walls: infinite planes, the inner surface of finite cylinders and flat rings, each fixed, moved at a
 //! prescribed velocity, or servo-controlled towards a target force.
 
 use super::Vec3;
@@ -17,6 +17,17 @@ pub enum WallShape {
         axis: Vec3,
         radius: f64,
         height: f64,
+    },
+    /// Flat ring face (a washer seen from one side): centre `centre`, unit `normal` pointing into
+    /// the granular domain, radii `inner < outer`. A sphere interacts while its centre lies in
+    /// front of the face (`(x − centre)·normal ≥ 0`) and its distance from the axis is within
+    /// `[inner, outer]`. A thin plate, not a half-space: a centre behind it is ignored. The rims of
+    /// a split shear box carry one each so grains cannot escape through the gap the shear opens.
+    Annulus {
+        centre: Vec3,
+        normal: Vec3,
+        inner: f64,
+        outer: f64,
     },
 }
 
@@ -92,6 +103,7 @@ impl Wall {
         match &self.shape {
             WallShape::Plane { point, .. } => *point,
             WallShape::Cylinder { base, .. } => *base,
+            WallShape::Annulus { centre, .. } => *centre,
         }
     }
 
@@ -141,6 +153,32 @@ impl Wall {
                     overlap,
                 })
             }
+            WallShape::Annulus {
+                centre,
+                normal,
+                inner,
+                outer,
+            } => {
+                let q = x - centre;
+                let dist = q.dot(normal);
+                if dist < 0.0 || r - dist <= -margin {
+                    return None;
+                }
+                let rd = (q - normal * dist).norm();
+                if rd < inner - margin || rd > outer + margin {
+                    return None;
+                }
+                let overlap = if rd < *inner || rd > *outer {
+                    // Only a candidate for the Verlet list.
+                    -margin
+                } else {
+                    r - dist
+                };
+                Some(WallGeom {
+                    normal: -normal,
+                    overlap,
+                })
+            }
         }
     }
 
@@ -151,6 +189,7 @@ impl Wall {
         match &mut self.shape {
             WallShape::Plane { point, .. } => *point += d,
             WallShape::Cylinder { base, .. } => *base += d,
+            WallShape::Annulus { centre, .. } => *centre += d,
         }
     }
 

@@ -523,6 +523,38 @@ impl World {
         (e, v, w)
     }
 
+    /// Replaces the material table (e.g. friction switched on after a frictionless assembly) and
+    /// gives every existing contact the new law's friction coefficient. Stiffnesses stay as fixed
+    /// at the contact's birth; the shear springs are capped by the new μ on the next step.
+    pub fn set_materials(&mut self, materials: MaterialTable) {
+        self.materials = materials;
+        let sp = &self.state.spheres;
+        let m = &self.materials;
+        for (&(i, j), h) in self
+            .contacts
+            .pairs
+            .iter()
+            .zip(self.contacts.hist.iter_mut())
+        {
+            if let Some(law) = m.law(sp.material[i as usize], sp.material[j as usize]) {
+                h.params.mu = law
+                    .birth(sp.radius[i as usize], Some(sp.radius[j as usize]))
+                    .mu;
+            }
+        }
+        for (&(s, w), h) in self
+            .wall_contacts
+            .pairs
+            .iter()
+            .zip(self.wall_contacts.hist.iter_mut())
+        {
+            let wm = self.walls[w as usize].material;
+            if let Some(law) = m.law(sp.material[s as usize], wm) {
+                h.params.mu = law.birth(sp.radius[s as usize], None).mu;
+            }
+        }
+    }
+
     /// Number of sphere–sphere contacts currently touching.
     pub fn contact_count(&self) -> usize {
         self.contacts.active()
@@ -593,13 +625,14 @@ fn sphere_sphere(
         overlap: overlap - reference,
         rel_vel,
         omega_sum: wi + wj,
+        rel_omega: wj - wi,
         tension,
     };
     let f = contact::update(law, h, &g, dt, ri, Some(rj));
     Some(Contribution {
         force: f.force,
-        torque1: ci.cross(&f.force),
-        torque2: -cj.cross(&f.force),
+        torque1: ci.cross(&f.force) + f.moment,
+        torque2: -cj.cross(&f.force) - f.moment,
         point: c,
         fn_mag: f.fn_mag,
         energy: f.energy,
@@ -638,13 +671,14 @@ fn sphere_wall(
         overlap: geo.overlap,
         rel_vel,
         omega_sum: w,
+        rel_omega: -w,
         tension: false,
     };
     let f = contact::update(law, h, &g, dt, r, None);
     Some(Contribution {
         force: f.force,
-        torque1: cs.cross(&f.force),
-        torque2: -(c - wall.reference()).cross(&f.force),
+        torque1: cs.cross(&f.force) + f.moment,
+        torque2: -(c - wall.reference()).cross(&f.force) - f.moment,
         point: c,
         fn_mag: f.fn_mag,
         energy: f.energy,

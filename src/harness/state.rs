@@ -129,6 +129,13 @@ pub enum ShapeExport {
         radius: f64,
         height: f64,
     },
+    /// Flat ring face; `normal` (unit) points into the domain.
+    Annulus {
+        centre: [f64; 3],
+        normal: [f64; 3],
+        inner: f64,
+        outer: f64,
+    },
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -448,6 +455,17 @@ pub fn export(
                     axis: a3(axis),
                     radius: *radius,
                     height: *height,
+                },
+                WallShape::Annulus {
+                    centre,
+                    normal,
+                    inner,
+                    outer,
+                } => ShapeExport::Annulus {
+                    centre: a3(centre),
+                    normal: a3(normal),
+                    inner: *inner,
+                    outer: *outer,
                 },
             },
             motion: match &w.motion {

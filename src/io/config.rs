@@ -172,6 +172,9 @@ pub struct PairDef {
     pub materials: [String; 2],
     pub normal: Normal,
     pub tangential: Tangential,
+    /// Rolling resistance (`{ model = "rrlinear", mu_r = 0.05 }`); none by default.
+    #[serde(default)]
+    pub rolling: Option<crate::physics::contact::Rolling>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -760,6 +763,13 @@ pub fn from_str(text: &str, file: &str, dir: &Path) -> Result<Loaded, ConfigErro
     build(sc, text, file, dir)
 }
 
+/// The material table of a material file: `"table1"` (built in), or a path relative to `dir`.
+pub fn materials(spec: &str, dir: &Path) -> Result<MaterialTable, ConfigError> {
+    let mut sc: Scenario = parse_toml("[simulation]\nsteps = 1\n", "(materials)")?;
+    sc.materials = spec.to_string();
+    material_table(&sc, spec, dir)
+}
+
 fn material_table(sc: &Scenario, file: &str, dir: &Path) -> Result<MaterialTable, ConfigError> {
     #[derive(Deserialize)]
     #[serde(deny_unknown_fields)]
@@ -902,9 +912,19 @@ fn material_table(sc: &Scenario, file: &str, dir: &Path) -> Result<MaterialTable
                 format!("expected a finite number ≥ 0, got {mu}"),
             ));
         }
+        if let Some(crate::physics::contact::Rolling::Rrlinear { mu_r }) = p.rolling {
+            if !(mu_r >= 0.0 && mu_r.is_finite()) {
+                return Err(ConfigError::new(
+                    src,
+                    format!("{field}.rolling.mu_r"),
+                    format!("expected a finite number ≥ 0, got {mu_r}"),
+                ));
+            }
+        }
         let law = PairLaw {
             normal: p.normal,
             tangential: p.tangential,
+            rolling: p.rolling,
         };
         laws[a * n + b] = Some(law);
         laws[b * n + a] = Some(law);

@@ -4,4 +4,5 @@ pub mod atomic;
 pub mod config;
 pub mod output;
 pub mod plot;
+pub mod plot_more;
 pub mod vtk;

@@ -403,6 +403,35 @@ pub fn write_frame(
                         wid.push(wi as i64);
                     }
                 }
+                WallShape::Annulus {
+                    centre,
+                    normal,
+                    inner,
+                    outer,
+                } => {
+                    let t1 = normal
+                        .cross(&if normal.x.abs() < 0.9 {
+                            Vec3::x()
+                        } else {
+                            Vec3::y()
+                        })
+                        .normalize();
+                    let t2 = normal.cross(&t1);
+                    let nseg = 48u32;
+                    for s in 0..nseg {
+                        let a = std::f64::consts::TAU * s as f64 / nseg as f64;
+                        let u = t1 * a.cos() + t2 * a.sin();
+                        wpts.push(arr(&(centre + u * *inner)));
+                        wpts.push(arr(&(centre + u * *outer)));
+                    }
+                    for s in 0..nseg {
+                        let a0 = start + 2 * s;
+                        let a1 = start + 2 * ((s + 1) % nseg);
+                        polys.push(vec![a0, a1, a1 + 1, a0 + 1]);
+                        wf.push(arr(&w.force));
+                        wid.push(wi as i64);
+                    }
+                }
             }
         }
         let name = format!("walls_{k:06}.vtp");

@@ -402,6 +402,15 @@ pub fn write_line_plot(path: &Path, plot: &LinePlot) -> Result<(), PlotError> {
             });
         }
     }
+    write_rendered(path, |buf| render(plot, buf))
+}
+
+/// Renders with `draw` into a `WIDTH`×`HEIGHT` RGB buffer and writes the PNG atomically (shared
+/// by every plot kind of the crate).
+pub(crate) fn write_rendered(
+    path: &Path,
+    draw: impl FnOnce(&mut [u8]) -> Result<(), String>,
+) -> Result<(), PlotError> {
     if !register_fonts() {
         return Err(PlotError::Font {
             path: path.to_path_buf(),
@@ -413,7 +422,7 @@ pub fn write_line_plot(path: &Path, plot: &LinePlot) -> Result<(), PlotError> {
     let mut buf = vec![0u8; (WIDTH * HEIGHT * 3) as usize];
     // plotters is not documented to be panic-free on every input; keep a panic inside it
     // from taking the simulation down with it.
-    let drawn = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| render(plot, &mut buf)));
+    let drawn = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| draw(&mut buf)));
     match drawn {
         Ok(Ok(())) => {}
         Ok(Err(message)) => {
@@ -433,6 +442,11 @@ pub fn write_line_plot(path: &Path, plot: &LinePlot) -> Result<(), PlotError> {
     out.write_all(&png).map_err(|e| out.write_error(e))?;
     out.commit()?;
     Ok(())
+}
+
+/// The palette colour `i` (cycled).
+pub(crate) fn palette(i: usize) -> RGBColor {
+    PALETTE[i % PALETTE.len()]
 }
 
 #[cfg(test)]

@@ -2,4 +2,5 @@
 
 pub mod collapse;
 pub mod fibre_tension;
+pub mod shear;
 pub mod sliding;

@@ -69,6 +69,7 @@ fn law(o: &Options, mu: f64) -> PairLaw {
             rule: StiffnessRule::Pfc,
         },
         tangential: Tangential::Coulomb { kappa: o.kappa, mu },
+        rolling: None,
     }
 }
 
@@ -161,6 +162,7 @@ fn build_fibre(o: &Options) -> (World, f64) {
             kappa: 1.461,
             mu: 0.71,
         },
+        rolling: None,
     };
     let materials = MaterialTable {
         names: vec!["particle".into(), "block".into()],

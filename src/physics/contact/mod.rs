@@ -5,12 +5,14 @@
 //! sphere 2. Contact point `c = x1 + (r1 − δ/2)·n` (YADE's ScGeom).
 
 pub mod normal_linear;
+pub mod rolling_rrlinear;
 pub mod tangential_coulomb;
 
 use crate::engine::Vec3;
 use serde::{Deserialize, Serialize};
 
 pub use normal_linear::StiffnessRule;
+pub use rolling_rrlinear::Rolling;
 
 /// Normal slot.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -43,6 +45,8 @@ pub enum Tangential {
 pub struct PairLaw {
     pub normal: Normal,
     pub tangential: Tangential,
+    /// Rolling resistance; `None` (the paper's main model) for `M_c = 0`.
+    pub rolling: Option<Rolling>,
 }
 
 /// Parameters of one contact, fixed when it forms.
@@ -66,6 +70,8 @@ pub struct History {
     /// For two spheres joined by a fibre bond: the overlap when bonded and how the linear part
     /// acts (see [`crate::physics::bond::parallel_bond::LinearPart`]); `None` for ordinary pairs.
     pub bond: Option<(f64, crate::physics::bond::parallel_bond::LinearPart)>,
+    /// Rolling moment acting on sphere 2 (zero unless the law has rolling resistance).
+    pub rolling: Vec3,
 }
 
 impl PairLaw {
@@ -103,6 +109,8 @@ pub struct Geometry {
     pub rel_vel: Vec3,
     /// Sum of the two angular velocities (for the twist part of the spring rotation).
     pub omega_sum: Vec3,
+    /// Angular velocity of body 2 relative to body 1 (rolling resistance).
+    pub rel_omega: Vec3,
     /// The normal spring may pull (the bilateral linear part inside a fibre); otherwise no tension.
     pub tension: bool,
 }
@@ -116,6 +124,9 @@ pub struct ContactForce {
     pub fn_mag: f64,
     /// Elastic energy stored in the contact springs.
     pub energy: f64,
+    /// Couple on sphere 1 besides the moment of `force` (rolling resistance; sphere 2 gets the
+    /// opposite).
+    pub moment: Vec3,
 }
 
 /// Updates a contact's history and returns its force. Call only while `g.overlap > 0`.
@@ -136,11 +147,16 @@ pub fn update(
         h.active = true;
         h.params = law.birth(r1, r2);
         h.shear = Vec3::zeros();
+        h.rolling = Vec3::zeros();
     } else {
         let orth = h.normal.cross(&g.normal);
         let twist = h.normal * (dt * 0.5 * h.normal.dot(&g.omega_sum));
         h.shear -= h.shear.cross(&orth);
         h.shear -= h.shear.cross(&twist);
+        if law.rolling.is_some() {
+            h.rolling -= h.rolling.cross(&orth);
+            h.rolling -= h.rolling.cross(&twist);
+        }
     }
     h.normal = g.normal;
     let fn_signed = if g.tension {
@@ -155,15 +171,29 @@ pub fn update(
             tangential_coulomb::update(&mut h.shear, &vt, h.params.ks, h.params.mu, fn_mag, dt)
         }
     }
-    let energy = 0.5 * fn_signed * g.overlap
+    let mut energy = 0.5 * fn_signed * g.overlap
         + if h.params.ks > 0.0 {
             0.5 * h.shear.norm_squared() / h.params.ks
         } else {
             0.0
         };
+    let mut moment = Vec3::zeros();
+    if let Some(Rolling::Rrlinear { mu_r }) = law.rolling {
+        let rbar = rolling_rrlinear::effective_radius(r1, r2);
+        energy += rolling_rrlinear::update(
+            &mut h.rolling,
+            &g.rel_omega,
+            &g.normal,
+            rolling_rrlinear::stiffness(h.params.ks, rbar),
+            rolling_rrlinear::limit(mu_r, rbar, fn_signed),
+            dt,
+        );
+        moment = -h.rolling;
+    }
     ContactForce {
         force: -(g.normal * fn_signed + h.shear),
         fn_mag: fn_signed,
         energy,
+        moment,
     }
 }

@@ -1,0 +1,436 @@
+//! The direct-shear run description: a TOML file (or a built-in preset) with units at the edge.
+//!
+//! A file may start from a preset (`preset = "mini"` or `"paper"`) and override any field; the
+//! presets are the files `scenarios/shear_mini.toml` and `scenarios/shear_paper.toml`, built into
+//! the binary. Every length, stress and speed may carry a unit (`"70 mm"`, `"100 kPa"`,
+//! `"0.8 mm/min"`); plain numbers are SI.
+
+use crate::units::{Length, Pressure, Velocity};
+use serde::Deserialize;
+use std::path::Path;
+
+pub const MINI: &str = include_str!("../../../scenarios/shear_mini.toml");
+pub const PAPER: &str = include_str!("../../../scenarios/shear_paper.toml");
+
+/// How the sand grains are represented (the paper's §4.4 comparison).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Variant {
+    /// Rigid clumps of overlapping spheres from the grain shapes (the paper's model).
+    Clumps,
+    /// One sphere per grain, of the clump's volume.
+    Spheres,
+    /// Spheres of equal volume with rolling resistance (PFC rrlinear) on every contact involving
+    /// sand; μr from `specimen.rolling_resistance` (default 0.05).
+    SpheresRolling,
+}
+
+impl Variant {
+    pub fn key(self) -> &'static str {
+        match self {
+            Variant::Clumps => "clumps",
+            Variant::Spheres => "spheres",
+            Variant::SpheresRolling => "spheres_rolling",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoxDef {
+    /// Inner diameter of the shear rings.
+    pub diameter: Length,
+    /// Specimen height after compaction (the four layer targets are k/4 of it); the split plane
+    /// is at half of it.
+    pub height: Length,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpecimenDef {
+    /// Rubber mass / total mass, 0 ≤ w < 1.
+    pub rubber_fraction: f64,
+    /// Target porosity: sets the solid volume inserted per layer, counted as `porosity_counts`
+    /// says.
+    pub porosity: f64,
+    /// How solid volume is counted for the porosity target: `"pebbles"` (PFC's convention for
+    /// clumps: the sum of the member-sphere volumes, overlaps counted as often as they occur —
+    /// the convention under which the paper's 0.19 was reported, the default) or `"solid"` (the
+    /// true volume of the union of each clump's spheres). Both porosities are reported.
+    #[serde(default)]
+    pub porosity_counts: PorosityCounts,
+    #[serde(default = "four")]
+    pub layers: u32,
+    /// Equivalent-volume diameters of the grains, uniform by number in `[min, max]`.
+    pub grain_size_min: Length,
+    pub grain_size_max: Length,
+    pub variant: Variant,
+    /// μr of the rolling resistance (PFC rrlinear) on contacts involving sand. Switched on by this
+    /// one line for any variant; `spheres_rolling` sets 0.05 when absent.
+    #[serde(default)]
+    pub rolling_resistance: Option<f64>,
+}
+
+/// See [`SpecimenDef::porosity_counts`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PorosityCounts {
+    #[default]
+    Pebbles,
+    Solid,
+}
+
+fn four() -> u32 {
+    4
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShapesDef {
+    /// Number of procedurally generated grain shapes (used when `stl` is empty).
+    #[serde(default)]
+    pub procedural: usize,
+    #[serde(default)]
+    pub seed: u64,
+    /// STL files of grain surfaces (relative to the run file), used instead of procedural shapes.
+    #[serde(default)]
+    pub stl: Vec<String>,
+    /// Metres per STL unit (STL has no units; 1e-3 for files in mm).
+    #[serde(default = "milli")]
+    pub stl_scale: f64,
+    /// Bubble packing: smallest/largest sphere radius.
+    pub ratio: f64,
+    /// Bubble packing: smoothness angle in degrees (0–180).
+    pub distance: f64,
+}
+
+fn milli() -> f64 {
+    1e-3
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FibreSpec {
+    pub length: Length,
+    pub width: Length,
+    #[serde(default = "seven")]
+    pub spheres: u32,
+}
+
+fn seven() -> u32 {
+    7
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LoadingDef {
+    pub normal_stress: Pressure,
+    /// Lateral speed of the lower ring.
+    pub shear_velocity: Velocity,
+    /// Shear strain (lateral displacement / diameter) at which the test stops.
+    pub max_shear_strain: f64,
+    /// Speed of the compaction plate during preparation.
+    pub compaction_velocity: Velocity,
+    /// The compaction plate stops pushing at this stress if the layer jams above its target height.
+    pub compaction_stress_cap: Pressure,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunDef {
+    #[serde(default)]
+    pub seed: u64,
+    /// Fraction of the critical time step.
+    pub dt_safety: f64,
+    /// Local damping ratio (Table 1: 0.7).
+    pub damping: f64,
+    /// Shear-strain interval between rows of `shear.csv`.
+    pub record_every_strain: f64,
+    /// VTK frames written during shearing (plus the prepared specimen).
+    pub vtk_frames: usize,
+    /// Steps between checkpoints (0: none).
+    #[serde(default)]
+    pub checkpoint_every: u64,
+}
+
+/// A direct-shear run.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShearConfig {
+    #[serde(default)]
+    pub preset: Option<String>,
+    /// A name for the run (folder names, plot titles).
+    pub name: String,
+    #[serde(rename = "box")]
+    pub box_: BoxDef,
+    pub specimen: SpecimenDef,
+    pub shapes: ShapesDef,
+    pub fibre: FibreSpec,
+    pub loading: LoadingDef,
+    pub run: RunDef,
+}
+
+/// A bad run file: which file, which field, what was expected.
+#[derive(Debug, Clone, thiserror::Error)]
+#[error("{file}: {field}: {message}")]
+pub struct ShearConfigError {
+    pub file: String,
+    pub field: String,
+    pub message: String,
+}
+
+fn err(file: &str, field: &str, message: impl Into<String>) -> ShearConfigError {
+    ShearConfigError {
+        file: file.into(),
+        field: field.into(),
+        message: message.into(),
+    }
+}
+
+/// Overlays `top` on `base`, table by table.
+fn merge(base: &mut toml::Table, top: toml::Table) {
+    for (k, v) in top {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(t)) => merge(b, t),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
+}
+
+/// The text of a preset, by name.
+pub fn preset_text(name: &str) -> Option<&'static str> {
+    match name {
+        "mini" => Some(MINI),
+        "paper" => Some(PAPER),
+        _ => None,
+    }
+}
+
+/// Parses a run file's text (merged over its preset, if it names one) and validates it.
+pub fn from_str(text: &str, file: &str) -> Result<ShearConfig, ShearConfigError> {
+    let top: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| err(file, "(syntax)", e.message().to_string()))?;
+    let mut table = match top.get("preset") {
+        None => toml::Table::new(),
+        Some(toml::Value::String(p)) => {
+            let t = preset_text(p).ok_or_else(|| {
+                err(
+                    file,
+                    "preset",
+                    format!("expected \"mini\" or \"paper\", got \"{p}\""),
+                )
+            })?;
+            t.parse().expect("built-in preset parses")
+        }
+        Some(v) => {
+            return Err(err(
+                file,
+                "preset",
+                format!("expected a string (\"mini\" or \"paper\"), got {v}"),
+            ))
+        }
+    };
+    merge(&mut table, top);
+    let cfg: ShearConfig = table
+        .try_into()
+        .map_err(|e: toml::de::Error| err(file, "(fields)", e.message().trim().to_string()))?;
+    validate(&cfg, file)?;
+    Ok(cfg)
+}
+
+/// Reads a run file.
+pub fn load(path: &Path) -> Result<ShearConfig, ShearConfigError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| err(&file, "(file)", format!("cannot read: {e}")))?;
+    if text.trim().is_empty() {
+        return Err(err(
+            &file,
+            "(file)",
+            "is empty; expected at least `preset = \"mini\"`",
+        ));
+    }
+    from_str(&text, &file)
+}
+
+fn positive(x: f64) -> bool {
+    x > 0.0 && x.is_finite()
+}
+
+/// Checks every field's range; the message names the field and what was expected.
+pub fn validate(c: &ShearConfig, file: &str) -> Result<(), ShearConfigError> {
+    let pos = |field: &str, v: f64, unit: &str| {
+        if positive(v) {
+            Ok(())
+        } else {
+            Err(err(
+                file,
+                field,
+                format!("expected a finite value > 0 {unit}, got {v}"),
+            ))
+        }
+    };
+    pos("box.diameter", c.box_.diameter.0, "m")?;
+    pos("box.height", c.box_.height.0, "m")?;
+    let s = &c.specimen;
+    if !(s.rubber_fraction >= 0.0 && s.rubber_fraction < 1.0) {
+        return Err(err(
+            file,
+            "specimen.rubber_fraction",
+            format!(
+                "expected a mass fraction in [0, 1) (e.g. 0.1 for 10 %), got {}",
+                s.rubber_fraction
+            ),
+        ));
+    }
+    if !(s.porosity > 0.0 && s.porosity < 1.0) {
+        return Err(err(
+            file,
+            "specimen.porosity",
+            format!("expected a value in (0, 1), got {}", s.porosity),
+        ));
+    }
+    if s.layers == 0 || s.layers > 100 {
+        return Err(err(
+            file,
+            "specimen.layers",
+            format!("expected 1–100, got {}", s.layers),
+        ));
+    }
+    pos("specimen.grain_size_min", s.grain_size_min.0, "m")?;
+    pos("specimen.grain_size_max", s.grain_size_max.0, "m")?;
+    if s.grain_size_max.0 < s.grain_size_min.0 {
+        return Err(err(
+            file,
+            "specimen.grain_size_max",
+            format!(
+                "expected ≥ grain_size_min ({} m), got {} m",
+                s.grain_size_min.0, s.grain_size_max.0
+            ),
+        ));
+    }
+    if s.grain_size_max.0 * 2.0 > c.box_.diameter.0 || s.grain_size_max.0 > c.box_.height.0 {
+        return Err(err(
+            file,
+            "specimen.grain_size_max",
+            format!(
+                "grains of {} m leave no room in a box of {} × {} m",
+                s.grain_size_max.0, c.box_.diameter.0, c.box_.height.0
+            ),
+        ));
+    }
+    if let Some(mu) = s.rolling_resistance {
+        if !(mu >= 0.0 && mu.is_finite()) {
+            return Err(err(
+                file,
+                "specimen.rolling_resistance",
+                format!("expected a finite μr ≥ 0, got {mu}"),
+            ));
+        }
+    }
+    let sh = &c.shapes;
+    if sh.stl.is_empty() && sh.procedural == 0 {
+        // Spheres of equal volume need the grain shapes too (their volumes).
+        return Err(err(
+            file,
+            "shapes",
+            "expected `procedural = N` (N ≥ 1) or `stl = [...]` grain shapes",
+        ));
+    }
+    if !(sh.ratio > 0.0 && sh.ratio <= 1.0) {
+        return Err(err(
+            file,
+            "shapes.ratio",
+            format!("expected a value in (0, 1], got {}", sh.ratio),
+        ));
+    }
+    if !(sh.distance > 0.0 && sh.distance < 180.0) {
+        return Err(err(
+            file,
+            "shapes.distance",
+            format!("expected an angle in (0, 180) degrees, got {}", sh.distance),
+        ));
+    }
+    pos("shapes.stl_scale", sh.stl_scale, "m per file unit")?;
+    let f = &c.fibre;
+    pos("fibre.width", f.width.0, "m")?;
+    if !(f.length.0 > f.width.0 && f.length.0.is_finite()) {
+        return Err(err(
+            file,
+            "fibre.length",
+            format!(
+                "expected more than the width {} m, got {}",
+                f.width.0, f.length.0
+            ),
+        ));
+    }
+    if f.spheres < 2 {
+        return Err(err(
+            file,
+            "fibre.spheres",
+            format!("expected ≥ 2, got {}", f.spheres),
+        ));
+    }
+    if f.length.0 > c.box_.diameter.0 {
+        return Err(err(
+            file,
+            "fibre.length",
+            "a fibre longer than the box diameter cannot be placed",
+        ));
+    }
+    let l = &c.loading;
+    pos("loading.normal_stress", l.normal_stress.0, "Pa")?;
+    pos("loading.shear_velocity", l.shear_velocity.0, "m/s")?;
+    if !(l.max_shear_strain > 0.0 && l.max_shear_strain <= 0.5) {
+        return Err(err(
+            file,
+            "loading.max_shear_strain",
+            format!("expected a strain in (0, 0.5], got {}", l.max_shear_strain),
+        ));
+    }
+    pos(
+        "loading.compaction_velocity",
+        l.compaction_velocity.0,
+        "m/s",
+    )?;
+    pos(
+        "loading.compaction_stress_cap",
+        l.compaction_stress_cap.0,
+        "Pa",
+    )?;
+    let r = &c.run;
+    if !(r.dt_safety > 0.0 && r.dt_safety <= 1.0) {
+        return Err(err(
+            file,
+            "run.dt_safety",
+            format!(
+                "expected a fraction of the critical step in (0, 1], got {}",
+                r.dt_safety
+            ),
+        ));
+    }
+    if !(r.damping >= 0.0 && r.damping < 1.0) {
+        return Err(err(
+            file,
+            "run.damping",
+            format!(
+                "expected a local damping ratio in [0, 1), got {}",
+                r.damping
+            ),
+        ));
+    }
+    if !(r.record_every_strain > 0.0 && r.record_every_strain < l.max_shear_strain) {
+        return Err(err(
+            file,
+            "run.record_every_strain",
+            format!(
+                "expected a strain interval in (0, max_shear_strain = {}), got {}",
+                l.max_shear_strain, r.record_every_strain
+            ),
+        ));
+    }
+    Ok(())
+}

@@ -1,0 +1,281 @@
+//! The rows of `shear.csv`: macro quantities from the walls, micro descriptors from the contacts.
+
+use super::specimen::{BodyInfo, BoxWalls};
+use crate::analysis::{fabric, fibre};
+use crate::engine::wall::WallShape;
+use crate::engine::world::World;
+
+/// One recorded instant of the shear stage.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct Row {
+    pub step: u64,
+    pub time: f64,
+    pub shear_displacement: f64,
+    pub shear_strain: f64,
+    /// x force of the grains on the fixed upper ring over the nominal area, Pa.
+    pub tau: f64,
+    /// The same from the moving lower half (ring, rim and bottom plate), Pa.
+    pub tau_lower: f64,
+    /// `tau` over the overlap area of the two rings' circles, Pa.
+    pub tau_area_corrected: f64,
+    pub sigma_n: f64,
+    pub plate_rise: f64,
+    /// `Δh/h₀`, dilation positive.
+    pub volumetric_strain: f64,
+    /// Particles (grains and whole fibres) per particle in contact, `2·N_c/N_p`.
+    pub coordination: f64,
+    pub contacts: usize,
+    pub strong_ss: f64,
+    pub strong_sr: f64,
+    pub strong_rr: f64,
+    pub anisotropy: f64,
+    pub major_inclination_deg: f64,
+    pub fibre_length_ratio: f64,
+    pub fibre_bending_angle_deg: f64,
+    pub fibre_a_t: f64,
+    pub fibre_r_tc: f64,
+    pub kinetic_energy: f64,
+}
+
+/// Column names of [`Row`] in `shear.csv`, with units and the sign convention.
+pub const HEADER: [&str; 22] = [
+    "step",
+    "time_s",
+    "shear_displacement_m",
+    "shear_strain",
+    "tau_Pa",
+    "tau_lower_half_Pa",
+    "tau_area_corrected_Pa",
+    "sigma_n_Pa",
+    "top_plate_rise_m",
+    "volumetric_strain_dilation_positive",
+    "coordination_particles",
+    "contacts",
+    "strong_share_SS",
+    "strong_share_SR",
+    "strong_share_RR",
+    "fabric_anisotropy",
+    "fabric_major_inclination_deg",
+    "fibre_length_ratio",
+    "fibre_mean_bending_angle_deg",
+    "fibre_A_T",
+    "fibre_R_TC",
+    "kinetic_energy_J",
+];
+
+impl Row {
+    pub fn values(&self) -> [f64; 22] {
+        [
+            self.step as f64,
+            self.time,
+            self.shear_displacement,
+            self.shear_strain,
+            self.tau,
+            self.tau_lower,
+            self.tau_area_corrected,
+            self.sigma_n,
+            self.plate_rise,
+            self.volumetric_strain,
+            self.coordination,
+            self.contacts as f64,
+            self.strong_ss,
+            self.strong_sr,
+            self.strong_rr,
+            self.anisotropy,
+            self.major_inclination_deg,
+            self.fibre_length_ratio,
+            self.fibre_bending_angle_deg,
+            self.fibre_a_t,
+            self.fibre_r_tc,
+            self.kinetic_energy,
+        ]
+    }
+}
+
+/// How well the servo held σn during shearing.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct ServoStats {
+    /// Largest deviation of the plate force averaged over each 1 % of the strain range.
+    pub max_window_deviation: f64,
+    /// RMS of the instantaneous relative deviation.
+    pub rms_deviation: f64,
+    /// Mean relative deviation over the whole shear.
+    pub mean_deviation: f64,
+}
+
+pub struct Probe {
+    walls: BoxWalls,
+    area: f64,
+    diameter: f64,
+    h0: f64,
+    z0: Option<f64>,
+    sand: u16,
+    rubber: u16,
+    /// Particle id of each body (a fibre's spheres share one).
+    particle: Vec<u32>,
+    particles: usize,
+    forces: Vec<f64>,
+}
+
+impl Probe {
+    pub fn new(
+        walls: &BoxWalls,
+        area: f64,
+        diameter: f64,
+        h0: f64,
+        sand: u16,
+        rubber: u16,
+        bodies: &[BodyInfo],
+    ) -> Self {
+        Probe {
+            walls: *walls,
+            area,
+            diameter,
+            h0,
+            z0: None,
+            sand,
+            rubber,
+            particle: Vec::new(),
+            particles: bodies.len(),
+            forces: Vec::new(),
+        }
+    }
+
+    fn particles_of(&mut self, w: &World) {
+        if self.particle.len() == w.state.bodies.len() {
+            return;
+        }
+        let nb = w.state.bodies.len();
+        let mut p: Vec<u32> = (0..nb as u32).collect();
+        let sp = &w.state.spheres;
+        for f in &w.fibres {
+            let b0 = sp.body[f.first_sphere as usize];
+            for s in f.first_sphere..f.first_sphere + f.spheres {
+                p[sp.body[s as usize] as usize] = b0;
+            }
+        }
+        // Renumber densely.
+        let mut ids: Vec<u32> = p.clone();
+        ids.sort_unstable();
+        ids.dedup();
+        for x in p.iter_mut() {
+            *x = ids.binary_search(x).expect("present") as u32;
+        }
+        self.particles = ids.len();
+        self.particle = p;
+    }
+
+    /// `2·N_c/N_p` over particles (a fibre is one particle; contacts inside it do not count).
+    fn coordination(&mut self, w: &World) -> f64 {
+        self.particles_of(w);
+        let body = &w.state.spheres.body;
+        let mut pairs: Vec<(u32, u32)> = w
+            .contacts
+            .pairs
+            .iter()
+            .zip(&w.contacts.hist)
+            .filter(|(_, h)| h.active)
+            .filter_map(|(&(i, j), _)| {
+                let a = self.particle[body[i as usize] as usize];
+                let b = self.particle[body[j as usize] as usize];
+                (a != b).then_some((a.min(b), a.max(b)))
+            })
+            .collect();
+        pairs.sort_unstable();
+        pairs.dedup();
+        2.0 * pairs.len() as f64 / self.particles.max(1) as f64
+    }
+
+    fn plate(&self, w: &World) -> f64 {
+        match &w.walls[self.walls.top].shape {
+            WallShape::Plane { point, .. } => point.z,
+            _ => f64::NAN,
+        }
+    }
+
+    /// The row at the current instant (between `compute_forces` and `integrate`).
+    pub fn row(&mut self, w: &World) -> Row {
+        let z = self.plate(w);
+        let z0 = *self.z0.get_or_insert(z);
+        let u = w.walls[self.walls.lower_ring].displacement.x;
+        let fx_up: f64 = self.walls.upper().iter().map(|&k| w.walls[k].force.x).sum();
+        let fx_low: f64 = -self
+            .walls
+            .lower()
+            .iter()
+            .map(|&k| w.walls[k].force.x)
+            .sum::<f64>();
+        let r = 0.5 * self.diameter;
+        // Overlap of two circles of radius r whose centres are |u| apart.
+        let a = u.abs().min(2.0 * r);
+        let overlap = 2.0 * r * r * (a / (2.0 * r)).acos() - 0.5 * a * (4.0 * r * r - a * a).sqrt();
+        let samples = fabric::samples(w);
+        let pairs = [
+            (self.sand, self.sand),
+            (self.sand, self.rubber),
+            (self.rubber, self.rubber),
+        ];
+        let st = fabric::strong(&samples, &pairs);
+        let fb = fabric::fabric(&samples);
+        let fd = fibre::descriptors(w);
+        Row {
+            step: w.step,
+            time: w.time,
+            shear_displacement: u,
+            shear_strain: u / self.diameter,
+            tau: fx_up / self.area,
+            tau_lower: fx_low / self.area,
+            tau_area_corrected: fx_up / overlap,
+            sigma_n: w.walls[self.walls.top].force.z / self.area,
+            plate_rise: z - z0,
+            volumetric_strain: (z - z0) / self.h0,
+            coordination: self.coordination(w),
+            contacts: samples.len(),
+            strong_ss: st.shares[0].1,
+            strong_sr: st.shares[1].1,
+            strong_rr: st.shares[2].1,
+            anisotropy: fb.anisotropy,
+            major_inclination_deg: fb.major_inclination_deg,
+            fibre_length_ratio: fd.length_ratio,
+            fibre_bending_angle_deg: fd.mean_bending_angle,
+            fibre_a_t: fd.a_t,
+            fibre_r_tc: fd.r_tc,
+            kinetic_energy: w.kinetic_energy_now(),
+        }
+    }
+
+    /// Records the plate force of this step (for [`Self::servo_stats`]).
+    pub fn servo_sample(&mut self, w: &World) {
+        self.forces.push(w.walls[self.walls.top].force.z);
+    }
+
+    pub fn servo_stats(&self, target: f64) -> ServoStats {
+        let n = self.forces.len();
+        if n == 0 {
+            return ServoStats {
+                max_window_deviation: f64::NAN,
+                rms_deviation: f64::NAN,
+                mean_deviation: f64::NAN,
+            };
+        }
+        let win = (n / 100).max(1);
+        let mut max_dev: f64 = 0.0;
+        for c in self.forces.chunks(win) {
+            let m = c.iter().sum::<f64>() / c.len() as f64;
+            max_dev = max_dev.max(((m - target) / target).abs());
+        }
+        let rms = (self
+            .forces
+            .iter()
+            .map(|f| ((f - target) / target).powi(2))
+            .sum::<f64>()
+            / n as f64)
+            .sqrt();
+        let mean = self.forces.iter().sum::<f64>() / n as f64 / target - 1.0;
+        ServoStats {
+            max_window_deviation: max_dev,
+            rms_deviation: rms,
+            mean_deviation: mean,
+        }
+    }
+}

@@ -1,0 +1,441 @@
+//! The cylindrical direct-shear test of sand–rubber mixtures (paper §3.1, §4): specimen
+//! preparation in compacted layers, servo-held normal stress, shearing by the lower ring, and every
+//! macro and micro output of the paper.
+//!
+//! Stages: [`prepare`] (layers, compaction; gravity and friction off), [`consolidate`] (gravity and
+//! friction on, the top plate servo-controlled to σn until the specimen is at rest), [`shear`]
+//! (the lower ring and bottom plate move in +x at constant speed while the servo holds σn). The
+//! caller ([`run`]) records rows and writes the outputs (see [`report`]).
+//!
+//! Conventions: shear strain `γ = u/D` (lateral displacement of the lower ring over the box
+//! diameter); shear stress `τ = F_x/A`, `F_x` the x force the grains exert on the fixed upper
+//! ring, `A = πD²/4` the nominal area (an area-corrected column uses the overlap of the two
+//! circles); volumetric strain `εv = Δh/h₀`, `Δh` the rise of the top plate since the start of
+//! shearing and `h₀` the specimen height then: **dilation positive**.
+
+pub mod config;
+pub mod measure;
+pub mod report;
+pub mod servo;
+pub mod specimen;
+
+use crate::engine::wall::{WallMotion, WallShape};
+use crate::engine::world::World;
+use crate::engine::Vec3;
+use config::{ShearConfig, Variant};
+use specimen::{BodyInfo, BoxWalls, GrainShape, LayerReport, Specimen};
+use std::f64::consts::PI;
+
+/// Progress callback: `(stage, fraction done)`.
+pub type Progress<'a> = &'a mut dyn FnMut(&str, f64);
+
+/// Root-mean-square body speed, m/s (a scale-free "at rest" test).
+pub fn rms_speed(w: &World) -> f64 {
+    let b = &w.state.bodies;
+    if b.is_empty() {
+        return 0.0;
+    }
+    (b.vel.iter().map(|v| v.norm_squared()).sum::<f64>() / b.len() as f64).sqrt()
+}
+
+fn plate_z(w: &World, walls: &BoxWalls) -> f64 {
+    match &w.walls[walls.top].shape {
+        WallShape::Plane { point, .. } => point.z,
+        _ => f64::NAN,
+    }
+}
+
+fn set_plate_z(w: &mut World, walls: &BoxWalls, z: f64) {
+    if let WallShape::Plane { point, .. } = &mut w.walls[walls.top].shape {
+        point.z = z;
+    }
+    w.rebuild_lists();
+}
+
+/// Prepares the specimen layer by layer (see [`specimen`]).
+pub fn prepare(
+    cfg: &ShearConfig,
+    shapes: &[GrainShape],
+    materials: &crate::engine::world::MaterialTable,
+    progress: Progress,
+) -> Result<Specimen, String> {
+    let sand = materials
+        .index("sand")
+        .ok_or("the material table has no 'sand'")?;
+    let rubber = materials
+        .index("rubber")
+        .ok_or("the material table has no 'rubber'")?;
+    let wall = materials
+        .index("wall")
+        .ok_or("the material table has no 'wall'")?;
+    let d = cfg.box_.diameter.0;
+    let h = cfg.box_.height.0;
+    let u_max = cfg.loading.max_shear_strain * d;
+    let s = &cfg.specimen;
+    let bond = crate::physics::bond::parallel_bond::BondParams::default();
+    let mut builder = specimen::Builder::new(cfg, shapes, materials.density[rubber as usize]);
+    let fibre_r = 0.5 * cfg.fibre.width.0;
+    let (dt_c, what) = specimen::critical_dt(
+        materials,
+        shapes,
+        s.variant,
+        s.grain_size_min.0,
+        s.grain_size_max.0,
+        sand,
+        rubber,
+        wall,
+        fibre_r,
+        builder.fibre_density,
+        &bond,
+    );
+    let dt = cfg.run.dt_safety * dt_c;
+    let r_max = (0.5 * s.grain_size_max.0).max(fibre_r);
+    let (walls_v, walls) = specimen::box_walls(d, h, u_max, r_max, wall);
+    // Skin: a fifth of the smallest sphere radius that can occur.
+    let r_min_template = shapes
+        .iter()
+        .flat_map(|g| g.spheres.iter().map(|s| s.1))
+        .fold(f64::INFINITY, f64::min);
+    let r_min = match s.variant {
+        Variant::Clumps => r_min_template * s.grain_size_min.0,
+        _ => 0.4 * s.grain_size_min.0,
+    }
+    .min(fibre_r);
+    let mut world = specimen::empty_world(
+        walls_v,
+        materials.clone(),
+        dt,
+        cfg.run.damping,
+        0.2 * r_min,
+        bond,
+    );
+    let mut info: Vec<BodyInfo> = Vec::new();
+    let mut layers = Vec::new();
+    let area = PI * 0.25 * d * d;
+    let mut z_lo = 0.0;
+    let v_c = cfg.loading.compaction_velocity.0;
+    for k in 0..s.layers {
+        progress(
+            &format!("layer {}/{}: placing", k + 1, s.layers),
+            k as f64 / s.layers as f64,
+        );
+        let (ng, nf, z_hi) = builder.add_layer(&mut world, &mut info, k, z_lo, sand, rubber)?;
+        progress(
+            &format!(
+                "layer {}/{}: {ng} grains, {nf} fibres placed up to {:.2} mm; compacting (dt {:.2e} s, set by {})",
+                k + 1,
+                s.layers,
+                z_hi * 1e3,
+                dt,
+                what
+            ),
+            (k as f64 + 0.1) / s.layers as f64,
+        );
+        let target = h * (k + 1) as f64 / s.layers as f64;
+        set_plate_z(&mut world, &walls, z_hi + 1e-3 * r_min);
+        world.walls[walls.top].motion = WallMotion::Velocity(Vec3::new(0.0, 0.0, -v_c));
+        world.walls[walls.top].vel = Vec3::new(0.0, 0.0, -v_c);
+        let travel = z_hi - target;
+        let max_steps = (3.0 * travel.max(0.0) / v_c / dt) as u64 + 20_000;
+        let (mut steps, mut jammed, mut moving) = (0u64, false, true);
+        let mut still = 0u64;
+        while steps < max_steps {
+            world.compute_forces();
+            if moving {
+                let z = plate_z(&world, &walls);
+                let stress = world.walls[walls.top].force.z / area;
+                if z <= target || stress >= cfg.loading.compaction_stress_cap.0 {
+                    jammed = z > target;
+                    moving = false;
+                    world.walls[walls.top].motion = WallMotion::Fixed;
+                    world.walls[walls.top].vel = Vec3::zeros();
+                }
+            }
+            world.integrate();
+            steps += 1;
+            if !moving {
+                still += 1;
+                // At rest: rms speed below 1 % of the compaction speed, after at least 1000 steps.
+                if still > 1000 && still.is_multiple_of(200) && rms_speed(&world) < 0.01 * v_c {
+                    break;
+                }
+            }
+            if steps % 500 == 0 {
+                progress(
+                    &format!("layer {}/{}: compacting", k + 1, s.layers),
+                    (k as f64 + 0.5) / s.layers as f64,
+                );
+            }
+        }
+        let reached = plate_z(&world, &walls);
+        layers.push(LayerReport {
+            layer: k + 1,
+            grains: ng,
+            fibres: nf,
+            target_height_m: target,
+            reached_height_m: reached,
+            jammed,
+            insertion_top_m: z_hi,
+            steps,
+        });
+        z_lo = reached;
+    }
+    let mut final_materials = materials.clone();
+    let mu_r = match (s.rolling_resistance, s.variant) {
+        (Some(m), _) => Some(m),
+        (None, Variant::SpheresRolling) => Some(0.05),
+        _ => None,
+    };
+    if let Some(m) = mu_r {
+        final_materials = specimen::with_rolling(&final_materials, sand, m);
+    }
+    Ok(Specimen {
+        world,
+        walls,
+        bodies: info,
+        layers,
+        sand_material: sand,
+        rubber_material: rubber,
+        final_materials,
+        dt_critical: dt_c,
+        dt_what: what,
+        fibre_density: builder.fibre_density,
+    })
+}
+
+/// Solid volume, rubber mass fraction, porosity (true solid volume), height, and the porosity
+/// as PFC counts it for clumps (summed member-sphere volumes), at the current plate height.
+pub fn composition(sp: &Specimen) -> (f64, f64, f64, f64, f64) {
+    let w = &sp.world;
+    let (mut vs, mut vp, mut ms, mut mr) = (0.0, 0.0, 0.0, 0.0);
+    for (b, inf) in sp.bodies.iter().enumerate() {
+        vs += inf.volume;
+        vp += inf.pebble_volume;
+        if inf.rubber {
+            mr += w.state.bodies.mass[b];
+        } else {
+            ms += w.state.bodies.mass[b];
+        }
+    }
+    let d = match &w.walls[sp.walls.lower_ring].shape {
+        WallShape::Cylinder { radius, .. } => 2.0 * radius,
+        _ => f64::NAN,
+    };
+    let h = plate_z(w, &sp.walls);
+    let v = PI * 0.25 * d * d * h;
+    (vs, mr / (mr + ms), 1.0 - vs / v, h, 1.0 - vp / v)
+}
+
+/// Gravity and friction on; the servo brings the top plate to σn and the specimen to rest.
+pub fn consolidate(cfg: &ShearConfig, sp: &mut Specimen, progress: Progress) -> u64 {
+    let d = cfg.box_.diameter.0;
+    let area = PI * 0.25 * d * d;
+    let target = cfg.loading.normal_stress.0 * area;
+    let w = &mut sp.world;
+    w.params.gravity = Vec3::new(0.0, 0.0, -9.81);
+    w.set_materials(sp.final_materials.clone());
+    let mut servo = servo::Servo::new(target, 1.0);
+    let dt = w.params.dt;
+    let max_steps = (0.03 / dt) as u64; // at most 30 ms of simulated time
+    let mut steps = 0u64;
+    let mut window = Vec::new();
+    let mut last = (f64::NAN, f64::NAN);
+    while steps < max_steps {
+        w.compute_forces();
+        servo.apply(w, sp.walls.top);
+        w.integrate();
+        steps += 1;
+        window.push(w.walls[sp.walls.top].force.z);
+        if window.len() >= 2000 {
+            let mean = window.iter().sum::<f64>() / window.len() as f64;
+            window.clear();
+            // Settled: the window-mean plate force within 1 % of the target and the grains
+            // nearly at rest (rms speed below 2 % of the shear speed; under gravity, local damping
+            // lets a packing creep slowly rather than stop, see tests/deposition.rs).
+            let v = rms_speed(w);
+            if ((mean - target) / target).abs() < 0.01
+                && v < 0.02 * cfg.loading.shear_velocity.0
+                && steps > 10_000
+            {
+                break;
+            }
+            progress("consolidation", steps as f64 / max_steps as f64);
+            last = (mean / target - 1.0, v);
+        }
+    }
+    progress(
+        &format!(
+            "consolidated in {steps} steps: plate force {:+.2} % off target, rms speed {:.2e} m/s",
+            100.0 * last.0,
+            last.1
+        ),
+        1.0,
+    );
+    steps
+}
+
+/// The inertial number `I = γ̇·d̄·√(ρ_s/σn)` with `γ̇ = v/h` (the whole specimen height: a lower
+/// bound on the strain rate in the band, so the band's own I is a few times larger).
+pub fn inertial_number(cfg: &ShearConfig, h: f64, rho: f64) -> f64 {
+    let v = cfg.loading.shear_velocity.0;
+    let dbar = 0.5 * (cfg.specimen.grain_size_min.0 + cfg.specimen.grain_size_max.0);
+    v / h * dbar * (rho / cfg.loading.normal_stress.0).sqrt()
+}
+
+/// Everything a finished test yields.
+pub struct Outcome {
+    pub rows: Vec<measure::Row>,
+    pub specimen: specimen::Specimen,
+    pub prep: report::Preparation,
+    pub features: crate::analysis::curve::Features,
+    pub servo: measure::ServoStats,
+    pub rose_start: Vec<usize>,
+    pub rose_end: Vec<usize>,
+    pub wall_seconds: f64,
+    pub sphere_steps_per_second: f64,
+}
+
+/// Runs the whole test; `frame` is called with the world at the VTK instants (start of shear and
+/// evenly in strain), so the caller decides where frames go.
+pub fn run(
+    cfg: &ShearConfig,
+    shapes: &[GrainShape],
+    materials: &crate::engine::world::MaterialTable,
+    progress: Progress,
+    frame: &mut dyn FnMut(&World, usize) -> Result<(), String>,
+) -> Result<Outcome, String> {
+    let t0 = std::time::Instant::now();
+    let mut sp = prepare(cfg, shapes, materials, progress)?;
+    let (_, _, porosity_compacted, h_compacted, pebble_compacted) = composition(&sp);
+    let consolidation_steps = consolidate(cfg, &mut sp, progress);
+    let (solid, mass_fraction, porosity, h0, pebble_porosity) = composition(&sp);
+    let d = cfg.box_.diameter.0;
+    let area = PI * 0.25 * d * d;
+    let rho_s = materials.density[sp.sand_material as usize];
+    let prep = report::Preparation {
+        layers: sp.layers.clone(),
+        grains: sp.bodies.iter().filter(|b| !b.rubber).count(),
+        fibres: sp.world.fibres.len(),
+        spheres: sp.world.state.spheres.len(),
+        solid_volume_m3: solid,
+        rubber_mass_fraction_target: cfg.specimen.rubber_fraction,
+        rubber_mass_fraction: mass_fraction,
+        porosity_target: cfg.specimen.porosity,
+        porosity_counts: cfg.specimen.porosity_counts,
+        pebble_porosity_after_compaction: pebble_compacted,
+        pebble_porosity,
+        porosity_after_compaction: porosity_compacted,
+        height_after_compaction_m: h_compacted,
+        porosity,
+        height_m: h0,
+        consolidation_steps,
+        dt_s: sp.world.params.dt,
+        dt_critical_s: sp.dt_critical,
+        dt_set_by: sp.dt_what.clone(),
+        inertial_number: inertial_number(cfg, h0, rho_s),
+        fibre_sphere_density: sp.fibre_density,
+    };
+    // Shear: the split plane goes to mid-height of the consolidated specimen.
+    specimen::set_split(&mut sp.world, &sp.walls, 0.5 * h0);
+    let w = &mut sp.world;
+    for b in 0..w.state.bodies.len() {
+        w.state.bodies.pos0[b] = w.state.bodies.pos[b];
+    }
+    let v = cfg.loading.shear_velocity.0;
+    for &k in &sp.walls.lower() {
+        w.walls[k].motion = WallMotion::Velocity(Vec3::new(v, 0.0, 0.0));
+        w.walls[k].vel = Vec3::new(v, 0.0, 0.0);
+    }
+    let mut servo = servo::Servo::new(cfg.loading.normal_stress.0 * area, 1.0);
+    let dt = w.params.dt;
+    let total = (cfg.loading.max_shear_strain * d / v / dt).ceil() as u64;
+    let every = ((cfg.run.record_every_strain * d / v / dt).round() as u64).max(1);
+    let nframes = cfg.run.vtk_frames.max(1) as u64;
+    let frame_every = (total / nframes).max(1);
+    let mut rows = Vec::new();
+    let mut probe = measure::Probe::new(
+        &sp.walls,
+        area,
+        d,
+        h0,
+        sp.sand_material,
+        sp.rubber_material,
+        &sp.bodies,
+    );
+    let mut rose_start = Vec::new();
+    let t_shear = std::time::Instant::now();
+    for k in 0..=total {
+        w.compute_forces();
+        servo.apply(w, sp.walls.top);
+        if k % every == 0 || k == total {
+            rows.push(probe.row(w));
+        }
+        if k == 0 {
+            rose_start = crate::analysis::fabric::rose(&crate::analysis::fabric::samples(w), 18);
+        }
+        if k % frame_every == 0 || k == total {
+            frame(w, (k / frame_every) as usize)?;
+        }
+        probe.servo_sample(w);
+        if k < total {
+            w.integrate();
+        }
+        if k % 1000 == 0 {
+            progress("shear", k as f64 / total as f64);
+        }
+    }
+    let shear_seconds = t_shear.elapsed().as_secs_f64();
+    let rose_end = crate::analysis::fabric::rose(&crate::analysis::fabric::samples(w), 18);
+    let g: Vec<f64> = rows.iter().map(|r| r.shear_strain).collect();
+    let tau: Vec<f64> = rows.iter().map(|r| r.tau).collect();
+    let ev: Vec<f64> = rows.iter().map(|r| r.volumetric_strain).collect();
+    let features = crate::analysis::curve::features(&g, &tau, &ev, h0, d, 0.2, 0.1);
+    let servo_stats = probe.servo_stats(cfg.loading.normal_stress.0 * area);
+    let spheres = w.state.spheres.len() as f64;
+    Ok(Outcome {
+        rows,
+        prep,
+        features,
+        servo: servo_stats,
+        rose_start,
+        rose_end,
+        wall_seconds: t0.elapsed().as_secs_f64(),
+        sphere_steps_per_second: spheres * total as f64 / shear_seconds.max(1e-9),
+        specimen: sp,
+    })
+}
+
+/// The grain shapes of a run, at unit equivalent diameter.
+pub fn grain_shapes(cfg: &ShearConfig, base: &std::path::Path) -> Result<Vec<GrainShape>, String> {
+    shapes::grain_shapes(cfg, base)
+}
+
+pub mod shapes;
+
+/// Runs `cfg` into the prepared folder `dir`: VTK series of the shear stage (`series.pvd`,
+/// `vtk/`), then `shear.csv`, the plots and the summaries. Returns the summary text.
+pub fn execute(
+    cfg: &ShearConfig,
+    base: &std::path::Path,
+    dir: &std::path::Path,
+    progress: Progress,
+) -> Result<(String, Outcome), String> {
+    let materials = crate::io::config::materials("table1", base).map_err(|e| e.to_string())?;
+    let shapes = grain_shapes(cfg, base)?;
+    let cfg_text = format!("{cfg:#?}");
+    let p = dir.join("run_config.txt");
+    crate::io::atomic::write_atomic(&p, cfg_text.as_bytes())
+        .map_err(|e| format!("{}: {e}", p.display()))?;
+    let mut pvd = crate::io::vtk::PvdSeries::new(&dir.join("series.pvd"));
+    let vtk_dir = dir.join("vtk");
+    let mut frame = |w: &World, k: usize| -> Result<(), String> {
+        let parts = crate::io::output::write_frame(w, &vtk_dir, k).map_err(|e| e.to_string())?;
+        for (part, (name, file)) in parts.iter().enumerate() {
+            pvd.add(w.time, part as u32, name, &format!("vtk/{file}"));
+        }
+        pvd.write().map_err(|e| e.to_string())
+    };
+    let outcome = run(cfg, &shapes, &materials, progress, &mut frame)?;
+    let text = report::write(dir, cfg, &outcome)?;
+    Ok((text, outcome))
+}
