@@ -135,6 +135,42 @@ pub enum Command {
         /// Replace an existing run folder.
         #[arg(long)]
         force: bool,
+        /// Only print the run-time estimate (printed before every paper-preset run anyway).
+        #[arg(long)]
+        estimate: bool,
+    },
+    /// Sweep of direct-shear runs over rubber fraction × normal stress × variant (× seed): runs them
+    /// one after another into DIR/<run>/, or writes a job file of `sandrubber shear` commands for a
+    /// cluster (--jobs-file), and gathers finished runs into DIR/summary.csv and comparison plots
+    /// (--collect, also done after running).
+    Sweep {
+        /// Run file the sweep starts from (default: the preset).
+        config: Option<PathBuf>,
+        #[arg(long, default_value = "mini", value_parser = ["mini", "paper"])]
+        preset: String,
+        /// Rubber mass fractions.
+        #[arg(long, value_delimiter = ',', default_value = "0,0.1,0.2,0.3,0.4")]
+        rubber: Vec<f64>,
+        /// Normal stresses (with units, e.g. 50kPa).
+        #[arg(long, value_delimiter = ',', default_value = "50 kPa,100 kPa,150 kPa")]
+        stress: Vec<String>,
+        /// Variants: clumps, spheres, spheres_rolling.
+        #[arg(long, value_delimiter = ',', default_value = "clumps")]
+        variant: Vec<String>,
+        /// Seeds (one run per seed and point).
+        #[arg(long, value_delimiter = ',', default_value = "1")]
+        seeds: Vec<u64>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Write the job file here instead of running.
+        #[arg(long, conflicts_with = "collect")]
+        jobs_file: Option<PathBuf>,
+        /// Only gather the finished runs in --out.
+        #[arg(long)]
+        collect: bool,
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..=512))]
+        threads: Option<u16>,
     },
     /// Benchmark: the 20,000-sphere settled packing of the engine-core issue, sphere-steps per second
     /// on 1 and 2 threads and the bare contact-kernel floor.

@@ -30,6 +30,67 @@ fn pool(threads: Option<u16>) -> Result<(rayon::ThreadPool, usize)> {
     Ok((p, n))
 }
 
+fn parse_variant(v: &str) -> Result<sandrubber::scenario::shear::config::Variant> {
+    use sandrubber::scenario::shear::config::Variant;
+    Ok(match v {
+        "clumps" => Variant::Clumps,
+        "spheres" => Variant::Spheres,
+        "spheres_rolling" => Variant::SpheresRolling,
+        _ => anyhow::bail!("--variant: expected clumps, spheres or spheres_rolling, got '{v}'"),
+    })
+}
+
+fn parse_stress(s: &str) -> Result<f64> {
+    let v = sandrubber::units::parse(s.trim(), sandrubber::units::Dim::Pressure)
+        .map_err(|e| anyhow::anyhow!("--stress: {e}"))?;
+    if !(v > 0.0 && v.is_finite()) {
+        anyhow::bail!("--stress: expected a stress > 0, got '{s}'");
+    }
+    Ok(v)
+}
+
+/// The shear run description from a file or a preset, with command-line overrides.
+fn shear_config(
+    config: &Option<PathBuf>,
+    preset: &str,
+    rubber: Option<f64>,
+    stress: Option<&str>,
+    variant: Option<&str>,
+    seed: Option<u64>,
+) -> Result<(sandrubber::scenario::shear::config::ShearConfig, PathBuf)> {
+    use sandrubber::scenario::shear::config as sc;
+    let (text, file, base) = match config {
+        Some(p) => (
+            std::fs::read_to_string(p).with_context(|| format!("{}: cannot read", p.display()))?,
+            p.display().to_string(),
+            p.parent().map(PathBuf::from).unwrap_or_default(),
+        ),
+        None => (
+            format!("preset = \"{preset}\"\n"),
+            format!("(preset {preset})"),
+            PathBuf::from("."),
+        ),
+    };
+    if text.trim().is_empty() {
+        anyhow::bail!("{file}: is empty; expected at least `preset = \"mini\"`");
+    }
+    let mut cfg = sc::from_str(&text, &file)?;
+    if let Some(w) = rubber {
+        cfg.specimen.rubber_fraction = w;
+    }
+    if let Some(s) = stress {
+        cfg.loading.normal_stress = sandrubber::units::Pressure(parse_stress(s)?);
+    }
+    if let Some(v) = variant {
+        cfg.specimen.variant = parse_variant(v)?;
+    }
+    if let Some(s) = seed {
+        cfg.run.seed = s;
+    }
+    sc::validate(&cfg, &format!("{file} with the command-line values"))?;
+    Ok((cfg, base))
+}
+
 fn try_main(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Check { scenario } => {
@@ -90,47 +151,35 @@ fn try_main(cli: Cli) -> Result<()> {
             out,
             threads,
             force,
+            estimate,
         } => {
-            use sandrubber::scenario::shear::{self, config as sc};
-            let (text, file, base) = match &config {
-                Some(p) => (
-                    std::fs::read_to_string(p)
-                        .with_context(|| format!("{}: cannot read", p.display()))?,
-                    p.display().to_string(),
-                    p.parent().map(PathBuf::from).unwrap_or_default(),
-                ),
-                None => (
-                    format!("preset = \"{preset}\"\n"),
-                    format!("(preset {preset})"),
-                    PathBuf::from("."),
-                ),
-            };
-            let mut cfg = sc::from_str(&text, &file)?;
-            if rubber.is_some() || stress.is_some() || variant.is_some() || seed.is_some() {
-                if let Some(w) = rubber {
-                    cfg.specimen.rubber_fraction = w;
+            use sandrubber::scenario::shear;
+            let (cfg, base) = shear_config(
+                &config,
+                &preset,
+                rubber,
+                stress.as_deref(),
+                variant.as_deref(),
+                seed,
+            )?;
+            let (pool, n) = pool(threads)?;
+            if estimate || cfg.preset.as_deref() == Some("paper") {
+                let materials = config::materials("table1", &base)?;
+                let shapes = shear::grain_shapes(&cfg, &base).map_err(|e| anyhow::anyhow!(e))?;
+                let e = pool
+                    .install(|| shear::estimate(&cfg, &shapes, &materials))
+                    .map_err(|e| anyhow::anyhow!(e))?;
+                println!(
+                    "estimate for {}: {} grains, {} fibres, {} spheres; dt {:.3e} s (set by {}); steps: preparation ~{}, consolidation ≤ {}, shear {}; {:.3e} sphere-steps/s on {n} thread(s) (measured on the loose first layer: an upper bound on speed); wall time ≥ {:.1} h; ~{:.0} bytes per sphere",
+                    cfg.name, e.grains, e.fibres, e.spheres, e.dt, e.dt_set_by, e.preparation_steps,
+                    e.consolidation_steps, e.shear_steps, e.sphere_steps_per_second, e.hours, e.bytes_per_sphere
+                );
+                if estimate {
+                    return Ok(());
                 }
-                if let Some(s) = &stress {
-                    cfg.loading.normal_stress = sandrubber::units::Pressure(
-                        sandrubber::units::parse(s, sandrubber::units::Dim::Pressure)
-                            .map_err(|e| anyhow::anyhow!("--stress: {e}"))?,
-                    );
-                }
-                if let Some(v) = &variant {
-                    cfg.specimen.variant = match v.as_str() {
-                        "clumps" => sc::Variant::Clumps,
-                        "spheres" => sc::Variant::Spheres,
-                        _ => sc::Variant::SpheresRolling,
-                    };
-                }
-                if let Some(s) = seed {
-                    cfg.run.seed = s;
-                }
-                sc::validate(&cfg, "(command line)")?;
             }
             let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(&cfg.name));
             driver::prepare_dir(&dir, force)?;
-            let (pool, n) = pool(threads)?;
             let bar = ProgressBar::new(1000);
             bar.set_style(
                 ProgressStyle::with_template("{msg:24} {bar:40} {percent:>3}%  elapsed {elapsed}")
@@ -161,6 +210,86 @@ fn try_main(cli: Cli) -> Result<()> {
                 "wrote {} on {n} thread(s): shear.csv, summary.txt/json, tau.png, volumetric.png, coordination.png, strong_contacts.png, anisotropy.png, rose.png, vertical_section.png, fibre_*.png, series.pvd",
                 dir.display()
             );
+            Ok(())
+        }
+        Command::Sweep {
+            config,
+            preset,
+            rubber,
+            stress,
+            variant,
+            seeds,
+            out,
+            jobs_file,
+            collect,
+            threads,
+        } => {
+            use sandrubber::scenario::{shear, sweep};
+            if collect {
+                println!("{}", sweep::collect(&out).map_err(|e| anyhow::anyhow!(e))?);
+                println!(
+                    "wrote {}/summary.csv and the comparison plots",
+                    out.display()
+                );
+                return Ok(());
+            }
+            let (base_cfg, base) = shear_config(&config, &preset, None, None, None, None)?;
+            let stresses: Vec<f64> = stress
+                .iter()
+                .map(|s| parse_stress(s))
+                .collect::<Result<_>>()?;
+            let variants: Vec<_> = variant
+                .iter()
+                .map(|v| parse_variant(v))
+                .collect::<Result<_>>()?;
+            for &w in &rubber {
+                if !(0.0..1.0).contains(&w) {
+                    anyhow::bail!("--rubber: expected mass fractions in [0, 1), got {w}");
+                }
+            }
+            let pts = sweep::points(&rubber, &stresses, &variants, &seeds);
+            if let Some(jf) = jobs_file {
+                let source = match &config {
+                    Some(p) => p.display().to_string(),
+                    None => format!("--preset {preset}"),
+                };
+                let exe = std::env::current_exe()
+                    .map(|p| p.display().to_string())
+                    .unwrap_or_else(|_| "sandrubber".into());
+                let text = sweep::job_file(&exe, &source, &out, &pts);
+                sandrubber::io::atomic::write_atomic(&jf, text.as_bytes())?;
+                println!(
+                    "wrote {} ({} runs); run them (e.g. `parallel < {}`), then `sandrubber sweep --collect --out {}`",
+                    jf.display(),
+                    pts.len(),
+                    jf.display(),
+                    out.display()
+                );
+                return Ok(());
+            }
+            std::fs::create_dir_all(&out)
+                .with_context(|| format!("{}: cannot create", out.display()))?;
+            let (pool, n) = pool(threads)?;
+            for (k, p) in pts.iter().enumerate() {
+                let cfg = p.config(&base_cfg);
+                let dir = out.join(p.name());
+                if dir.join("summary.json").is_file() {
+                    println!("[{}/{}] {}: already done, kept", k + 1, pts.len(), p.name());
+                    continue;
+                }
+                driver::prepare_dir(&dir, true)?;
+                let mut cb = |_: &str, _: f64| {};
+                let (text, _) = pool
+                    .install(|| shear::execute(&cfg, &base, &dir, &mut cb))
+                    .map_err(|e| anyhow::anyhow!("{}: {e}", p.name()))?;
+                println!(
+                    "[{}/{}] {} on {n} thread(s)\n{text}",
+                    k + 1,
+                    pts.len(),
+                    p.name()
+                );
+            }
+            println!("{}", sweep::collect(&out).map_err(|e| anyhow::anyhow!(e))?);
             Ok(())
         }
         Command::FibreTension {

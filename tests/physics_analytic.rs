@@ -592,3 +592,75 @@ region = { min = ["0.9 mm", "0.9 mm", 0], max = ["5.1 mm", "5.1 mm", "11 mm"] }
         "the plate moved down onto the packing"
     );
 }
+
+/// A sphere rolling on a level plane with PFC rrlinear rolling resistance μr: once the rolling
+/// spring is at its cap `μr·R·m·g` the sphere decelerates at `a = −(5/7)·μr·g` (rolling without
+/// slip: `m·a = F`, `I·a/R = −F·R − M_r`, `I = 2/5·m·R²`).
+fn rolling_deceleration(mu_r: f64) -> f64 {
+    let (kn, v0, g) = (1e4, 0.1, 9.81);
+    let m = sphere_mass(R);
+    let delta = m * g / kn;
+    let toml = format!(
+        r#"
+materials = "none"
+[simulation]
+duration = 0.06
+dt = 1e-6
+damping = 0.0
+gravity = [0, 0, -{g}]
+[[material]]
+name = "g"
+density = {RHO}
+[[material]]
+name = "w"
+density = 7850
+[[pair]]
+materials = ["g", "w"]
+normal = {{ model = "linear_fixed", kn = {kn} }}
+tangential = {{ model = "coulomb", kappa = 1.5, mu = 0.5 }}
+rolling = {{ model = "rrlinear", mu_r = {mu_r} }}
+[[pair]]
+materials = ["g", "g"]
+normal = {{ model = "linear_fixed", kn = {kn} }}
+tangential = {{ model = "coulomb", kappa = 1.5, mu = 0.5 }}
+[[wall]]
+name = "floor"
+material = "w"
+shape = {{ kind = "plane", point = [0, 0, 0], normal = [0, 0, 1] }}
+[[sphere]]
+centre = [0, 0, {z}]
+radius = {R}
+material = "g"
+velocity = [{v0}, 0, 0]
+omega = [0, {w0}, 0]
+"#,
+        z = R - delta,
+        w0 = v0 / R
+    );
+    let (mut w, steps) = world(&toml);
+    let mut samples = Vec::new();
+    for k in 0..steps {
+        w.step();
+        if k == 10_000 || k + 1 == steps {
+            samples.push((w.time, w.state.bodies.vel[0].x));
+        }
+    }
+    (samples[1].1 - samples[0].1) / (samples[1].0 - samples[0].0)
+}
+
+#[test]
+fn rolling_resistance_decelerates_a_rolling_sphere_at_five_sevenths_mu_r_g() {
+    for mu_r in [0.05, 0.2] {
+        let a = rolling_deceleration(mu_r);
+        let want = -5.0 / 7.0 * mu_r * 9.81;
+        // Measured from 10 ms on (the rolling spring reaches its cap within ~0.1 ms; the shear
+        // spring rings at ~2 kHz with an amplitude that averages out over 50 ms to < 0.5 %).
+        assert!(
+            (a / want - 1.0).abs() < 1e-2,
+            "μr = {mu_r}: a = {a}, expected {want}"
+        );
+    }
+    // Without rolling resistance the sphere keeps rolling at constant speed.
+    let a = rolling_deceleration(0.0);
+    assert!(a.abs() < 1e-3, "μr = 0: a = {a}");
+}

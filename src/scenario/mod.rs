@@ -4,3 +4,4 @@ pub mod collapse;
 pub mod fibre_tension;
 pub mod shear;
 pub mod sliding;
+pub mod sweep;

@@ -210,9 +210,17 @@ pub fn preset_text(name: &str) -> Option<&'static str> {
 
 /// Parses a run file's text (merged over its preset, if it names one) and validates it.
 pub fn from_str(text: &str, file: &str) -> Result<ShearConfig, ShearConfigError> {
-    let top: toml::Table = text
-        .parse()
-        .map_err(|e: toml::de::Error| err(file, "(syntax)", e.message().to_string()))?;
+    let top: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+        let line = e
+            .span()
+            .map(|sp| text[..sp.start.min(text.len())].lines().count().max(1))
+            .unwrap_or(0);
+        err(
+            file,
+            &format!("line {line}"),
+            format!("TOML syntax: {}", e.message().trim().replace('\n', "; ")),
+        )
+    })?;
     let mut table = match top.get("preset") {
         None => toml::Table::new(),
         Some(toml::Value::String(p)) => {
@@ -234,11 +242,45 @@ pub fn from_str(text: &str, file: &str) -> Result<ShearConfig, ShearConfigError>
         }
     };
     merge(&mut table, top);
-    let cfg: ShearConfig = table
-        .try_into()
-        .map_err(|e: toml::de::Error| err(file, "(fields)", e.message().trim().to_string()))?;
+    // Deserialise from the merged text so an error has a position, from which the field path
+    // (`[table]` and key) is recovered.
+    let merged = toml::to_string(&table).expect("a TOML table serialises");
+    let cfg: ShearConfig = toml::from_str(&merged).map_err(|e: toml::de::Error| {
+        // A missing field is reported at the start of its table, not at a key.
+        let field = match e.span() {
+            Some(sp) if !e.message().starts_with("missing field") => field_at(&merged, sp.start),
+            _ => "(tables)".into(),
+        };
+        err(file, &field, e.message().trim().replace('\n', "; "))
+    })?;
     validate(&cfg, file)?;
     Ok(cfg)
+}
+
+/// The `table.key` path of the line holding byte `offset` of a TOML text written by `toml`.
+fn field_at(text: &str, offset: usize) -> String {
+    let before = &text[..offset.min(text.len())];
+    let section = before
+        .lines()
+        .rev()
+        .find_map(|l| {
+            let t = l.trim();
+            (t.starts_with('[') && t.ends_with(']')).then(|| t.trim_matches(['[', ']']).to_string())
+        })
+        .unwrap_or_default();
+    let line_start = before.rfind('\n').map(|k| k + 1).unwrap_or(0);
+    let line_end = text[line_start..]
+        .find('\n')
+        .map(|k| line_start + k)
+        .unwrap_or(text.len());
+    let line = &text[line_start..line_end];
+    let key = line.split('=').next().unwrap_or("").trim();
+    match (section.is_empty(), key.is_empty() || key.starts_with('[')) {
+        (true, true) => "(top level)".into(),
+        (true, false) => key.into(),
+        (false, true) => section,
+        (false, false) => format!("{section}.{key}"),
+    }
 }
 
 /// Reads a run file.
@@ -317,8 +359,10 @@ pub fn validate(c: &ShearConfig, file: &str) -> Result<(), ShearConfigError> {
             file,
             "specimen.grain_size_max",
             format!(
-                "grains of {} m leave no room in a box of {} × {} m",
-                s.grain_size_max.0, c.box_.diameter.0, c.box_.height.0
+                "grains of {:.3} mm leave no room in a box of {:.3} × {:.3} mm (diameter at least twice, height at least once the largest grain)",
+                s.grain_size_max.0 * 1e3,
+                c.box_.diameter.0 * 1e3,
+                c.box_.height.0 * 1e3
             ),
         ));
     }

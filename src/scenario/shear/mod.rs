@@ -439,3 +439,107 @@ pub fn execute(
     let text = report::write(dir, cfg, &outcome)?;
     Ok((text, outcome))
 }
+
+/// A run-time estimate of a test before it starts.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Estimate {
+    pub grains: usize,
+    pub fibres: usize,
+    pub spheres: usize,
+    pub dt: f64,
+    pub dt_set_by: String,
+    pub preparation_steps: u64,
+    pub consolidation_steps: u64,
+    pub shear_steps: u64,
+    pub sphere_steps_per_second: f64,
+    pub hours: f64,
+    pub bytes_per_sphere: f64,
+}
+
+/// Estimates the cost of `cfg`: inserts the first layer (exact counts, scaled by the number of
+/// layers), derives the time step and the step counts of the three stages (preparation: each
+/// layer's plate travel at the compaction speed plus relaxation; consolidation: the cap of
+/// [`consolidate`]; shear: `γ_max·D/(v·dt)`), and times 100 steps of the first layer to get the
+/// speed. That layer is a loose cloud, so its speed is an upper bound (a dense specimen has more
+/// contacts per sphere): read the result as a lower bound on the wall time.
+pub fn estimate(
+    cfg: &ShearConfig,
+    shapes: &[GrainShape],
+    materials: &crate::engine::world::MaterialTable,
+) -> Result<Estimate, String> {
+    let mut one = cfg.clone();
+    one.specimen.layers = 1;
+    one.box_.height = crate::units::Length(cfg.box_.height.0 / cfg.specimen.layers as f64);
+    let sand = materials.index("sand").ok_or("no 'sand' material")?;
+    let rubber = materials.index("rubber").ok_or("no 'rubber' material")?;
+    let wall = materials.index("wall").ok_or("no 'wall' material")?;
+    let bond = crate::physics::bond::parallel_bond::BondParams::default();
+    let mut builder = specimen::Builder::new(&one, shapes, materials.density[rubber as usize]);
+    let s = &cfg.specimen;
+    let fibre_r = 0.5 * cfg.fibre.width.0;
+    let (dt_c, what) = specimen::critical_dt(
+        materials,
+        shapes,
+        s.variant,
+        s.grain_size_min.0,
+        s.grain_size_max.0,
+        sand,
+        rubber,
+        wall,
+        fibre_r,
+        builder.fibre_density,
+        &bond,
+    );
+    let dt = cfg.run.dt_safety * dt_c;
+    let d = cfg.box_.diameter.0;
+    let (walls_v, _) = specimen::box_walls(
+        d,
+        one.box_.height.0,
+        0.2 * d,
+        0.5 * s.grain_size_max.0,
+        wall,
+    );
+    let mut world = specimen::empty_world(
+        walls_v,
+        materials.clone(),
+        dt,
+        cfg.run.damping,
+        0.02 * s.grain_size_min.0,
+        bond,
+    );
+    let mut info = Vec::new();
+    let (ng, nf, z_hi) = builder.add_layer(&mut world, &mut info, 0, 0.0, sand, rubber)?;
+    let t = std::time::Instant::now();
+    for _ in 0..100 {
+        world.step();
+    }
+    let rate = world.state.spheres.len() as f64 * 100.0 / t.elapsed().as_secs_f64().max(1e-9);
+    let layers = s.layers as u64;
+    let h_layer = one.box_.height.0;
+    let travel = (z_hi - h_layer).max(0.0);
+    let preparation_steps =
+        layers * ((travel / cfg.loading.compaction_velocity.0 / dt) as u64 + 20_000);
+    let consolidation_steps = (0.03 / dt) as u64;
+    let shear_steps = (cfg.loading.max_shear_strain * d / cfg.loading.shear_velocity.0 / dt) as u64;
+    let spheres = world.state.spheres.len() * layers as usize;
+    let total = (preparation_steps + consolidation_steps + shear_steps) as f64 * spheres as f64;
+    // Memory: the per-sphere and per-body arrays plus the contact lists of the loose layer.
+    let bytes = (world.state.spheres.len() * (3 * 24 + 24 + 8 + 4 + 2 + 24 + 24)
+        + world.state.bodies.len() * 400
+        + world.contacts.len() * (8 + std::mem::size_of::<crate::physics::contact::History>() + 96))
+        as f64
+        / world.state.spheres.len().max(1) as f64;
+    Ok(Estimate {
+        grains: ng * layers as usize,
+        fibres: nf * layers as usize,
+        spheres,
+        dt,
+        dt_set_by: what,
+        preparation_steps,
+        consolidation_steps,
+        shear_steps,
+        sphere_steps_per_second: rate,
+        hours: total / rate / 3600.0,
+        bytes_per_sphere: bytes,
+    })
+}

@@ -1,0 +1,260 @@
+//! The direct-shear test at a reduced size: preparation (mass fraction, porosity report), the
+//! servo, the trends of the paper (more rubber: lower peak, less dilation; spheres: less strength
+//! and more dilation than clumps), the run folder, the sweep's collection, and bad run files.
+//!
+//! The specimens are the mini preset in a 10 × 5 mm box sheared to 8 % strain (a few hundred
+//! grains): big enough for the signs of the effects the tests assert, which are large; their sizes
+//! are printed, not asserted. The runs are shared between tests (run once, lazily).
+
+use sandrubber::scenario::shear::{self, config};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+fn test_config(rubber: f64, variant: &str, seed: u64) -> config::ShearConfig {
+    let text = format!(
+        r#"
+preset = "mini"
+name = "test-{variant}-{rubber}"
+[box]
+diameter = "10 mm"
+height = "5 mm"
+[specimen]
+rubber_fraction = {rubber}
+variant = "{variant}"
+[loading]
+max_shear_strain = 0.08
+[run]
+seed = {seed}
+record_every_strain = 0.004
+vtk_frames = 1
+"#
+    );
+    config::from_str(&text, "tests/shear.rs").unwrap_or_else(|e| panic!("{e}"))
+}
+
+struct Run {
+    dir: PathBuf,
+    summary: shear::report::Summary,
+}
+
+fn run(rubber: f64, variant: &str, seed: u64) -> Run {
+    let cfg = test_config(rubber, variant, seed);
+    let dir = std::env::temp_dir().join(format!(
+        "sandrubber-shear-test-{}-{variant}-{rubber}-{seed}",
+        std::process::id()
+    ));
+    sandrubber::io::output::prepare_dir(&dir, true).unwrap();
+    let mut cb = |_: &str, _: f64| {};
+    let (text, outcome) =
+        shear::execute(&cfg, Path::new("."), &dir, &mut cb).unwrap_or_else(|e| panic!("{e}"));
+    eprintln!("{text}");
+    Run {
+        dir,
+        summary: shear::report::summary(&cfg, &outcome),
+    }
+}
+
+/// Pure sand (clumps), 40 % rubber (clumps), pure sand (spheres of equal volume).
+fn runs() -> &'static [Run; 3] {
+    static R: OnceLock<[Run; 3]> = OnceLock::new();
+    R.get_or_init(|| {
+        [
+            run(0.0, "clumps", 1),
+            run(0.4, "clumps", 1),
+            run(0.0, "spheres", 1),
+        ]
+    })
+}
+
+#[test]
+fn preparation_meets_the_requested_mass_fraction_and_reports_porosity() {
+    for r in runs() {
+        let p = &r.summary.preparation;
+        // Whole fibres: the rubber mass can miss the request by at most half a fibre per layer;
+        // a fibre is ≈ 4.9e-6 kg of a specimen of ≈ 4e-4 kg, so 4 × 0.5 × 1.2 % ≈ 2.5 % absolute
+        // is the granularity bound.
+        assert!(
+            (p.rubber_mass_fraction - p.rubber_mass_fraction_target).abs() < 0.025,
+            "{}: mass fraction {} for {}",
+            r.summary.name,
+            p.rubber_mass_fraction,
+            p.rubber_mass_fraction_target
+        );
+        assert!(p.porosity > 0.0 && p.porosity < 1.0, "{}", p.porosity);
+        assert!(p.pebble_porosity.is_finite());
+        assert_eq!(p.layers.len(), 4);
+        if p.rubber_mass_fraction_target == 0.0 {
+            assert_eq!(p.fibres, 0);
+        } else {
+            assert!(p.fibres > 0);
+        }
+        assert!(
+            p.inertial_number < 2e-3,
+            "inertial number {}",
+            p.inertial_number
+        );
+    }
+}
+
+#[test]
+fn servo_holds_the_normal_stress_within_two_percent() {
+    for r in runs() {
+        // Window means over 1 % of the strain range; the instantaneous force fluctuates with the
+        // contact network, the requirement is on the held (averaged) stress.
+        let s = &r.summary.servo;
+        assert!(
+            s.max_window_deviation < 0.02,
+            "{}: window deviation {}",
+            r.summary.name,
+            s.max_window_deviation
+        );
+        assert!(s.mean_deviation.abs() < 0.01, "{}", s.mean_deviation);
+    }
+}
+
+#[test]
+fn more_rubber_lowers_the_peak_and_the_dilation() {
+    let [sand, rubber, _] = runs();
+    let (a, b) = (&sand.summary, &rubber.summary);
+    eprintln!(
+        "peak τ: sand {:.2} kPa, 40 % rubber {:.2} kPa; final εv: {:+.3} %, {:+.3} %; ψ {:.2}°, {:.2}°",
+        a.peak_tau_pa / 1e3,
+        b.peak_tau_pa / 1e3,
+        100.0 * a.final_volumetric_strain,
+        100.0 * b.final_volumetric_strain,
+        a.dilation_angle_deg,
+        b.dilation_angle_deg
+    );
+    assert!(b.peak_tau_pa < a.peak_tau_pa);
+    assert!(b.final_volumetric_strain < a.final_volumetric_strain);
+}
+
+#[test]
+fn spheres_give_less_strength_and_more_dilation_than_clumps() {
+    let [clumps, _, spheres] = runs();
+    let (a, b) = (&clumps.summary, &spheres.summary);
+    eprintln!(
+        "peak τ: clumps {:.2} kPa, spheres {:.2} kPa; final εv: {:+.3} %, {:+.3} %",
+        a.peak_tau_pa / 1e3,
+        b.peak_tau_pa / 1e3,
+        100.0 * a.final_volumetric_strain,
+        100.0 * b.final_volumetric_strain
+    );
+    assert!(b.peak_tau_pa < a.peak_tau_pa);
+    assert!(b.final_volumetric_strain > a.final_volumetric_strain);
+}
+
+#[test]
+fn run_folder_has_every_output_and_the_sweep_collects_it() {
+    let r = &runs()[1];
+    for f in [
+        "shear.csv",
+        "summary.json",
+        "summary.txt",
+        "tau.png",
+        "volumetric.png",
+        "coordination.png",
+        "strong_contacts.png",
+        "anisotropy.png",
+        "rose.png",
+        "vertical_section.png",
+        "fibre_bending.png",
+        "fibre_forces.png",
+        "series.pvd",
+    ] {
+        assert!(
+            r.dir.join(f).is_file(),
+            "{} missing in {}",
+            f,
+            r.dir.display()
+        );
+    }
+    let header = std::fs::read_to_string(r.dir.join("shear.csv")).unwrap();
+    assert!(header
+        .lines()
+        .next()
+        .unwrap()
+        .contains("volumetric_strain_dilation_positive"));
+    // Collect two finished runs as a sweep.
+    let sweep = std::env::temp_dir().join(format!("sandrubber-sweep-test-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&sweep);
+    std::fs::create_dir_all(&sweep).unwrap();
+    for (k, run) in runs()[..2].iter().enumerate() {
+        let d = sweep.join(format!("run{k}"));
+        std::fs::create_dir_all(&d).unwrap();
+        for f in ["summary.json", "shear.csv"] {
+            std::fs::copy(run.dir.join(f), d.join(f)).unwrap();
+        }
+    }
+    let table = sandrubber::scenario::sweep::collect(&sweep).unwrap();
+    assert!(table.contains("run0") && table.contains("run1"), "{table}");
+    let csv = std::fs::read_to_string(sweep.join("summary.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 3);
+    assert!(sweep.join("strong_contacts.png").is_file());
+    assert!(sweep.join("tau_clumps_100kPa.png").is_file());
+}
+
+#[test]
+fn sweep_job_file_has_one_command_per_run() {
+    let pts = sandrubber::scenario::sweep::points(
+        &[0.0, 0.1, 0.2],
+        &[5e4, 1e5],
+        &[config::Variant::Clumps, config::Variant::Spheres],
+        &[1, 2],
+    );
+    let jobs = sandrubber::scenario::sweep::job_file(
+        "sandrubber",
+        "--preset mini",
+        Path::new("out"),
+        &pts,
+    );
+    assert_eq!(jobs.lines().count(), 24);
+    let mut names: Vec<&str> = jobs
+        .lines()
+        .map(|l| l.rsplit(' ').next().unwrap())
+        .collect();
+    names.sort();
+    names.dedup();
+    assert_eq!(names.len(), 24, "run folders must differ");
+}
+
+#[test]
+fn bad_run_files_are_refused_with_file_and_field() {
+    let exe = env!("CARGO_BIN_EXE_sandrubber");
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/bad_shear");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    assert!(files.len() >= 12);
+    for f in files {
+        let out_dir =
+            std::env::temp_dir().join(format!("sandrubber-bad-shear-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out_dir);
+        let o = Command::new(exe)
+            .args([
+                "shear",
+                f.to_str().unwrap(),
+                "--out",
+                out_dir.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        let name = f.file_name().unwrap().to_string_lossy().to_string();
+        assert_eq!(o.status.code(), Some(2), "{name}: {err}");
+        assert!(
+            err.contains(&name),
+            "{name}: message does not name the file: {err}"
+        );
+        assert!(!err.contains("panicked"), "{name}: {err}");
+        assert_eq!(
+            err.lines().count(),
+            1,
+            "{name}: one message expected: {err}"
+        );
+        assert!(!out_dir.exists(), "{name}: an output folder was left");
+    }
+}
