@@ -313,6 +313,18 @@ pub fn rounded(x: f64) -> String {
     }
 }
 
+/// A tolerance through `fmt`, unless `fmt` would hide it (`rounded` prints values below 1e-6 as
+/// `<1e-6`; a tolerance is a stated constant or a spread of committed data, the same on every
+/// machine, so it is shown as it is).
+fn tolerance_text(fmt: fn(f64) -> String, tol: f64) -> String {
+    let s = fmt(tol);
+    if s.starts_with('<') {
+        format!("{tol:.1e}")
+    } else {
+        s
+    }
+}
+
 /// A fixed-width text table: `quantity | vs | max rel | RMS rel | tol | result | note`, numbers
 /// through `fmt`.
 pub fn table(rows: &[Row], fmt: fn(f64) -> String, with_notes: bool) -> String {
@@ -332,7 +344,7 @@ pub fn table(rows: &[Row], fmt: fn(f64) -> String, with_notes: bool) -> String {
                 r.code.name().to_string(),
                 fmt(r.max_rel),
                 fmt(r.rms_rel),
-                fmt(r.tolerance),
+                tolerance_text(fmt, r.tolerance),
                 if r.pass { "pass" } else { "FAIL" }.to_string(),
             ]
         })
