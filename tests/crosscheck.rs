@@ -3,9 +3,9 @@
 //! table is snapshot (`tests/snapshots/`, numbers rounded by `compare::rounded` so the snapshot is
 //! the same on every machine). When `yade` (and `liggghts`) is on the PATH, the quick cases are
 //! also run live and must reproduce the committed references within the same tolerances; when it
-//! is absent, one line says the committed references were used. The statistical deposition is
-//! compared with its committed references only (live it takes ~1.5 min: `sandrubber crosscheck
-//! --all --live`).
+//! is absent, one line says the committed references were used. The statistical depositions
+//! (cases 6 and 7) are compared with their committed references only (live they take ~3 min:
+//! `sandrubber crosscheck --all --live`).
 
 use sandrubber::harness::{self, cases::Code, compare, external, Options};
 use std::path::PathBuf;
@@ -135,4 +135,80 @@ fn fibre_state_exports_the_bonds_and_the_tip_load() {
     let st: serde_json::Value =
         serde_json::from_str(&harness::run_ours(&case, 0, None).unwrap().state_json).unwrap();
     assert!(st.get("bonds").is_none() && st.get("fibres").is_none() && st.get("loads").is_none());
+}
+
+#[test]
+fn asymmetric_clumps_need_their_frame_steered_in_yade() {
+    // Case 5: YADE's clump frame (centre of the summed member volumes, overlaps counted twice) is
+    // not the union's for these clumps, which is why the YADE script steers it (reference/README.md):
+    // the exported centre must differ from the sum-of-members centre by far more than the 1e-12·r
+    // the script then requires, and the exported tensor must be R·diag(I)·Rᵀ.
+    let case = harness::cases::find("clump_collision").unwrap();
+    let st: serde_json::Value =
+        serde_json::from_str(&harness::run_ours(&case, 0, None).unwrap().state_json).unwrap();
+    let spheres = st["spheres"].as_array().unwrap();
+    let clumps = st["clumps"].as_array().unwrap();
+    assert_eq!(clumps.len(), 2);
+    let f = |v: &serde_json::Value| v.as_f64().unwrap();
+    for c in clumps {
+        let (mut vol, mut first) = (0.0, [0.0; 3]);
+        for m in c["members"].as_array().unwrap() {
+            let s = &spheres[m.as_u64().unwrap() as usize];
+            let v = f(&s["r"]).powi(3);
+            vol += v;
+            for (k, key) in ["x", "y", "z"].into_iter().enumerate() {
+                first[k] += v * f(&s[key]);
+            }
+        }
+        let off: f64 = (0..3)
+            .map(|k| (first[k] / vol - f(&c["centre"][k])).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        // Measured 1.0e-5 m (clump A, 1 % of its largest radius) and 2.9e-5 m (clump B, 3 %).
+        assert!(
+            off > 5e-6,
+            "clump {}: sum-of-members centre only {off} m off",
+            c["id"]
+        );
+        let q = &c["orientation"];
+        let rot = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            f(&q[0]),
+            f(&q[1]),
+            f(&q[2]),
+            f(&q[3]),
+        ))
+        .to_rotation_matrix();
+        let i = nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(
+            f(&c["inertia"][0]),
+            f(&c["inertia"][1]),
+            f(&c["inertia"][2]),
+        ));
+        let ig = rot.matrix() * i * rot.matrix().transpose();
+        for a in 0..3 {
+            for b in 0..3 {
+                let d = (ig[(a, b)] - f(&c["inertia_tensor"][a][b])).abs();
+                assert!(d < 1e-14 * ig.trace(), "clump {}: {d}", c["id"]);
+            }
+        }
+    }
+    // Case 8c: the twisting moment is exported as a load, the fibre starts at rest.
+    let case = harness::cases::find("fibre_twist").unwrap();
+    let st: serde_json::Value =
+        serde_json::from_str(&harness::run_ours(&case, 0, None).unwrap().state_json).unwrap();
+    assert_eq!(st["loads"][0]["body"], 6);
+    assert_eq!(st["loads"][0]["force"], serde_json::json!([0.0, 0.0, 0.0]));
+    assert_eq!(
+        st["loads"][0]["moment"],
+        serde_json::json!([0.0, 0.0, 5e-7])
+    );
+    assert_eq!(st["spheres"][0]["blocked"], "xyzXYZ");
+    assert!(spheres_at_rest(&st));
+}
+
+fn spheres_at_rest(st: &serde_json::Value) -> bool {
+    st["spheres"].as_array().unwrap().iter().all(|s| {
+        ["vx", "vy", "vz", "wx", "wy", "wz"]
+            .iter()
+            .all(|k| s[*k].as_f64() == Some(0.0))
+    })
 }

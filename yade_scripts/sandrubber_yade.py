@@ -80,6 +80,78 @@ def our_law(pair, r1, r2):
     return kn, kn / t["kappa"], t["mu"]
 
 
+def sum_of_members(members, centre):
+    """What Clump::updateProperties(discretization=0) sums for spheres: volume, volume-weighted
+    centre and the tensor sum_k [2/5 v_k r_k^2 1 + v_k (|a|^2 1 - a a^T)] about `centre`,
+    a = c_k - centre (YADE multiplies by the density afterwards)."""
+    vol, first = 0.0, Vector3(0, 0, 0)
+    ten = Matrix3.Zero
+    for (p, r) in members:
+        v = 4.0 / 3.0 * math.pi * r ** 3
+        a = p - centre
+        vol += v
+        first += v * p
+        ten = ten + Matrix3.Identity * (0.4 * v * r * r + v * a.dot(a)) - v * a.outer(a)
+    return vol, first / vol, ten
+
+
+def steering_ghosts(c, members):
+    """Extra clump members (centre, radius) that make YADE's sum-of-members centre and principal
+    axes those of our union, so that our exact mass and inertia can be imposed on YADE's clump.
+
+    YADE's clump frame is the centre and principal frame of the sum of its member spheres, overlaps
+    counted twice; for a clump without symmetry that is not the union's (case 5, clump A: the
+    centre 10 um = 1 % of the radius off, off-diagonal terms 0.4 % of the trace in our frame).
+    Ghost spheres are clump members only while Clump::updateProperties runs (appendClumped); they
+    are then erased, which leaves the clump's centre, frame and member offsets as they are. One
+    ghost of the clump's summed volume at the mirror image of YADE's centre about ours moves the
+    centre onto ours; pairs of ghosts symmetric about our centre (no first moment), along
+    diagonals of our principal frame, cancel the off-diagonal terms of the summed tensor in our
+    frame, and pairs along our axes make it diag(2, 3, 4)·tau, well separated, so that YADE's
+    eigen-solver returns our axes to round-off.
+    Empty when YADE's own frame is already ours (symmetric clumps: case 4 is not changed)."""
+    pts = [(Vector3(s["x"], s["y"], s["z"]), s["r"]) for s in members]
+    cc = v3(c["centre"])
+    vol, cy, ten = sum_of_members(pts, cc)
+    w, x, y, z = c["orientation"]
+    rot = Quaternion(float(w), float(x), float(y), float(z)).toRotationMatrix()  # ours -> global
+    size = max((p - cc).norm() + r for (p, r) in pts)
+    ib = rot.transpose() * ten * rot
+    off = max(abs(ib[i, j]) for i in range(3) for j in range(3) if i != j)
+    if (cy - cc).norm() <= 1e-13 * size and off <= 1e-13 * (ib[0, 0] + ib[1, 1] + ib[2, 2]):
+        return []
+    ghosts = []
+    d = cc - cy
+    if d.norm() > 0:
+        ghosts.append((cc + d, (3.0 * vol / (4.0 * math.pi)) ** (1.0 / 3.0)))
+
+    def pair(e_ours, beta):
+        """Two ghosts at cc +- size*e (e unit, our frame) adding beta (1 - e e^T) + isotropic."""
+        u = beta / (2.0 * size * size)
+        r = (3.0 * u / (4.0 * math.pi)) ** (1.0 / 3.0)
+        e = rot * e_ours
+        return [(cc + size * e, r), (cc - size * e, r)]
+
+    def tensor_ours(gs):
+        _, _, t = sum_of_members(pts + gs, cc)
+        return rot.transpose() * t * rot
+
+    a = tensor_ours(ghosts)
+    axes = [Vector3(1, 0, 0), Vector3(0, 1, 0), Vector3(0, 0, 1)]
+    for (i, j) in ((0, 1), (0, 2), (1, 2)):
+        if a[i, j] != 0.0:
+            s = 1.0 if a[i, j] > 0 else -1.0
+            ghosts += pair((axes[i] + s * axes[j]) / math.sqrt(2.0), 2.0 * abs(a[i, j]))
+    a = tensor_ours(ghosts)
+    dg = [a[k, k] for k in range(3)]
+    tau = 3.0 * max(dg)
+    t = [2.0 * tau - dg[0], 3.0 * tau - dg[1], 4.0 * tau - dg[2]]
+    for k in range(3):
+        gamma = 0.5 * (t[(k + 1) % 3] + t[(k + 2) % 3] - t[k])
+        ghosts += pair(axes[k], gamma)
+    return ghosts
+
+
 class Case:
     """The YADE scene of one state.json, and the recorder of its probes."""
 
@@ -100,6 +172,10 @@ class Case:
         self.checked = set()
         self.seen = []
         self.worst = 0.0
+        self.pair_count = (-1, 0, set())  # (step, contacts, touching body pairs) of the last count
+        self.members = {}  # YADE clump id -> YADE ids of its (real) members
+        self.ghosts = 0  # steering ghost members added to clumps (see steering_ghosts)
+        self.clump_notes = 0
         self.build()
 
     # --- scene -------------------------------------------------------------------------------
@@ -230,17 +306,24 @@ class Case:
         members = [spheres[i] for i in c["members"]]
         bodies = [utils.sphere(Vector3(s["x"], s["y"], s["z"]), s["r"], material=sphere_mat[s["material"]])
                   for s in members]
+        ghosts = steering_ghosts(c, members)
+        bodies += [utils.sphere(p, r, material=sphere_mat[members[0]["material"]]) for (p, r) in ghosts]
         cid, ids = O.bodies.appendClumped(bodies, discretization=0)
+        # The ghosts have done their work in Clump::updateProperties; erasing a member does not
+        # recompute the clump (checked below: centre and axes stay ours), so they cost nothing later.
+        for g in ids[len(members):]:
+            O.bodies.erase(g)
+        ids = ids[:len(members)]
         cb = O.bodies[cid]
-        # YADE's clump frame is the principal frame of its sum-of-members inertia. We impose our
-        # exact (union) mass and inertia; that is only consistent if YADE's centre and principal
-        # axes are ours (true by symmetry for the cases shipped), which is checked here.
+        # YADE's clump frame is the principal frame of its sum-of-members inertia (ghosts included).
+        # Our exact (union) mass and inertia are imposed on it; that is only consistent if YADE's
+        # centre and principal axes are ours (by symmetry, or steered by the ghosts), checked here.
         cy = cb.state.pos
         cc = v3(c["centre"])
         size = max(s["r"] for s in members)
         if (cy - cc).norm() > 1e-12 * size:
-            fail("clump %d: YADE's centre %s differs from ours %s by %g m: the clump is not symmetric "
-                 "enough to impose our mass properties" % (c["id"], cy, cc, (cy - cc).norm()))
+            fail("clump %d: YADE's centre %s differs from ours %s by %g m: cannot impose our mass properties"
+                 % (c["id"], cy, cc, (cy - cc).norm()))
         # Our inertia tensor (global axes) seen in YADE's body frame: I_b = R^T I_g R.
         rot = cb.state.ori.toRotationMatrix()
         ig = Matrix3(*[x for row in c["inertia_tensor"] for x in row])
@@ -258,14 +341,19 @@ class Case:
         cb.state.angMom = v3(c["angular_momentum"])
         cb.state.blockedDOFs = str(c["blocked"])
         self.body_id[c["body"]] = cid
+        self.members[cid] = list(ids)
         for s, yid in zip(members, ids):
             self.sphere_id[s["id"]] = yid
             self.body_of[yid] = c["body"]
             self.radius[yid] = s["r"]
             self.material[yid] = s["material"]
-        print("sandrubber_yade: clump %d: YADE sum-of-members mass would be %.17g, ours (imposed) %.17g; "
-              "principal moments imposed %s" % (c["id"], sum(O.bodies[i].state.mass for i in ids),
-                                                c["mass"], cb.state.inertia))
+        self.ghosts += len(ghosts)
+        if self.clump_notes < 5:
+            self.clump_notes += 1
+            print("sandrubber_yade: clump %d: YADE sum-of-members mass would be %.17g, ours (imposed) %.17g; "
+                  "principal moments imposed %s; %d steering ghosts, centre %.3g m, off-diagonal %.3g of the trace"
+                  % (c["id"], sum(O.bodies[i].state.mass for i in ids), c["mass"], cb.state.inertia,
+                     len(ghosts), (cy - cc).norm(), off / (ib[0, 0] + ib[1, 1] + ib[2, 2])))
 
     # --- probes ------------------------------------------------------------------------------
     def probe(self, p):
@@ -305,18 +393,36 @@ class Case:
         if k in ("vel_sync", "omega_sync"):
             return self.sync(p)
         if k == "body_force":
-            return O.forces.f(self.body_id[p["body"]], sync=True)[ax[p["axis"]]]
+            # A clump's contact forces act on its members and are summed into the clump by
+            # NewtonIntegrator (after this probe): add them here, as our body force is.
+            yid = self.body_id[p["body"]]
+            f = O.forces.f(yid, sync=True)
+            for m in self.members.get(yid, []):
+                f = f + O.forces.f(m, sync=True)
+            return f[ax[p["axis"]]]
+        if k == "body_torque":
+            # About the body's centre; a clump's members add their moments and the moments of their
+            # forces about the clump centre (as NewtonIntegrator will).
+            yid = self.body_id[p["body"]]
+            t = O.forces.t(yid, sync=True)
+            c = O.bodies[yid].state.pos
+            for m in self.members.get(yid, []):
+                t = t + O.forces.t(m, sync=True) + (O.bodies[m].state.pos - c).cross(O.forces.f(m, sync=True))
+            return t[ax[p["axis"]]]
         if k in ("contacts", "coordination"):
-            n = 0
-            pairs = set()
-            for i in O.interactions:
-                if not i.isReal or i.id1 not in self.body_of or i.id2 not in self.body_of:
-                    continue
-                ba, bb = self.body_of[i.id1], self.body_of[i.id2]
-                if ba == bb or i.geom.penetrationDepth <= 0:
-                    continue
-                n += 1
-                pairs.add((min(ba, bb), max(ba, bb)))
+            if self.pair_count[0] != O.iter:  # one pass over the interactions per recorded step
+                n = 0
+                pairs = set()
+                for i in O.interactions:
+                    if not i.isReal or i.id1 not in self.body_of or i.id2 not in self.body_of:
+                        continue
+                    ba, bb = self.body_of[i.id1], self.body_of[i.id2]
+                    if ba == bb or i.geom.penetrationDepth <= 0:
+                        continue
+                    n += 1
+                    pairs.add((min(ba, bb), max(ba, bb)))
+                self.pair_count = (O.iter, n, pairs)
+            _, n, pairs = self.pair_count
             if k == "contacts":
                 return float(n)
             return 2.0 * len(pairs) / len(self.body_id)
@@ -328,7 +434,31 @@ class Case:
                 if lo[0] <= x[0] <= hi[0] and lo[1] <= x[1] <= hi[1]:
                     vol += ball_slab_volume(x[2], r, lo[2], hi[2])
             return vol / ((hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2]))
+        if k == "union_fraction":
+            return self.union_fraction(p["lo"], p["hi"], p["n"])
         raise ValueError("probe kind %r is not implemented for YADE" % k)
+
+    def union_fraction(self, lo, hi, n):
+        """Fraction of the lattice points lo + (i + 1/2) h, h = (hi - lo)/n, strictly inside at least
+        one sphere (src/harness/probe.rs union_fraction, same points, same arithmetic)."""
+        import numpy as np
+        h = [(hi[k] - lo[k]) / n[k] for k in range(3)]
+        inside = np.zeros((n[0], n[1], n[2]), dtype=bool)
+        for yid, r in self.radius.items():
+            c = O.bodies[yid].state.pos
+            rng = [None, None, None]
+            for k in (2, 0, 1):  # z first: most spheres are above or below the slab
+                a = max(math.ceil((c[k] - r - lo[k]) / h[k] - 0.5) - 1, 0)
+                b = min(math.floor((c[k] + r - lo[k]) / h[k] - 0.5) + 1, n[k] - 1)
+                if b < a:
+                    break
+                rng[k] = (a, b)
+            if rng[1] is None:
+                continue
+            d = [lo[k] + (np.arange(rng[k][0], rng[k][1] + 1) + 0.5) * h[k] - c[k] for k in range(3)]
+            d2 = (d[0] * d[0])[:, None, None] + (d[1] * d[1])[None, :, None] + (d[2] * d[2])[None, None, :]
+            inside[rng[0][0]:rng[0][1] + 1, rng[1][0]:rng[1][1] + 1, rng[2][0]:rng[2][1] + 1] |= d2 < r * r
+        return float(inside.sum()) / inside.size
 
     def sync(self, p):
         """v(n) = v(n-1/2) + dt/2 a(n), with a(n) damped as NewtonIntegrator.cundallDamp2nd does

@@ -8,7 +8,7 @@
 //! radius per case there). Values are SI; the scenarios are generated with shortest round-trip
 //! float formatting, so the numbers below are the numbers simulated.
 
-use super::probe::{Axis, Column, Probe, QComp};
+use super::probe::{Axis, Column, Lattice, Probe, QComp};
 use crate::engine::state::dof;
 use crate::engine::world::World;
 use crate::engine::{Quat, Vec3};
@@ -318,6 +318,59 @@ omega = [3.0, -2.0, 1.0]
     )
 }
 
+/// Members `[x, y, z, r]` (m) of the case-5 clumps in their building frame. Clump A: three
+/// spheres of different radii, bent (no symmetry at all: its union centre, and its principal axes,
+/// are not those of the sum of its members); members 0–1 and 0–2 overlap, 1–2 do not, so no point
+/// lies in three members and our union mass properties are exact to round-off (closed-form
+/// lenses). Clump B: two unequal overlapping spheres (axisymmetric, centre off the sum-of-members
+/// centre).
+pub const COLLISION_A: [[f64; 4]; 3] = [
+    [0.0, 0.0, 0.0, 1.0e-3],
+    [1.3e-3, 0.0, 0.0, 0.8e-3],
+    [-0.4e-3, 1.1e-3, 0.3e-3, 0.6e-3],
+];
+pub const COLLISION_B: [[f64; 4]; 2] = [[0.0, 0.0, 0.0, 0.9e-3], [0.0, 0.0, 0.0, 0.6e-3]];
+
+/// Case 5: clump A at the origin, clump B placed so that its big sphere is 20 µm from A's sphere 1
+/// along a direction off the line of the approach velocities (oblique, with friction); both spin.
+fn scen_clump_collision(_seed: u64) -> String {
+    let a1 = Vec3::new(COLLISION_A[1][0], COLLISION_A[1][1], COLLISION_A[1][2]);
+    let n = Vec3::new(1.0, 0.3, 0.15).normalize();
+    let b0 = a1 + n * (COLLISION_A[1][3] + COLLISION_B[0][3] + 20e-6);
+    let b1 = b0 + Vec3::new(0.6, -0.7, 0.3).normalize() * 1.0e-3;
+    let sph = |c: Vec3, r: f64| format!("[{:e}, {:e}, {:e}, {r:e}]", c.x, c.y, c.z);
+    let a: Vec<String> = COLLISION_A
+        .iter()
+        .map(|m| sph(Vec3::new(m[0], m[1], m[2]), m[3]))
+        .collect();
+    format!(
+        r#"{mats}
+[simulation]
+steps = 6000
+dt = 2e-7
+gravity = [0.0, 0.0, 0.0]
+damping = 0.0
+rotation_scheme = "yade"
+[output]
+history_every = 5
+[[clump]]
+material = "glass"
+spheres = [{a}]
+velocity = [0.05, 0.0, 0.01]
+omega = [20.0, -30.0, 40.0]
+[[clump]]
+material = "glass"
+spheres = [{b0}, {b1}]
+velocity = [-0.05, 0.01, 0.0]
+omega = [-15.0, 25.0, 10.0]
+"#,
+        mats = materials(1e7, 0.5, 0.5),
+        a = a.join(", "),
+        b0 = sph(b0, COLLISION_B[0][3]),
+        b1 = sph(b1, COLLISION_B[1][3]),
+    )
+}
+
 /// Side of the deposition box and the height of the generation region, m.
 pub const BOX_SIDE: f64 = 8e-3;
 pub const BOX_FILL: f64 = 16e-3;
@@ -359,6 +412,83 @@ region = {{ min = [0.0, 0.0, 0.0], max = {top} }}
 "#,
         mats = materials(2e6, 0.5, 0.0),
         top = v(s, s, BOX_FILL),
+    )
+}
+
+/// Side of the case-7 box and the height of its generation region, m.
+pub const CLUMP_BOX_SIDE: f64 = 8e-3;
+pub const CLUMP_BOX_FILL: f64 = 24e-3;
+
+/// The case-7 clump templates (`[x, y, z, r]`, m) and how many of each: a bent three-sphere
+/// grain with three radii, an unequal dumbbell and a non-planar four-sphere zigzag (placed first,
+/// the largest). Only
+/// neighbours overlap (no point lies in three members), so our union mass properties are exact
+/// to round-off; none has the symmetry that would make YADE's sum-of-members frame the union's.
+pub const CLUMP_TEMPLATES: [(&[[f64; 4]], usize); 3] = [
+    (
+        &[
+            [0.0, 0.0, 0.0, 0.4e-3],
+            [0.55e-3, 0.0, 0.0, 0.4e-3],
+            [0.85e-3, 0.45e-3, 0.0, 0.35e-3],
+            [0.85e-3, 0.7e-3, 0.4e-3, 0.3e-3],
+        ],
+        40,
+    ),
+    (
+        &[
+            [0.0, 0.0, 0.0, 0.5e-3],
+            [0.65e-3, 0.0, 0.0, 0.4e-3],
+            [-0.25e-3, 0.6e-3, 0.15e-3, 0.35e-3],
+        ],
+        60,
+    ),
+    (&[[0.0, 0.0, 0.0, 0.45e-3], [0.5e-3, 0.0, 0.0, 0.35e-3]], 50),
+];
+
+/// Case 7: 150 clumps of [`CLUMP_TEMPLATES`] rained into an 8 × 8 mm box (frictionless walls, as
+/// case 6).
+fn scen_clump_deposit(seed: u64) -> String {
+    let s = CLUMP_BOX_SIDE;
+    let mut walls = String::new();
+    for (name, p, n) in [
+        ("bottom", [0.0, 0.0, 0.0], [0.0, 0.0, 1.0]),
+        ("xmin", [0.0, 0.0, 0.0], [1.0, 0.0, 0.0]),
+        ("xmax", [s, 0.0, 0.0], [-1.0, 0.0, 0.0]),
+        ("ymin", [0.0, 0.0, 0.0], [0.0, 1.0, 0.0]),
+        ("ymax", [0.0, s, 0.0], [0.0, -1.0, 0.0]),
+    ] {
+        walls += &format!(
+            "[[wall]]\nname = \"{name}\"\nmaterial = \"plate\"\nshape = {{ kind = \"plane\", point = {}, normal = {} }}\n",
+            v(p[0], p[1], p[2]),
+            v(n[0], n[1], n[2])
+        );
+    }
+    let mut gen = String::new();
+    for (members, count) in CLUMP_TEMPLATES {
+        let m: Vec<String> = members
+            .iter()
+            .map(|m| format!("[{:e}, {:e}, {:e}, {:e}]", m[0], m[1], m[2], m[3]))
+            .collect();
+        gen += &format!(
+            "[[generate]]\nkind = \"random_clumps\"\ncount = {count}\ntemplate = [{}]\nmaterial = \"glass\"\nregion = {{ min = [0.0, 0.0, 0.0], max = {} }}\n",
+            m.join(", "),
+            v(s, s, CLUMP_BOX_FILL)
+        );
+    }
+    format!(
+        r#"{mats}
+[simulation]
+steps = 50000
+dt = 5e-6
+gravity = [0.0, 0.0, -9.81]
+damping = 0.3
+seed = {seed}
+rotation_scheme = "yade"
+[output]
+history_every = 500
+{walls}
+{gen}"#,
+        mats = materials(2e6, 0.5, 0.0),
     )
 }
 
@@ -428,6 +558,29 @@ fn setup_fibre_cantilever(w: &mut World) {
     ));
 }
 
+/// Twisting moment on the last sphere of the case-8c fibre about the fibre axis (z), N·m.
+pub const FIBRE_TWIST_MOMENT: f64 = 5e-7;
+
+/// Case 8c: the case-8 fibre along z, no gravity, no damping (as case 8: a round-off comparison);
+/// the clamp and the moment by [`setup_fibre_twist`].
+fn scen_fibre_twist(_seed: u64) -> String {
+    scen_fibre_tension(0)
+}
+
+/// First sphere clamped, constant moment [`FIBRE_TWIST_MOMENT`] about the fibre axis on the last,
+/// every sphere at rest: the bonds twist, nothing else is loaded. (A prescribed twist, the last
+/// sphere blocked and spinning from step 0, is not used: YADE's incremental moment law adds the
+/// relative rotation `ω(−½)·dt` of the step before the bond existed, see `reference/README.md`.)
+fn setup_fibre_twist(w: &mut World) {
+    let last = w.state.bodies.len() - 1;
+    w.state.bodies.blocked[0] = dof::ALL;
+    w.external.push((
+        last as u32,
+        Vec3::zeros(),
+        Vec3::new(0.0, 0.0, FIBRE_TWIST_MOMENT),
+    ));
+}
+
 fn no_setup(_w: &mut World) {}
 
 /// First sphere fixed, last sphere blocked and moved at [`FIBRE_PULL_SPEED`] along the fibre.
@@ -459,8 +612,94 @@ straight pull, round-off accumulated over 20000 steps";
 const FIBRE_CANTILEVER: &str = "same bond law (YADE: incremental moment law); differences grow \
 from round-off during the damped transient (sign switches of local damping 0.7); at rest the \
 codes agree to 1e-7 except the second-order tip_ux_m (7e-4): see reference/README.md";
+const FIBRE_TWIST: &str = "YADE CohFrictPhys ktw = k̄s·J with the incremental moment law, ours \
+incremental: the same law about a fixed axis, round-off accumulated over 20000 steps";
 const LIGGGHTS_DIGITS: &str =
     "velocity Verlet = leapfrog; LIGGGHTS prints 15 significant digits: round-off only";
+
+const CLUMP_COLLISION: &str = "same law, YADE's aspherical leapfrog, our exact mass and inertia \
+on a clump frame steered onto ours: round-off (quaternion arithmetic in another order, ≤ 1.5e-12); \
+our fincham scheme would differ by up to 3.2e-6";
+
+/// History columns of case 5, in the order [`clump_collision_columns`] builds them.
+const CLUMP_COLLISION_COLUMNS: [&str; 25] = [
+    "a_ux_m",
+    "a_uy_m",
+    "a_uz_m",
+    "a_rot_w",
+    "a_rot_x",
+    "a_rot_y",
+    "a_rot_z",
+    "a_wx_radps",
+    "a_wy_radps",
+    "a_wz_radps",
+    "b_ux_m",
+    "b_uy_m",
+    "b_uz_m",
+    "b_rot_w",
+    "b_rot_x",
+    "b_rot_y",
+    "b_rot_z",
+    "b_wx_radps",
+    "b_wy_radps",
+    "b_wz_radps",
+    "fn_N",
+    "fa_x_N",
+    "fa_y_N",
+    "fa_z_N",
+    "contacts",
+];
+
+/// Case 5 columns: per clump (A = body 0, B = body 1) the centre displacement, the rotation since
+/// the start, the angular velocity; the normal force of the member contact A1–B0 (spheres 1, 3);
+/// the contact force on A (no gravity, no walls: all of it comes from B); the number of member
+/// contacts.
+fn clump_collision_columns() -> Vec<Column> {
+    use Axis::*;
+    let xyz = [(X, "x"), (Y, "y"), (Z, "z")];
+    let mut probes = Vec::new();
+    for (body, tag) in [(0, "A"), (1, "B")] {
+        for (axis, n) in xyz {
+            probes.push((
+                format!("clump {tag} displacement {n} [m]"),
+                Probe::Disp { body, axis },
+            ));
+        }
+        for (comp, n) in [
+            (QComp::W, "w"),
+            (QComp::X, "x"),
+            (QComp::Y, "y"),
+            (QComp::Z, "z"),
+        ] {
+            probes.push((
+                format!("clump {tag} rotation since start, {n}"),
+                Probe::Rot { body, comp },
+            ));
+        }
+        for (axis, n) in xyz {
+            probes.push((
+                format!("clump {tag} ω_{n} (half step) [rad/s]"),
+                Probe::Omega { body, axis },
+            ));
+        }
+    }
+    probes.push((
+        "normal force A1–B0 [N]".into(),
+        Probe::ContactFn { a: 1, b: 3 },
+    ));
+    for (axis, n) in xyz {
+        probes.push((
+            format!("contact force on A, {n} [N]"),
+            Probe::BodyForce { body: 0, axis },
+        ));
+    }
+    probes.push(("member contacts between A and B".into(), Probe::Contacts));
+    CLUMP_COLLISION_COLUMNS
+        .iter()
+        .zip(probes)
+        .map(|(name, (label, probe))| col(name, &label, probe))
+        .collect()
+}
 
 /// Every case, in order.
 pub fn all() -> Vec<Case> {
@@ -954,6 +1193,40 @@ pub fn all() -> Vec<Case> {
             }],
         },
         Case {
+            id: "clump_collision",
+            number: "5",
+            title: "Oblique collision of two spinning clumps",
+            about: "Clump A (three spheres r = 1, 0.8, 0.6 mm, bent, no symmetry) and clump B \
+                    (two spheres r = 0.9, 0.6 mm) approach at 0.1 m/s along x with an oblique \
+                    contact normal, spinning at 54 and 31 rad/s; no gravity, no damping, μ = 0.5, \
+                    E* = 1e7 Pa (kn ≈ 8.5e3 N/m), dt = 2e-7 s, 1.2 ms. Exact union mass and \
+                    inertia (imposed on YADE's clumps after steering YADE's clump frame onto \
+                    ours), YADE's aspherical leapfrog (rotation_scheme = \"yade\"): centre \
+                    displacements, rotations since the start, angular velocities, the member \
+                    contact's normal force and the contact force on A.",
+            kind: Kind::Deterministic,
+            quick: true,
+            vtk_every: 100,
+            scenario: scen_clump_collision,
+            setup: no_setup,
+            columns: clump_collision_columns(),
+            references: vec![Reference {
+                code: Code::Yade,
+                script: "clump_collision.py",
+                checks: CLUMP_COLLISION_COLUMNS
+                    .into_iter()
+                    .map(|c| Check {
+                        column: c,
+                        // Round-off measured ≤ 1.5e-12 (one impact, then 4700 steps of free
+                        // tumbling); 1e-9 leaves three decades and stays below what the rotation
+                        // scheme alone makes (fincham instead of yade: 1.1e-7–3.2e-6, checked).
+                        tolerance: 1e-9,
+                        note: CLUMP_COLLISION,
+                    })
+                    .collect(),
+            }],
+        },
+        Case {
             id: "deposit",
             number: "6",
             title: "500 spheres deposited in a box (statistical)",
@@ -1010,6 +1283,94 @@ pub fn all() -> Vec<Case> {
                 checks: vec![
                     Check {
                         column: "solid_fraction",
+                        tolerance: 1e-3,
+                        note: SPREAD,
+                    },
+                    Check {
+                        column: "coordination",
+                        tolerance: 1e-3,
+                        note: SPREAD,
+                    },
+                    Check {
+                        column: "bottom_load",
+                        tolerance: 1e-3,
+                        note: "→ 1 once settled (frictionless side walls); spread over seeds",
+                    },
+                    Check {
+                        column: "xmin_load",
+                        tolerance: 1e-3,
+                        note: SPREAD,
+                    },
+                    Check {
+                        column: "ymin_load",
+                        tolerance: 1e-3,
+                        note: SPREAD,
+                    },
+                ],
+            }],
+        },
+        Case {
+            id: "clump_deposit",
+            number: "7",
+            title: "150 clumps deposited in a box (statistical)",
+            about: "150 rigid clumps (40 four-sphere zigzags r = 0.4–0.3 mm, 60 bent three-sphere \
+                    grains 0.5/0.4/0.35 mm, 50 dumbbells 0.45/0.35 mm; 440 spheres) generated at \
+                    random positions and orientations in an 8 × 8 × 24 mm region of a box with \
+                    frictionless walls, μ = 0.5 between spheres, E* = 2 MPa, gravity, damping 0.3, \
+                    0.25 s, YADE's aspherical leapfrog (rotation_scheme = \"yade\"), our exact union \
+                    mass and inertia imposed on YADE's clumps: ensemble means over the last 20 % \
+                    of the solid fraction of the union of the spheres (overlaps counted once, on a \
+                    0.1 mm lattice, 0.5–2.5 mm above the floor), the coordination number of the \
+                    clumps and the wall forces over the weight.",
+            kind: Kind::Ensemble {
+                seeds: &[1, 2, 3],
+                window: 0.2,
+            },
+            quick: false,
+            vtk_every: 5000,
+            scenario: scen_clump_deposit,
+            setup: no_setup,
+            columns: vec![
+                col(
+                    "union_fraction",
+                    "solid fraction of the union of the spheres, 0.5–2.5 mm above the floor",
+                    Probe::UnionFraction(Lattice {
+                        lo: [0.0, 0.0, 0.5e-3],
+                        hi: [CLUMP_BOX_SIDE, CLUMP_BOX_SIDE, 2.5e-3],
+                        n: [80, 80, 20],
+                    })
+                ),
+                col("coordination", "coordination number of the clumps", Probe::Coordination),
+                col("contacts", "sphere–sphere contacts between clumps", Probe::Contacts),
+                col(
+                    "bottom_fz_N",
+                    "force on the floor [N]",
+                    Probe::WallForce { wall: 0, axis: Z },
+                ),
+                col(
+                    "bottom_load",
+                    "force on the floor / weight",
+                    Probe::WallLoad { wall: 0, axis: Z },
+                ),
+                col(
+                    "xmin_load",
+                    "force on the xmin wall / weight",
+                    Probe::WallLoad { wall: 1, axis: X },
+                ),
+                col(
+                    "ymin_load",
+                    "force on the ymin wall / weight",
+                    Probe::WallLoad { wall: 3, axis: Y },
+                ),
+            ],
+            references: vec![Reference {
+                code: Code::Yade,
+                script: "clump_deposit.py",
+                // Ensemble tolerance = max(1e-3, spread over the seeds of either code), as case 6;
+                // the spreads measured (8.8e-3 to 3.7e-1) are far above the 1e-3 floor.
+                checks: vec![
+                    Check {
+                        column: "union_fraction",
                         tolerance: 1e-3,
                         note: SPREAD,
                     },
@@ -1134,6 +1495,90 @@ pub fn all() -> Vec<Case> {
                     column: c,
                     tolerance,
                     note: FIBRE_CANTILEVER,
+                })
+                .collect(),
+            }],
+        },
+        Case {
+            id: "fibre_twist",
+            number: "8c",
+            title: "Bonded fibre in torsion",
+            about: "The case-8 fibre (7 spheres r = 0.5 mm along z, 6 parallel bonds k̄n = k̄s = \
+                    9e8 N/m³, linear_part = \"none\"), no gravity, no damping, dt = 2e-6 s: sphere \
+                    0 clamped, a constant moment of 5e-7 N·m about the fibre axis on sphere 6 \
+                    (World.external; YADE O.forces.setPermT), 40 ms: the undamped chain twists and \
+                    rings about the static twist 6·M/ktw = 0.034 rad (ktw = k̄s·J = 8.84e-5 \
+                    N·m/rad per bond). Bond moment on the clamped sphere, moment and rotation of \
+                    the loaded and the middle sphere (YADE: CohFrictPhys ktw, incremental moment \
+                    law).",
+            kind: Kind::Deterministic,
+            quick: true,
+            vtk_every: 1000,
+            scenario: scen_fibre_twist,
+            setup: setup_fibre_twist,
+            columns: vec![
+                col(
+                    "tip_mz_Nm",
+                    "moment on the loaded sphere z (load + bond) [N·m]",
+                    Probe::BodyTorque { body: 6, axis: Z },
+                ),
+                col(
+                    "base_mz_Nm",
+                    "moment on the clamped sphere z [N·m]",
+                    Probe::BodyTorque { body: 0, axis: Z },
+                ),
+                col(
+                    "tip_rot_z",
+                    "rotation of the loaded sphere since start, z (sin θ/2)",
+                    Probe::Rot {
+                        body: 6,
+                        comp: QComp::Z,
+                    },
+                ),
+                col(
+                    "mid_rot_z",
+                    "rotation of the middle sphere since start, z (sin θ/2)",
+                    Probe::Rot {
+                        body: 3,
+                        comp: QComp::Z,
+                    },
+                ),
+                col(
+                    "mid_wz_radps",
+                    "spin of the middle sphere z (half step) [rad/s]",
+                    Probe::Omega { body: 3, axis: Z },
+                ),
+                col(
+                    "tip_wz_radps",
+                    "spin of the loaded sphere z (half step) [rad/s]",
+                    Probe::Omega { body: 6, axis: Z },
+                ),
+                col(
+                    "mid_mx_Nm",
+                    "moment on the middle sphere x [N·m] (no bending: 0)",
+                    Probe::BodyTorque { body: 3, axis: X },
+                ),
+            ],
+            references: vec![Reference {
+                code: Code::Yade,
+                script: "fibre_twist.py",
+                checks: [
+                    "tip_mz_Nm",
+                    "base_mz_Nm",
+                    "tip_rot_z",
+                    "mid_rot_z",
+                    "mid_wz_radps",
+                    "tip_wz_radps",
+                    "mid_mx_Nm",
+                ]
+                .into_iter()
+                .map(|c| Check {
+                    column: c,
+                    // Measured 0 (moments, spins) and ≤ 1.1e-13 (rotations: quaternion products in
+                    // another order); 1e-6 as case 8, far below what a start-up offset of one
+                    // step (3.0e-4) or any error in ktw would make.
+                    tolerance: 1e-6,
+                    note: FIBRE_TWIST,
                 })
                 .collect(),
             }],

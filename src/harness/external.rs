@@ -44,7 +44,15 @@ pub const YADE_SCRIPTS: &[(&str, &str)] = &[
         "clump_drop.py",
         include_str!("../../yade_scripts/clump_drop.py"),
     ),
+    (
+        "clump_collision.py",
+        include_str!("../../yade_scripts/clump_collision.py"),
+    ),
     ("deposit.py", include_str!("../../yade_scripts/deposit.py")),
+    (
+        "clump_deposit.py",
+        include_str!("../../yade_scripts/clump_deposit.py"),
+    ),
     (
         "fibre_tension.py",
         include_str!("../../yade_scripts/fibre_tension.py"),
@@ -52,6 +60,10 @@ pub const YADE_SCRIPTS: &[(&str, &str)] = &[
     (
         "fibre_cantilever.py",
         include_str!("../../yade_scripts/fibre_cantilever.py"),
+    ),
+    (
+        "fibre_twist.py",
+        include_str!("../../yade_scripts/fibre_twist.py"),
     ),
 ];
 

@@ -21,9 +21,11 @@
 //! | `omega_sync {body, axis}` | `ω(n) = ½(ω(n−½) + ω(n+½))` |
 //! | `rot {body, comp}` | rotation since the start `ΔR = q(n)·q(0)⁻¹` as a quaternion `(w, x, y, z)`, sign with `w ≥ 0`; independent of the body-frame convention, so codes whose principal frames differ by a constant rotation agree |
 //! | `body_force {body, axis}` | component of the contact, bond and external force on the body (gravity excluded; YADE: `O.forces.f`) |
+//! | `body_torque {body, axis}` | component of the moment of those forces (and of bond and external moments) about the body's centre of mass (YADE: `O.forces.t`) |
 //! | `contacts` | number of touching sphere–sphere contacts between different bodies |
 //! | `coordination` | `Z = 2·N_c/N_b`, `N_c` touching pairs of bodies, `N_b` bodies (walls not counted) |
 //! | `solid_fraction {lo, hi}` | sphere volume inside the box `[lo, hi]` (exact sphere–slab cuts in `z`, centres in `x`, `y`) over the box volume |
+//! | `union_fraction {lo, hi, n}` | fraction of the `n[0]·n[1]·n[2]` cell centres `lo + (i + ½)·(hi − lo)/n` of the box that lie inside at least one sphere (`|p − c|² < r²`): the solid fraction of the *union* of the spheres, overlaps counted once (clump members overlap), on a fixed lattice |
 
 use crate::engine::world::World;
 use crate::engine::{Quat, Vec3};
@@ -73,9 +75,20 @@ pub enum Probe {
     OmegaSync { body: usize, axis: Axis },
     Rot { body: usize, comp: QComp },
     BodyForce { body: usize, axis: Axis },
+    BodyTorque { body: usize, axis: Axis },
     Contacts,
     Coordination,
     SolidFraction { lo: [f64; 3], hi: [f64; 3] },
+    UnionFraction(Lattice),
+}
+
+/// The box `[lo, hi]` and its `n[0] × n[1] × n[2]` cells of a `union_fraction` probe (in
+/// `state.json` its fields sit next to `kind`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Lattice {
+    pub lo: [f64; 3],
+    pub hi: [f64; 3],
+    pub n: [usize; 3],
 }
 
 /// A probe and the name of its history column (with its unit, e.g. `fn_N`).
@@ -178,6 +191,7 @@ impl Recorder {
                 }
             }
             Probe::BodyForce { body, axis } => get(&b.force, body, axis),
+            Probe::BodyTorque { body, axis } => get(&b.torque, body, axis),
             Probe::Contacts => w
                 .contacts
                 .pairs
@@ -187,6 +201,7 @@ impl Recorder {
                 .count() as f64,
             Probe::Coordination => w.coordination(),
             Probe::SolidFraction { lo, hi } => solid_fraction(&sp.pos, &sp.radius, lo, hi),
+            Probe::UnionFraction(l) => union_fraction(&sp.pos, &sp.radius, l.lo, l.hi, l.n),
         }
     }
 }
@@ -227,6 +242,60 @@ pub fn solid_fraction(pos: &[Vec3], radius: &[f64], lo: [f64; 3], hi: [f64; 3]) 
     vol / ((hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2]))
 }
 
+/// Fraction of the lattice points `lo + (i + ½)·h`, `h = (hi − lo)/n`, `i < n` per axis, that lie
+/// strictly inside at least one sphere: the solid fraction of the union of the spheres in the box,
+/// every overlap (clump members, contacts) counted once. The YADE script evaluates the same points
+/// with the same arithmetic. Sampling error for a random configuration: the union's surface
+/// crossing cells, `O(h/r)` per sphere and averaging out over many spheres (see the test).
+pub fn union_fraction(
+    pos: &[Vec3],
+    radius: &[f64],
+    lo: [f64; 3],
+    hi: [f64; 3],
+    n: [usize; 3],
+) -> f64 {
+    if n.contains(&0) {
+        return f64::NAN;
+    }
+    let h = [0, 1, 2].map(|k| (hi[k] - lo[k]) / n[k] as f64);
+    let coord = |k: usize, i: usize| lo[k] + (i as f64 + 0.5) * h[k];
+    let mut inside = vec![false; n[0] * n[1] * n[2]];
+    for (c, &r) in pos.iter().zip(radius) {
+        // Index range of the points within r of the centre along each axis, widened by one
+        // (the test below decides).
+        let mut range = [(0usize, 0usize); 3];
+        let mut empty = false;
+        for k in 0..3 {
+            let a = ((c[k] - r - lo[k]) / h[k] - 0.5).ceil() - 1.0;
+            let b = ((c[k] + r - lo[k]) / h[k] - 0.5).floor() + 1.0;
+            let a = a.max(0.0);
+            let b = b.min(n[k] as f64 - 1.0);
+            if b < a {
+                empty = true;
+                break;
+            }
+            range[k] = (a as usize, b as usize);
+        }
+        if empty {
+            continue;
+        }
+        let r2 = r * r;
+        for i in range[0].0..=range[0].1 {
+            let dx = coord(0, i) - c[0];
+            for j in range[1].0..=range[1].1 {
+                let dy = coord(1, j) - c[1];
+                for l in range[2].0..=range[2].1 {
+                    let dz = coord(2, l) - c[2];
+                    if dx * dx + dy * dy + dz * dz < r2 {
+                        inside[(i * n[1] + j) * n[2] + l] = true;
+                    }
+                }
+            }
+        }
+    }
+    inside.iter().filter(|&&b| b).count() as f64 / inside.len() as f64
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -237,6 +306,26 @@ mod tests {
         assert!((ball_slab_volume(0.0, 1.0, -5.0, 5.0) - v).abs() < 1e-14);
         assert!((ball_slab_volume(0.0, 1.0, 0.0, 5.0) - v / 2.0).abs() < 1e-14);
         assert_eq!(ball_slab_volume(0.0, 1.0, 2.0, 3.0), 0.0);
+    }
+
+    #[test]
+    fn union_fraction_counts_overlaps_once() {
+        // One ball r = 1 in the box [-1, 1]³ at 100³ points: π/6 to the lattice error (measured
+        // 7.4e-4 relative at this spacing, h/r = 0.02).
+        let (lo, hi, n) = ([-1.0; 3], [1.0; 3], [100; 3]);
+        let one = union_fraction(&[Vec3::zeros()], &[1.0], lo, hi, n);
+        assert!(
+            (one / (std::f64::consts::PI / 6.0) - 1.0).abs() < 1e-3,
+            "{one}"
+        );
+        // The same ball twice, and a ball inside it, add nothing; the box is never exceeded.
+        let p = [Vec3::zeros(), Vec3::zeros(), Vec3::new(0.2, 0.0, 0.0)];
+        assert_eq!(union_fraction(&p, &[1.0, 1.0, 0.5], lo, hi, n), one);
+        assert_eq!(union_fraction(&[Vec3::zeros()], &[5.0], lo, hi, n), 1.0);
+        assert_eq!(
+            union_fraction(&[Vec3::new(3.0, 0.0, 0.0)], &[1.0], lo, hi, n),
+            0.0
+        );
     }
 
     #[test]
