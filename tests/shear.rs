@@ -258,3 +258,29 @@ fn bad_run_files_are_refused_with_file_and_field() {
         assert!(!out_dir.exists(), "{name}: an output folder was left");
     }
 }
+
+#[test]
+fn same_seed_gives_bit_identical_shear_rows_on_one_and_two_threads() {
+    // A small box (6 × 3 mm, ~40 grains) keeps this quick; determinism does not need a big one.
+    let mut cfg = test_config(0.2, "clumps", 3);
+    cfg.box_.diameter = sandrubber::units::Length(6e-3);
+    cfg.box_.height = sandrubber::units::Length(3e-3);
+    cfg.loading.max_shear_strain = 0.004;
+    cfg.run.record_every_strain = 0.001;
+    let rows = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let dir = std::env::temp_dir().join(format!(
+            "sandrubber-shear-threads-{}-{threads}",
+            std::process::id()
+        ));
+        sandrubber::io::output::prepare_dir(&dir, true).unwrap();
+        let mut cb = |_: &str, _: f64| {};
+        let (_, o) = pool
+            .install(|| shear::execute(&cfg, Path::new("."), &dir, &mut cb))
+            .unwrap_or_else(|e| panic!("{e}"));
+        o.rows.iter().map(|r| r.values().map(f64::to_bits)).collect::<Vec<_>>()
+    };
+    let (a, b) = (rows(1), rows(2));
+    assert!(!a.is_empty());
+    assert_eq!(a, b, "1 and 2 threads differ");
+}
