@@ -6,6 +6,8 @@
 //! - [`io`]: scenario files (TOML, units converted to SI at the edge), CSV, VTK, plots.
 //! - [`scenario`]: ready-made test set-ups (a registry).
 //! - [`harness`]: export of states and cross-checks against YADE and LIGGGHTS.
+//! - [`shape`]: sand grain shapes (STL or procedural), shape statistics, bubble packing into
+//!   clump templates.
 
 pub mod analysis;
 pub mod bench;
@@ -15,4 +17,5 @@ pub mod harness;
 pub mod io;
 pub mod physics;
 pub mod scenario;
+pub mod shape;
 pub mod units;

@@ -1,0 +1,1 @@
+//! The `shapes` subcommand (filled in below).
