@@ -106,6 +106,41 @@ pub enum Command {
         #[arg(long)]
         reference: Option<PathBuf>,
     },
+    /// Sand shapes: bubble-pack STL meshes or procedural grains into clump templates; writes a
+    /// table of sphere counts and shape statistics (shapes.csv, also printed), templates.json,
+    /// VTK of the meshes and clumps (shapes.pvd) and a sphere-count histogram.
+    Shapes {
+        /// STL files of grains (ASCII or binary).
+        #[arg(long, num_args = 1.., conflicts_with = "procedural")]
+        stl: Vec<PathBuf>,
+        /// Number of procedural grains (the default source: 20).
+        #[arg(long)]
+        procedural: Option<usize>,
+        /// Seed of the procedural grains.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Smallest over largest sphere radius, (0, 1].
+        #[arg(long, default_value_t = 0.55)]
+        ratio: f64,
+        /// Smoothness angle in degrees, [0, 180); larger gives more spheres.
+        #[arg(long, default_value_t = 140.0)]
+        distance: f64,
+        /// Metres per STL file unit (1e-3: files in millimetres).
+        #[arg(long, default_value_t = 1e-3)]
+        scale: f64,
+        /// Template cache folder.
+        #[arg(long, default_value = ".sandrubber-cache")]
+        cache: PathBuf,
+        /// Do not read or write the cache.
+        #[arg(long)]
+        no_cache: bool,
+        /// Worker threads (default: all cores). Results do not depend on it.
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..=512))]
+        threads: Option<u16>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Benchmark: the 20,000-sphere settled packing of the engine-core issue, sphere-steps per second
     /// on 1 and 2 threads and the bare contact-kernel floor.
     Bench {

@@ -220,6 +220,45 @@ fn try_main(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
+        Command::Shapes {
+            stl,
+            procedural,
+            seed,
+            ratio,
+            distance,
+            scale,
+            cache,
+            no_cache,
+            threads,
+            out,
+        } => {
+            use sandrubber::shape::{command, ShapeSource};
+            let source = if stl.is_empty() {
+                ShapeSource::Procedural {
+                    count: procedural.unwrap_or(20),
+                    seed,
+                }
+            } else {
+                ShapeSource::Stl { files: stl, scale }
+            };
+            let opts = command::Options {
+                source,
+                ratio,
+                distance,
+                cache_dir: (!no_cache).then_some(cache),
+                out: out.clone(),
+            };
+            let (pool, n) = pool(threads)?;
+            let report = pool.install(|| command::run(&opts))?;
+            print!("{}", report.table);
+            println!(
+                "templates in {:.2} s on {n} thread(s); wrote {} (shapes.csv, templates.json, \
+                 shapes.pvd, meshes.vtp, clumps.vtu, sphere_counts.png)",
+                report.library_seconds,
+                out.display()
+            );
+            Ok(())
+        }
         Command::Bench {
             spheres,
             steps,

@@ -22,6 +22,12 @@ pub enum ShapeError {
     /// An output or cache file could not be written.
     #[error(transparent)]
     Write(#[from] IoError),
+    /// A VTK output file could not be written.
+    #[error(transparent)]
+    Vtk(#[from] crate::io::vtk::VtkError),
+    /// A plot could not be written.
+    #[error(transparent)]
+    Plot(#[from] crate::io::plot::PlotError),
     /// The file has no bytes, or no triangles.
     #[error("{origin}: {what}; expected a closed triangle mesh of one grain")]
     Empty {
