@@ -477,13 +477,15 @@ impl<'a> Builder<'a> {
     fn grain_volume(&self, shape: usize, d: f64) -> f64 {
         let g = &self.shapes[shape];
         let solid = g.unit.volume * d.powi(3);
-        match (self.cfg.specimen.porosity_counts, self.cfg.specimen.variant) {
-            (super::config::PorosityCounts::Pebbles, Variant::Clumps) => g
+        // Counted as for the clump whatever the variant, so the spheres variants draw the same
+        // grains (count and sizes, same random sequence) as the clumps they replace.
+        match self.cfg.specimen.porosity_counts {
+            super::config::PorosityCounts::Pebbles => g
                 .spheres
                 .iter()
                 .map(|s| 4.0 / 3.0 * PI * (s.1 * d).powi(3))
                 .sum(),
-            _ => solid,
+            super::config::PorosityCounts::Solid => solid,
         }
     }
 
