@@ -100,8 +100,8 @@ fn preparation_meets_the_requested_mass_fraction_and_reports_porosity() {
 #[test]
 fn servo_holds_the_normal_stress_within_two_percent() {
     for r in runs() {
-        // Window means over 1 % of the strain range; the instantaneous force fluctuates with the
-        // contact network, the requirement is on the held (averaged) stress.
+        // Means over each row interval (0.4 % strain here); the instantaneous force fluctuates
+        // with the contact network, the requirement is on the held stress as the curve reads it.
         let s = &r.summary.servo;
         assert!(
             s.max_window_deviation < 0.02,

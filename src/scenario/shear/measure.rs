@@ -95,7 +95,8 @@ impl Row {
 /// How well the servo held σn during shearing.
 #[derive(Debug, Clone, Copy, serde::Serialize)]
 pub struct ServoStats {
-    /// Largest deviation of the plate force averaged over each 1 % of the strain range.
+    /// Largest relative deviation of the plate force averaged over each row interval of
+    /// `shear.csv` (`run.record_every_strain`: the resolution at which the curve is read).
     pub max_window_deviation: f64,
     /// RMS of the instantaneous relative deviation.
     pub rms_deviation: f64,
@@ -249,7 +250,7 @@ impl Probe {
         self.forces.push(w.walls[self.walls.top].force.z);
     }
 
-    pub fn servo_stats(&self, target: f64) -> ServoStats {
+    pub fn servo_stats(&self, target: f64, window: usize) -> ServoStats {
         let n = self.forces.len();
         if n == 0 {
             return ServoStats {
@@ -258,7 +259,7 @@ impl Probe {
                 mean_deviation: f64::NAN,
             };
         }
-        let win = (n / 100).max(1);
+        let win = window.max(1);
         let mut max_dev: f64 = 0.0;
         for c in self.forces.chunks(win) {
             let m = c.iter().sum::<f64>() / c.len() as f64;

@@ -390,7 +390,7 @@ pub fn run(
     let tau: Vec<f64> = rows.iter().map(|r| r.tau).collect();
     let ev: Vec<f64> = rows.iter().map(|r| r.volumetric_strain).collect();
     let features = crate::analysis::curve::features(&g, &tau, &ev, h0, d, 0.2, 0.1);
-    let servo_stats = probe.servo_stats(cfg.loading.normal_stress.0 * area);
+    let servo_stats = probe.servo_stats(cfg.loading.normal_stress.0 * area, every as usize);
     let spheres = w.state.spheres.len() as f64;
     Ok(Outcome {
         rows,

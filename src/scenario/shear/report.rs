@@ -199,7 +199,7 @@ pub fn summary_text(s: &Summary) -> String {
     );
     let _ = writeln!(
         t,
-        "servo: σn held to {:.2} % (largest deviation of 1 %-of-range window means), instantaneous RMS {:.2} %",
+        "servo: σn held to {:.2} % (largest deviation of the means over each row interval), instantaneous RMS {:.2} %",
         100.0 * s.servo.max_window_deviation,
         100.0 * s.servo.rms_deviation
     );
