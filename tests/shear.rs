@@ -268,7 +268,10 @@ fn same_seed_gives_bit_identical_shear_rows_on_one_and_two_threads() {
     cfg.loading.max_shear_strain = 0.004;
     cfg.run.record_every_strain = 0.001;
     let rows = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         let dir = std::env::temp_dir().join(format!(
             "sandrubber-shear-threads-{}-{threads}",
             std::process::id()
@@ -278,7 +281,10 @@ fn same_seed_gives_bit_identical_shear_rows_on_one_and_two_threads() {
         let (_, o) = pool
             .install(|| shear::execute(&cfg, Path::new("."), &dir, &mut cb))
             .unwrap_or_else(|e| panic!("{e}"));
-        o.rows.iter().map(|r| r.values().map(f64::to_bits)).collect::<Vec<_>>()
+        o.rows
+            .iter()
+            .map(|r| r.values().map(f64::to_bits))
+            .collect::<Vec<_>>()
     };
     let (a, b) = (rows(1), rows(2));
     assert!(!a.is_empty());

@@ -354,7 +354,10 @@ mod tests {
             m.validate(&format!("grain {i}")).unwrap();
             let d = equivalent_diameter(m.signed_volume());
             // Scaled exactly to the drawn diameter: round-off only.
-            assert!(d > 0.9e-3 * (1.0 - 1e-12) && d < 2.1e-3 * (1.0 + 1e-12), "{d}");
+            assert!(
+                d > 0.9e-3 * (1.0 - 1e-12) && d < 2.1e-3 * (1.0 + 1e-12),
+                "{d}"
+            );
             // Rotation and scaling about the origin keep the radial-graph property.
             assert!(is_radial_graph(&m), "grain {i} folds a facet");
         }
