@@ -139,11 +139,7 @@ pub struct Packing {
 }
 
 /// Packs `mesh` (already validated) with spheres; `origin` names it in errors.
-pub fn bubble_pack(
-    mesh: &Mesh,
-    params: BubbleParams,
-    origin: &str,
-) -> Result<Packing, ShapeError> {
+pub fn bubble_pack(mesh: &Mesh, params: BubbleParams, origin: &str) -> Result<Packing, ShapeError> {
     let radii = candidate_radii(mesh);
     let normals = mesh.vertex_normals();
     let mut order: Vec<usize> = (0..radii.len()).collect();
@@ -306,7 +302,13 @@ mod tests {
 
     #[test]
     fn parameters_out_of_range_are_refused() {
-        for (r, d) in [(0.0, 140.0), (1.1, 140.0), (f64::NAN, 140.0), (0.5, 180.0), (0.5, -1.0)] {
+        for (r, d) in [
+            (0.0, 140.0),
+            (1.1, 140.0),
+            (f64::NAN, 140.0),
+            (0.5, 180.0),
+            (0.5, -1.0),
+        ] {
             let e = BubbleParams::new(r, d).unwrap_err();
             assert!(matches!(e, ShapeError::Parameter { .. }), "{e}");
         }

@@ -84,10 +84,9 @@ pub fn run(o: &Options) -> Result<Report, ShapeError> {
     let rows: Vec<Vec<String>> = templates
         .iter()
         .map(|t| {
-            let (rmin, rmax) = t
-                .spheres
-                .iter()
-                .fold((f64::INFINITY, 0.0f64), |(a, b), s| (a.min(s.1), b.max(s.1)));
+            let (rmin, rmax) = t.spheres.iter().fold((f64::INFINITY, 0.0f64), |(a, b), s| {
+                (a.min(s.1), b.max(s.1))
+            });
             vec![
                 t.name.clone(),
                 t.spheres.len().to_string(),

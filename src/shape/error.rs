@@ -74,7 +74,9 @@ pub enum ShapeError {
         value: f64,
     },
     /// A facet refers to a vertex that does not exist (meshes built in code only).
-    #[error("{origin}: facet {facet} refers to vertex {index}, but the mesh has {vertices} vertices")]
+    #[error(
+        "{origin}: facet {facet} refers to vertex {index}, but the mesh has {vertices} vertices"
+    )]
     BadIndex {
         /// The grain.
         origin: String,

@@ -289,8 +289,7 @@ fn read_cached(path: &Path, key: &str) -> Option<Template> {
     let t = entry.template;
     let usable = entry.key == key
         && !t.spheres.is_empty()
-        && t
-            .spheres
+        && t.spheres
             .iter()
             .all(|(c, r)| c.iter().all(|x| x.is_finite()) && r.is_finite() && *r > 0.0);
     usable.then_some(t)

@@ -232,7 +232,12 @@ impl Mesh {
                     area,
                     ratio,
                     min_ratio: MIN_AREA_RATIO,
-                    corners: format!("{}, {}, {}", fmt_point(&p[0]), fmt_point(&p[1]), fmt_point(&p[2])),
+                    corners: format!(
+                        "{}, {}, {}",
+                        fmt_point(&p[0]),
+                        fmt_point(&p[1]),
+                        fmt_point(&p[2])
+                    ),
                 });
             }
         }
@@ -436,7 +441,17 @@ mod tests {
         let mut open = m.clone();
         open.triangles.pop();
         let e = open.validate("x").unwrap_err();
-        assert!(matches!(e, ShapeError::NotClosed { open: 3, shared: 0, .. }), "{e}");
+        assert!(
+            matches!(
+                e,
+                ShapeError::NotClosed {
+                    open: 3,
+                    shared: 0,
+                    ..
+                }
+            ),
+            "{e}"
+        );
         let mut one = m.clone();
         one.triangles[3] = [1, 3, 2];
         let e = one.validate("x").unwrap_err();
@@ -447,6 +462,9 @@ mod tests {
         two.triangles
             .extend(m.triangles.iter().map(|t| [t[0] + 4, t[1] + 4, t[2] + 4]));
         let e = two.validate("x").unwrap_err();
-        assert!(matches!(e, ShapeError::Disconnected { shells: 2, .. }), "{e}");
+        assert!(
+            matches!(e, ShapeError::Disconnected { shells: 2, .. }),
+            "{e}"
+        );
     }
 }

@@ -76,6 +76,30 @@ impl Default for GrainParams {
     }
 }
 
+/// Number of example grains shipped as `shapes/grain_<k>.stl`.
+pub const EXAMPLE_COUNT: usize = 6;
+
+/// Seed of the shipped example grains.
+pub const EXAMPLE_SEED: u64 = 2650;
+
+/// The shipped example grains (m), drawn in order from `Pcg64::seed_from_u64(EXAMPLE_SEED)` with
+/// the default parameters; written in millimetres.
+pub fn examples() -> Vec<Mesh> {
+    use rand::SeedableRng;
+    let mut rng = Pcg64::seed_from_u64(EXAMPLE_SEED);
+    let p = GrainParams::default();
+    (0..EXAMPLE_COUNT).map(|_| grain(&mut rng, &p)).collect()
+}
+
+/// The 80-byte STL header of a shipped example (never starting with "solid").
+pub fn example_header(path: &std::path::Path) -> String {
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    format!("sandrubber procedural {stem}, seed {EXAMPLE_SEED}, units: mm")
+}
+
 /// One procedural grain (in metres, centred near the origin), drawn from `rng`.
 pub fn grain(rng: &mut Pcg64, p: &GrainParams) -> Mesh {
     let sphere = icosphere(p.subdivisions);
@@ -240,17 +264,17 @@ fn harmonic_sum(u: &Vector3<f64>, lmax: usize, coeffs: &[f64]) -> f64 {
     let p = legendre_table(lmax, x);
     let mut sum = 0.0;
     let mut k = 0;
-    for l in 2..=lmax {
+    for (l, pl) in p.iter().enumerate().skip(2) {
         for m in -(l as i64)..=(l as i64) {
             let am = m.unsigned_abs() as usize;
             let norm = ((2 * l + 1) as f64 / (4.0 * PI) * factorial_ratio(l - am, l + am)).sqrt();
             let y = match m.cmp(&0) {
-                std::cmp::Ordering::Equal => norm * p[l][0],
+                std::cmp::Ordering::Equal => norm * pl[0],
                 std::cmp::Ordering::Greater => {
-                    std::f64::consts::SQRT_2 * norm * p[l][am] * (am as f64 * phi).cos()
+                    std::f64::consts::SQRT_2 * norm * pl[am] * (am as f64 * phi).cos()
                 }
                 std::cmp::Ordering::Less => {
-                    std::f64::consts::SQRT_2 * norm * p[l][am] * (am as f64 * phi).sin()
+                    std::f64::consts::SQRT_2 * norm * pl[am] * (am as f64 * phi).sin()
                 }
             };
             sum += coeffs[k] * y;
@@ -354,7 +378,10 @@ mod tests {
             m.validate(&format!("grain {i}")).unwrap();
             let d = equivalent_diameter(m.signed_volume());
             // Scaled exactly to the drawn diameter: round-off only.
-            assert!(d > 0.9e-3 * (1.0 - 1e-12) && d < 2.1e-3 * (1.0 + 1e-12), "{d}");
+            assert!(
+                d > 0.9e-3 * (1.0 - 1e-12) && d < 2.1e-3 * (1.0 + 1e-12),
+                "{d}"
+            );
             // Rotation and scaling about the origin keep the radial-graph property.
             assert!(is_radial_graph(&m), "grain {i} folds a facet");
         }

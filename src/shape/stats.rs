@@ -135,12 +135,7 @@ mod tests {
         // ∫x² dV = 1/60, ∫xy dV = 1/120, so C_xx = (1/60)/(1/6) − 1/16 = 3/80,
         // C_xy = (1/120)/(1/6) − 1/16 = −1/80.
         let m = Mesh {
-            vertices: vec![
-                Vector3::zeros(),
-                Vector3::x(),
-                Vector3::y(),
-                Vector3::z(),
-            ],
+            vertices: vec![Vector3::zeros(), Vector3::x(), Vector3::y(), Vector3::z()],
             triangles: vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
         };
         let (v, c, cov) = volume_moments(&m);
