@@ -71,7 +71,7 @@ pub fn features(
         while strain[end] - strain[start] > w {
             start += 1;
         }
-        if end - start < 4 {
+        if end - start < 2 {
             continue;
         }
         let xs: Vec<f64> = (start..=end).map(|k| strain[k] * diameter).collect();

@@ -136,17 +136,36 @@ pub fn prepare(
         world.walls[walls.top].motion = WallMotion::Velocity(Vec3::new(0.0, 0.0, -v_c));
         world.walls[walls.top].vel = Vec3::new(0.0, 0.0, -v_c);
         let travel = z_hi - target;
-        let max_steps = (3.0 * travel.max(0.0) / v_c / dt) as u64 + 20_000;
+        let max_steps = (3.0 * travel.max(0.0) / v_c / dt) as u64 + 60_000;
+        // The plate is servo-driven towards the cap force at no more than the compaction speed:
+        // it descends at that speed while the layer is loose, slows as the packing resists, and
+        // holds at the cap if the layer jams above its target. (Stopping at the first instant the
+        // cap is exceeded would stop it at an impact, long before the layer is compact.)
+        let mut servo = servo::Servo::new(cfg.loading.compaction_stress_cap.0 * area, v_c);
         let (mut steps, mut jammed, mut moving) = (0u64, false, true);
         let mut still = 0u64;
+        let mut window = Vec::new();
         while steps < max_steps {
             world.compute_forces();
             if moving {
+                servo.apply(&mut world, walls.top);
                 let z = plate_z(&world, &walls);
-                let stress = world.walls[walls.top].force.z / area;
-                if z <= target || stress >= cfg.loading.compaction_stress_cap.0 {
-                    jammed = z > target;
+                window.push(world.walls[walls.top].force.z);
+                if z <= target {
                     moving = false;
+                } else if window.len() >= 1000 {
+                    // Jammed: over the last 1000 steps the mean force is within 2 % of the cap
+                    // and the plate has all but stopped (below 1 % of the compaction speed).
+                    let mean = window.iter().sum::<f64>() / window.len() as f64;
+                    window.clear();
+                    if (mean / servo.target - 1.0).abs() < 0.02
+                        && world.walls[walls.top].vel.norm() < 0.01 * v_c
+                    {
+                        jammed = true;
+                        moving = false;
+                    }
+                }
+                if !moving {
                     world.walls[walls.top].motion = WallMotion::Fixed;
                     world.walls[walls.top].vel = Vec3::zeros();
                 }
@@ -166,6 +185,10 @@ pub fn prepare(
                     (k as f64 + 0.5) / s.layers as f64,
                 );
             }
+        }
+        if moving {
+            // Out of steps while still moving: report it as not having reached its target.
+            jammed = plate_z(&world, &walls) > target;
         }
         let reached = plate_z(&world, &walls);
         layers.push(LayerReport {
