@@ -9,19 +9,28 @@
 //!
 //! 1. **Candidates.** At each mesh vertex `v` with inward unit normal `n` (minus the
 //!    angle-weighted pseudo-normal, [`Mesh::vertex_normals`]) the candidate is the largest sphere
-//!    tangent to the surface at `v` and inside the mesh: centre `c(r) = v + r n`, radius `r`, with
-//!    `r` found by bisection ([`BISECTION_STEPS`] halvings of `[0, half the bounding-box diagonal]`)
-//!    on the test "`c(r)` is inside the mesh and its distance to the surface is at least `r − δ(r)`"
-//!    (parry3d's point projection onto the mesh, inside/outside from the pseudo-normals).
+//!    tangent to the surface at `v` and inside the mesh: centre `c(r) = v + r n`, radius `r`.
 //!
-//!    `δ(r)` lets the sphere cross the facets by the amount a faceted surface departs from a
-//!    smooth one: a chord of length `e` on a sphere of radius `r` lies `e²/(8r)` inside it, so a
-//!    sphere of radius `r` tangent at a vertex of a finely faceted smooth body pokes out of the
-//!    neighbouring facets by about that much. We allow twice that, capped at a fraction
-//!    [`MAX_PROTRUSION`] of `r`: `δ(r) = min(e_v²/(4r), MAX_PROTRUSION · r)`, `e_v` the longest
-//!    edge at `v`. Without it, every vertex of a faceted mesh would be a cone point and admit no
-//!    tangent sphere at all; with it, a sphere mesh gives the sphere (radius within `e²/(16R)`)
-//!    and a sharp corner (cube) still gives none.
+//!    (a) *Shrinking ball on the vertices* (Ma et al. 2012, a medial-axis method for sampled
+//!    surfaces): start from half the bounding-box diagonal; while another vertex `p` lies inside
+//!    the ball, shrink to the ball tangent at `v` through the nearest such `p`,
+//!    `r = |p − v|² / (2 n·(p − v))` (nearest-vertex queries on an R-tree, crate `rstar`). The
+//!    vertices sample the smooth surface, so next to `v` this stops at the local curvature radius
+//!    (a neighbour at lateral distance `x` lies `x²/2ρ` below the tangent plane, the sphere
+//!    `x²/2r`), not at zero as a test against the facets would: every vertex of a faceted body is
+//!    a cone point that no tangent sphere clears exactly.
+//!
+//!    (b) *Check against the facets*: the ball is kept if its centre is inside the mesh and its
+//!    distance to the surface is at least `r − δ(r)` (parry3d's point projection onto the mesh,
+//!    inside/outside from the pseudo-normals), otherwise `r` is bisected down
+//!    ([`BISECTION_STEPS`] halvings) under the same test. `δ(r)` lets the sphere cross the facets
+//!    by the amount a faceted surface departs from a smooth one: a chord of length `e` on a
+//!    sphere of radius `r` lies `e²/(8r)` inside it, so a sphere tangent at a vertex of a finely
+//!    faceted smooth body pokes out of the neighbouring facets by about that much. We allow twice
+//!    that, capped at a fraction [`MAX_PROTRUSION`] of `r`: `δ(r) = min(e_v²/(4r),
+//!    MAX_PROTRUSION · r)`, `e_v` the longest edge at `v`. On fine meshes (b) rarely changes
+//!    anything; on coarse ones (a cube of 12 facets, whose corners' vertex ball is the
+//!    circumscribed sphere) it does: a sharp corner gives no sphere.
 //! 2. **Order.** Candidates are sorted by decreasing radius (ties by vertex index); `r_max` is the
 //!    first. Candidates below `ratio · r_max` are never used.
 //! 3. **Spacing from `distance`.** Two equal spheres of radius `r` with centres `s` apart meet in
