@@ -116,6 +116,8 @@ pub struct Probe {
     particle: Vec<u32>,
     particles: usize,
     forces: Vec<f64>,
+    /// Sums since the last row: upper-ring x force, lower-half x force, plate force, steps.
+    acc: (f64, f64, f64, u64),
 }
 
 impl Probe {
@@ -139,6 +141,7 @@ impl Probe {
             particle: Vec::new(),
             particles: bodies.len(),
             forces: Vec::new(),
+            acc: (0.0, 0.0, 0.0, 0),
         }
     }
 
@@ -194,11 +197,7 @@ impl Probe {
         }
     }
 
-    /// The row at the current instant (between `compute_forces` and `integrate`).
-    pub fn row(&mut self, w: &World) -> Row {
-        let z = self.plate(w);
-        let z0 = *self.z0.get_or_insert(z);
-        let u = w.walls[self.walls.lower_ring].displacement.x;
+    fn wall_forces(&self, w: &World) -> (f64, f64, f64) {
         let fx_up: f64 = self.walls.upper().iter().map(|&k| w.walls[k].force.x).sum();
         let fx_low: f64 = -self
             .walls
@@ -206,6 +205,36 @@ impl Probe {
             .iter()
             .map(|&k| w.walls[k].force.x)
             .sum::<f64>();
+        (fx_up, fx_low, w.walls[self.walls.top].force.z)
+    }
+
+    /// Adds this step's wall forces to the means of the next row (call every step, after
+    /// `compute_forces`).
+    pub fn accumulate(&mut self, w: &World) {
+        let (a, b, c) = self.wall_forces(w);
+        self.acc = (
+            self.acc.0 + a,
+            self.acc.1 + b,
+            self.acc.2 + c,
+            self.acc.3 + 1,
+        );
+    }
+
+    /// The row at the current instant (between `compute_forces` and `integrate`). The wall
+    /// forces (τ, σn) are the means over the steps since the previous row, as a load cell
+    /// averages (a single instant can catch one grain's impact on a ring); positions, contacts
+    /// and fibres are those of the instant.
+    pub fn row(&mut self, w: &World) -> Row {
+        let z = self.plate(w);
+        let z0 = *self.z0.get_or_insert(z);
+        let u = w.walls[self.walls.lower_ring].displacement.x;
+        let (fx_up, fx_low, fz) = if self.acc.3 > 0 {
+            let n = self.acc.3 as f64;
+            (self.acc.0 / n, self.acc.1 / n, self.acc.2 / n)
+        } else {
+            self.wall_forces(w)
+        };
+        self.acc = (0.0, 0.0, 0.0, 0);
         let r = 0.5 * self.diameter;
         // Overlap of two circles of radius r whose centres are |u| apart.
         let a = u.abs().min(2.0 * r);
@@ -227,7 +256,7 @@ impl Probe {
             tau: fx_up / self.area,
             tau_lower: fx_low / self.area,
             tau_area_corrected: fx_up / overlap,
-            sigma_n: w.walls[self.walls.top].force.z / self.area,
+            sigma_n: fz / self.area,
             plate_rise: z - z0,
             volumetric_strain: (z - z0) / self.h0,
             coordination: self.coordination(w),

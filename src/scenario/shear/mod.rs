@@ -390,6 +390,9 @@ pub fn run(
     for k in 0..=total {
         w.compute_forces();
         servo.apply(w, sp.walls.top);
+        if k > 0 {
+            probe.accumulate(w);
+        }
         if k % every == 0 || k == total {
             rows.push(probe.row(w));
         }
