@@ -182,6 +182,15 @@ fn shipped_scenarios_pass_check() {
     assert!(!files.is_empty(), "no scenario files in {}", dir.display());
     let mut failures = Vec::new();
     for path in &files {
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        if name.starts_with("shear_") {
+            // Direct-shear run files (presets) have their own reader.
+            let text = std::fs::read_to_string(path).unwrap();
+            if let Err(e) = sandrubber::scenario::shear::config::from_str(&text, &name) {
+                failures.push(format!("{}: {e}", path.display()));
+            }
+            continue;
+        }
         let o = bin()
             .arg("check")
             .arg(path)
