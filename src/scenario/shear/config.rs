@@ -148,7 +148,8 @@ pub struct RunDef {
     pub record_every_strain: f64,
     /// VTK frames written during shearing (plus the prepared specimen).
     pub vtk_frames: usize,
-    /// Steps between checkpoints (0: none).
+    /// Steps between checkpoints. Checkpoints of shear runs are not implemented yet: any value
+    /// other than 0 is refused rather than silently ignored.
     #[serde(default)]
     pub checkpoint_every: u64,
 }
@@ -446,6 +447,16 @@ pub fn validate(c: &ShearConfig, file: &str) -> Result<(), ShearConfigError> {
         "Pa",
     )?;
     let r = &c.run;
+    if r.checkpoint_every != 0 {
+        return Err(err(
+            file,
+            "run.checkpoint_every",
+            format!(
+                "checkpoints of direct-shear runs are not available yet, got {}; remove the line (a long run cannot be resumed)",
+                r.checkpoint_every
+            ),
+        ));
+    }
     if !(r.dt_safety > 0.0 && r.dt_safety <= 1.0) {
         return Err(err(
             file,
