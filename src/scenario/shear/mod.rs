@@ -52,30 +52,27 @@ fn set_plate_z(w: &mut World, walls: &BoxWalls, z: f64) {
     w.rebuild_lists();
 }
 
-/// Prepares the specimen layer by layer (see [`specimen`]).
-pub fn prepare(
+/// The indices of the `sand`, `rubber` and `wall` materials.
+fn material_indices(m: &crate::engine::world::MaterialTable) -> Result<(u16, u16, u16), String> {
+    let get = |n: &str| {
+        m.index(n)
+            .ok_or_else(|| format!("the material table has no '{n}'"))
+    };
+    Ok((get("sand")?, get("rubber")?, get("wall")?))
+}
+
+/// The critical time step of the run's bodies and what sets it (see [`specimen::critical_dt`]);
+/// shared by the run and the estimate.
+fn timestep(
     cfg: &ShearConfig,
     shapes: &[GrainShape],
     materials: &crate::engine::world::MaterialTable,
-    progress: Progress,
-) -> Result<Specimen, String> {
-    let sand = materials
-        .index("sand")
-        .ok_or("the material table has no 'sand'")?;
-    let rubber = materials
-        .index("rubber")
-        .ok_or("the material table has no 'rubber'")?;
-    let wall = materials
-        .index("wall")
-        .ok_or("the material table has no 'wall'")?;
-    let d = cfg.box_.diameter.0;
-    let h = cfg.box_.height.0;
-    let u_max = cfg.loading.max_shear_strain * d;
+    (sand, rubber, wall): (u16, u16, u16),
+    fibre_density: f64,
+    bond: &crate::physics::bond::parallel_bond::BondParams,
+) -> (f64, String) {
     let s = &cfg.specimen;
-    let bond = crate::physics::bond::parallel_bond::BondParams::default();
-    let mut builder = specimen::Builder::new(cfg, shapes, materials.density[rubber as usize]);
-    let fibre_r = 0.5 * cfg.fibre.width.0;
-    let (dt_c, what) = specimen::critical_dt(
+    specimen::critical_dt(
         materials,
         shapes,
         s.variant,
@@ -84,7 +81,32 @@ pub fn prepare(
         sand,
         rubber,
         wall,
-        fibre_r,
+        0.5 * cfg.fibre.width.0,
+        fibre_density,
+        bond,
+    )
+}
+
+/// Prepares the specimen layer by layer (see [`specimen`]).
+pub fn prepare(
+    cfg: &ShearConfig,
+    shapes: &[GrainShape],
+    materials: &crate::engine::world::MaterialTable,
+    progress: Progress,
+) -> Result<Specimen, String> {
+    let (sand, rubber, wall) = material_indices(materials)?;
+    let d = cfg.box_.diameter.0;
+    let h = cfg.box_.height.0;
+    let u_max = cfg.loading.max_shear_strain * d;
+    let s = &cfg.specimen;
+    let bond = crate::physics::bond::parallel_bond::BondParams::default();
+    let mut builder = specimen::Builder::new(cfg, shapes, materials.density[rubber as usize]);
+    let fibre_r = 0.5 * cfg.fibre.width.0;
+    let (dt_c, what) = timestep(
+        cfg,
+        shapes,
+        materials,
+        (sand, rubber, wall),
         builder.fibre_density,
         &bond,
     );
@@ -496,23 +518,15 @@ pub fn estimate(
     let mut one = cfg.clone();
     one.specimen.layers = 1;
     one.box_.height = crate::units::Length(cfg.box_.height.0 / cfg.specimen.layers as f64);
-    let sand = materials.index("sand").ok_or("no 'sand' material")?;
-    let rubber = materials.index("rubber").ok_or("no 'rubber' material")?;
-    let wall = materials.index("wall").ok_or("no 'wall' material")?;
+    let (sand, rubber, wall) = material_indices(materials)?;
     let bond = crate::physics::bond::parallel_bond::BondParams::default();
     let mut builder = specimen::Builder::new(&one, shapes, materials.density[rubber as usize]);
     let s = &cfg.specimen;
-    let fibre_r = 0.5 * cfg.fibre.width.0;
-    let (dt_c, what) = specimen::critical_dt(
-        materials,
+    let (dt_c, what) = timestep(
+        cfg,
         shapes,
-        s.variant,
-        s.grain_size_min.0,
-        s.grain_size_max.0,
-        sand,
-        rubber,
-        wall,
-        fibre_r,
+        materials,
+        (sand, rubber, wall),
         builder.fibre_density,
         &bond,
     );
