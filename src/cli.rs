@@ -138,6 +138,14 @@ pub enum Command {
         /// Only print the run-time estimate (printed before every paper-preset run anyway).
         #[arg(long)]
         estimate: bool,
+        /// Save the run state to <run folder>/checkpoint.bin every N shear steps, after each
+        /// compacted layer and at the start of the shear (overrides run.checkpoint_every; 0: off).
+        #[arg(long, value_name = "N")]
+        checkpoint_every: Option<u64>,
+        /// Continue the run in DIR from its checkpoint.bin, with the configuration stored there;
+        /// ends bit-identical to an uninterrupted run.
+        #[arg(long, value_name = "DIR", conflicts_with_all = ["config", "rubber", "stress", "variant", "seed", "out", "force", "estimate"])]
+        resume: Option<PathBuf>,
     },
     /// Sweep of direct-shear runs over rubber fraction × normal stress × variant (× seed): runs them
     /// one after another into DIR/<run>/, or writes a job file of `sandrubber shear` commands for a

@@ -91,6 +91,33 @@ fn shear_config(
     Ok((cfg, base))
 }
 
+/// Progress of a shear run: a bar on a terminal, and one line per stage (also in logs of
+/// non-interactive runs, where the bar is hidden).
+fn stage_printer() -> (ProgressBar, impl FnMut(&str, f64)) {
+    let bar = ProgressBar::new(1000);
+    bar.set_style(
+        ProgressStyle::with_template("{msg:24} {bar:40} {percent:>3}%  elapsed {elapsed}")
+            .expect("valid template"),
+    );
+    let mut last_stage = String::new();
+    let t0 = std::time::Instant::now();
+    let handle = bar.clone();
+    let cb = move |stage: &str, f: f64| {
+        if stage != last_stage {
+            let line = format!("[{:7.1} s] {stage}", t0.elapsed().as_secs_f64());
+            if bar.is_hidden() {
+                eprintln!("{line}");
+            } else {
+                bar.println(line);
+            }
+            last_stage = stage.to_string();
+        }
+        bar.set_message(stage.to_string());
+        bar.set_position((f.clamp(0.0, 1.0) * 1000.0) as u64);
+    };
+    (handle, cb)
+}
+
 fn try_main(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Check { scenario } => {
@@ -152,9 +179,22 @@ fn try_main(cli: Cli) -> Result<()> {
             threads,
             force,
             estimate,
+            checkpoint_every,
+            resume,
         } => {
             use sandrubber::scenario::shear;
-            let (cfg, base) = shear_config(
+            if let Some(dir) = resume {
+                let (pool, n) = pool(threads)?;
+                let (bar, mut cb) = stage_printer();
+                let (summary, _, _) = pool
+                    .install(|| shear::resume(&dir, checkpoint_every, &mut cb))
+                    .map_err(|e| anyhow::anyhow!(e))?;
+                bar.finish_and_clear();
+                println!("{summary}");
+                println!("resumed and finished {} on {n} thread(s)", dir.display());
+                return Ok(());
+            }
+            let (mut cfg, base) = shear_config(
                 &config,
                 &preset,
                 rubber,
@@ -178,29 +218,19 @@ fn try_main(cli: Cli) -> Result<()> {
                     return Ok(());
                 }
             }
+            if let Some(n) = checkpoint_every {
+                cfg.run.checkpoint_every = n;
+            }
             let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(&cfg.name));
+            if !force && dir.join(shear::CHECKPOINT).exists() {
+                anyhow::bail!(
+                    "{}: holds an unfinished run with a checkpoint; continue it with `sandrubber shear --resume {}`, or replace it with --force",
+                    dir.display(),
+                    dir.display()
+                );
+            }
             driver::prepare_dir(&dir, force)?;
-            let bar = ProgressBar::new(1000);
-            bar.set_style(
-                ProgressStyle::with_template("{msg:24} {bar:40} {percent:>3}%  elapsed {elapsed}")
-                    .expect("valid template"),
-            );
-            let mut last_stage = String::new();
-            let t0 = std::time::Instant::now();
-            let mut cb = |stage: &str, f: f64| {
-                if stage != last_stage {
-                    // One line per stage, so logs of non-interactive runs show the progress too.
-                    let line = format!("[{:7.1} s] {stage}", t0.elapsed().as_secs_f64());
-                    if bar.is_hidden() {
-                        eprintln!("{line}");
-                    } else {
-                        bar.println(line);
-                    }
-                    last_stage = stage.to_string();
-                }
-                bar.set_message(stage.to_string());
-                bar.set_position((f.clamp(0.0, 1.0) * 1000.0) as u64);
-            };
+            let (bar, mut cb) = stage_printer();
             let (summary, _) = pool
                 .install(|| shear::execute(&cfg, &base, &dir, &mut cb))
                 .map_err(|e| anyhow::anyhow!(e))?;

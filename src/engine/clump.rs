@@ -167,7 +167,7 @@ impl Default for InertiaRule {
 }
 
 /// Mass properties of a rigid body.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct MassProperties {
     /// Volume, m³ (for `SumOfMembers` the summed member volumes).
     pub volume: f64,

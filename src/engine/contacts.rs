@@ -5,7 +5,7 @@ use super::Vec3;
 use crate::physics::contact::History;
 
 /// What one contact contributes this step (zero when not touching).
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
 pub struct Contribution {
     /// Force on the first sphere (the second gets the opposite).
     pub force: Vec3,
@@ -22,7 +22,7 @@ pub struct Contribution {
 }
 
 /// Candidate pairs with their histories and this step's contributions, sorted by `(a, b)`.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct PairList {
     /// Sphere–sphere: `(i, j)` sphere indices, `i < j`. Sphere–wall: `(sphere, wall)`.
     pub pairs: Vec<(u32, u32)>,

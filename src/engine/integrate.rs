@@ -82,7 +82,7 @@ pub struct Settings {
 
 /// Kinetic energy of a body at the full step `n` (velocities synchronised with positions:
 /// `v(n) = v(n−½) + ½dt·a(n)`), computed during the update.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
 pub struct KineticEnergy {
     pub translational: f64,
     pub rotational: f64,

@@ -19,7 +19,7 @@ pub mod dof {
 }
 
 /// Rigid bodies (free spheres and clumps).
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct Bodies {
     /// Centre of mass.
     pub pos: Vec<Vec3>,
@@ -60,7 +60,7 @@ impl Bodies {
 }
 
 /// Spheres: the contact geometry. Positions and velocities are derived from their body.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct Spheres {
     pub pos: Vec<Vec3>,
     /// Velocity of the sphere centre (body velocity plus ω × offset).
@@ -86,7 +86,7 @@ impl Spheres {
 }
 
 /// Bodies plus their spheres.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct State {
     pub bodies: Bodies,
     pub spheres: Spheres,

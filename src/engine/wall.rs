@@ -4,7 +4,7 @@
 use super::Vec3;
 
 /// Geometry of a wall.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum WallShape {
     /// Infinite plane through `point` with unit `normal` pointing into the granular domain.
     /// It acts as a half-space: a sphere whose centre has crossed behind it still gets the
@@ -32,7 +32,7 @@ pub enum WallShape {
 }
 
 /// How a wall moves.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum WallMotion {
     Fixed,
     /// Constant prescribed velocity.
@@ -49,7 +49,7 @@ pub enum WallMotion {
 }
 
 /// One wall with its recorded loads.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Wall {
     pub name: String,
     pub shape: WallShape,

@@ -10,7 +10,7 @@ use crate::physics::contact::{self, Geometry, PairLaw};
 use rayon::prelude::*;
 
 /// Materials and the contact law of every pair of them.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct MaterialTable {
     pub names: Vec<String>,
     pub density: Vec<f64>,
@@ -35,7 +35,7 @@ impl MaterialTable {
 }
 
 /// Global parameters of a run.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Params {
     pub dt: f64,
     pub gravity: Vec3,
@@ -48,7 +48,7 @@ pub struct Params {
 }
 
 /// A rubber fibre: a chain of consecutive spheres (each a free body) joined by bonds.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Fibre {
     pub first_sphere: u32,
     pub spheres: u32,
@@ -58,7 +58,7 @@ pub struct Fibre {
 }
 
 /// The bonds of all fibres, sorted by `(i, j)` with `i < j`.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct Bonds {
     pub params: BondParams,
     pub pairs: Vec<(u32, u32)>,
@@ -80,14 +80,14 @@ impl Params {
 }
 
 /// Counters and per-step observables.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct Stats {
     pub rebuilds: u64,
     pub kinetic: Vec<KineticEnergy>,
 }
 
 /// The state of a simulation plus what is needed to advance it.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct World {
     pub state: State,
     pub walls: Vec<Wall>,

@@ -139,6 +139,31 @@ fn reserve_temp(target: &Path) -> Result<PathBuf, IoError> {
     }
 }
 
+/// Removes the temporary files that killed writers left in `dir` (`.<file>.tmp-<pid>[-<n>]`;
+/// a killed process never reaches its rename or its cleanup). Call before resuming a run in a
+/// folder whose previous process was killed. Returns how many were removed.
+pub fn remove_stale_temps(dir: &Path) -> usize {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return 0;
+    };
+    let mut removed = 0;
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let name = name.to_string_lossy();
+        let Some(rest) = name.strip_prefix('.') else {
+            continue;
+        };
+        let Some((_, tail)) = rest.rsplit_once(".tmp-") else {
+            continue;
+        };
+        let is_temp = !tail.is_empty() && tail.chars().all(|c| c.is_ascii_digit() || c == '-');
+        if is_temp && e.path().is_file() && std::fs::remove_file(e.path()).is_ok() {
+            removed += 1;
+        }
+    }
+    removed
+}
+
 fn release_temp(tmp: &Path) {
     temps_in_use()
         .lock()

@@ -1,6 +1,7 @@
 //! Everything that touches files: scenario TOML, CSV, VTK, plots. Units are converted to SI here.
 
 pub mod atomic;
+pub mod checkpoint;
 pub mod config;
 pub mod output;
 pub mod plot;

@@ -608,7 +608,7 @@ pub fn write_polys_vtp(
 }
 
 /// One data file of a [`PvdSeries`].
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PvdEntry {
     /// Physical time in seconds.
     pub time: f64,
@@ -622,7 +622,7 @@ pub struct PvdEntry {
 
 /// A ParaView collection (`.pvd`): one `DataSet` entry per (time, part, file), so ParaView
 /// shows one multiblock per time step with a named block per part.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct PvdSeries {
     path: PathBuf,
     entries: Vec<PvdEntry>,

@@ -88,7 +88,7 @@ impl Default for BondParams {
 }
 
 /// Geometry of one bond's cross-section.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct Section {
     pub radius: f64,
     pub area: f64,
@@ -110,7 +110,7 @@ impl Section {
 }
 
 /// State of one bond.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BondState {
     pub intact: bool,
     /// True until the bond's first step: the velocities then still belong to the step before

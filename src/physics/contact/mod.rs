@@ -41,7 +41,7 @@ pub enum Tangential {
 }
 
 /// The contact law of one pair of materials.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PairLaw {
     pub normal: Normal,
     pub tangential: Tangential,
@@ -50,7 +50,7 @@ pub struct PairLaw {
 }
 
 /// Parameters of one contact, fixed when it forms.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ContactParams {
     pub kn: f64,
     pub ks: f64,
@@ -58,7 +58,7 @@ pub struct ContactParams {
 }
 
 /// State carried by a contact from step to step.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct History {
     /// True while the spheres overlap.
     pub active: bool,

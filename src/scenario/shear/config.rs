@@ -35,7 +35,7 @@ impl Variant {
     }
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct BoxDef {
     /// Inner diameter of the shear rings.
@@ -45,7 +45,7 @@ pub struct BoxDef {
     pub height: Length,
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SpecimenDef {
     /// Rubber mass / total mass, 0 ≤ w < 1.
@@ -84,7 +84,7 @@ fn four() -> u32 {
     4
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ShapesDef {
     /// Number of procedurally generated grain shapes (used when `stl` is empty).
@@ -108,7 +108,7 @@ fn milli() -> f64 {
     1e-3
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct FibreSpec {
     pub length: Length,
@@ -121,7 +121,7 @@ fn seven() -> u32 {
     7
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct LoadingDef {
     pub normal_stress: Pressure,
@@ -135,7 +135,7 @@ pub struct LoadingDef {
     pub compaction_stress_cap: Pressure,
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RunDef {
     #[serde(default)]
@@ -148,14 +148,15 @@ pub struct RunDef {
     pub record_every_strain: f64,
     /// VTK frames written during shearing (plus the prepared specimen).
     pub vtk_frames: usize,
-    /// Steps between checkpoints. Checkpoints of shear runs are not implemented yet: any value
-    /// other than 0 is refused rather than silently ignored.
+    /// Shear steps between checkpoints (`checkpoint.bin` in the run folder, resumed with
+    /// `sandrubber shear --resume DIR`); when not 0 the state is also saved after each compacted
+    /// layer and at the start of the shear. 0: no checkpoints.
     #[serde(default)]
     pub checkpoint_every: u64,
 }
 
 /// A direct-shear run.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ShearConfig {
     #[serde(default)]
@@ -447,16 +448,6 @@ pub fn validate(c: &ShearConfig, file: &str) -> Result<(), ShearConfigError> {
         "Pa",
     )?;
     let r = &c.run;
-    if r.checkpoint_every != 0 {
-        return Err(err(
-            file,
-            "run.checkpoint_every",
-            format!(
-                "checkpoints of direct-shear runs are not available yet, got {}; remove the line (a long run cannot be resumed)",
-                r.checkpoint_every
-            ),
-        ));
-    }
     if !(r.dt_safety > 0.0 && r.dt_safety <= 1.0) {
         return Err(err(
             file,

@@ -6,7 +6,7 @@ use crate::engine::wall::WallShape;
 use crate::engine::world::World;
 
 /// One recorded instant of the shear stage.
-#[derive(Debug, Clone, Copy, serde::Serialize)]
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
 pub struct Row {
     pub step: u64,
     pub time: f64,
@@ -104,6 +104,7 @@ pub struct ServoStats {
     pub mean_deviation: f64,
 }
 
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Probe {
     walls: BoxWalls,
     area: f64,
@@ -115,7 +116,6 @@ pub struct Probe {
     /// Particle id of each body (a fibre's spheres share one).
     particle: Vec<u32>,
     particles: usize,
-    forces: Vec<f64>,
     /// Sums since the last row: upper-ring x force, lower-half x force, plate force, steps.
     acc: (f64, f64, f64, u64),
 }
@@ -140,7 +140,6 @@ impl Probe {
             rubber,
             particle: Vec::new(),
             particles: bodies.len(),
-            forces: Vec::new(),
             acc: (0.0, 0.0, 0.0, 0),
         }
     }
@@ -273,39 +272,76 @@ impl Probe {
             kinetic_energy: w.kinetic_energy_now(),
         }
     }
+}
 
-    /// Records the plate force of this step (for [`Self::servo_stats`]).
-    pub fn servo_sample(&mut self, w: &World) {
-        self.forces.push(w.walls[self.walls.top].force.z);
+/// How well the servo holds the plate force: running sums over every step of the shear, so the
+/// memory does not grow with the run's length (the paper preset has ~10⁷ steps).
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct ServoTally {
+    target: f64,
+    /// Steps per window (the row interval) for the window-mean deviation.
+    window: u64,
+    n: u64,
+    sum: f64,
+    sum_sq_dev: f64,
+    win_sum: f64,
+    win_n: u64,
+    max_window_dev: f64,
+}
+
+impl ServoTally {
+    pub fn new(target: f64, window: u64) -> Self {
+        ServoTally {
+            target,
+            window: window.max(1),
+            n: 0,
+            sum: 0.0,
+            sum_sq_dev: 0.0,
+            win_sum: 0.0,
+            win_n: 0,
+            max_window_dev: 0.0,
+        }
     }
 
-    pub fn servo_stats(&self, target: f64, window: usize) -> ServoStats {
-        let n = self.forces.len();
-        if n == 0 {
+    /// Records the plate force of this step.
+    pub fn sample(&mut self, w: &World, top: usize) {
+        let f = w.walls[top].force.z;
+        self.n += 1;
+        self.sum += f;
+        self.sum_sq_dev += ((f - self.target) / self.target).powi(2);
+        self.win_sum += f;
+        self.win_n += 1;
+        if self.win_n == self.window {
+            self.close_window();
+        }
+    }
+
+    fn close_window(&mut self) {
+        if self.win_n > 0 {
+            let m = self.win_sum / self.win_n as f64;
+            self.max_window_dev = self
+                .max_window_dev
+                .max(((m - self.target) / self.target).abs());
+        }
+        self.win_sum = 0.0;
+        self.win_n = 0;
+    }
+
+    /// The deviations so far (a last, partial window counts as a window).
+    pub fn stats(&self) -> ServoStats {
+        if self.n == 0 {
             return ServoStats {
                 max_window_deviation: f64::NAN,
                 rms_deviation: f64::NAN,
                 mean_deviation: f64::NAN,
             };
         }
-        let win = window.max(1);
-        let mut max_dev: f64 = 0.0;
-        for c in self.forces.chunks(win) {
-            let m = c.iter().sum::<f64>() / c.len() as f64;
-            max_dev = max_dev.max(((m - target) / target).abs());
-        }
-        let rms = (self
-            .forces
-            .iter()
-            .map(|f| ((f - target) / target).powi(2))
-            .sum::<f64>()
-            / n as f64)
-            .sqrt();
-        let mean = self.forces.iter().sum::<f64>() / n as f64 / target - 1.0;
+        let mut t = self.clone();
+        t.close_window();
         ServoStats {
-            max_window_deviation: max_dev,
-            rms_deviation: rms,
-            mean_deviation: mean,
+            max_window_deviation: t.max_window_dev,
+            rms_deviation: (self.sum_sq_dev / self.n as f64).sqrt(),
+            mean_deviation: self.sum / self.n as f64 / self.target - 1.0,
         }
     }
 }

@@ -87,6 +87,20 @@ fn timestep(
     )
 }
 
+/// The preparation between two layers: what a checkpoint keeps of it.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct Layering {
+    pub world: World,
+    pub info: Vec<BodyInfo>,
+    pub layers: Vec<LayerReport>,
+    /// Top of the last compacted layer.
+    pub z_lo: f64,
+    /// The insertion generator, where the next layer continues its sequence.
+    pub rng: rand_pcg::Pcg64,
+    /// Wall-clock seconds spent before this state was saved (for the summary's timing).
+    pub wall_seconds: f64,
+}
+
 /// Prepares the specimen layer by layer (see [`specimen`]).
 pub fn prepare(
     cfg: &ShearConfig,
@@ -94,6 +108,20 @@ pub fn prepare(
     materials: &crate::engine::world::MaterialTable,
     progress: Progress,
 ) -> Result<Specimen, String> {
+    prepare_resumable(cfg, shapes, materials, progress, None, &mut |_| Ok(()))
+}
+
+/// [`prepare`] from the state `start` left after some layers (or from the empty box), calling
+/// `after_layer` with the state after each layer (where a checkpoint can be taken).
+pub fn prepare_resumable(
+    cfg: &ShearConfig,
+    shapes: &[GrainShape],
+    materials: &crate::engine::world::MaterialTable,
+    progress: Progress,
+    start: Option<Layering>,
+    after_layer: &mut dyn FnMut(&Layering) -> Result<(), String>,
+) -> Result<Specimen, String> {
+    let t_start = std::time::Instant::now();
     let (sand, rubber, wall) = material_indices(materials)?;
     let d = cfg.box_.diameter.0;
     let h = cfg.box_.height.0;
@@ -123,25 +151,43 @@ pub fn prepare(
         _ => 0.4 * s.grain_size_min.0,
     }
     .min(fibre_r);
-    let mut world = specimen::empty_world(
-        walls_v,
-        materials.clone(),
-        dt,
-        cfg.run.damping,
-        0.2 * r_min,
-        bond,
-    );
-    let mut info: Vec<BodyInfo> = Vec::new();
-    let mut layers = Vec::new();
+    let mut st = match start {
+        Some(st) => {
+            builder.rng = st.rng.clone();
+            st
+        }
+        None => Layering {
+            world: specimen::empty_world(
+                walls_v,
+                materials.clone(),
+                dt,
+                cfg.run.damping,
+                0.2 * r_min,
+                bond,
+            ),
+            info: Vec::new(),
+            layers: Vec::new(),
+            z_lo: 0.0,
+            rng: builder.rng.clone(),
+            wall_seconds: 0.0,
+        },
+    };
+    let wall_before = st.wall_seconds;
     let area = PI * 0.25 * d * d;
-    let mut z_lo = 0.0;
     let v_c = cfg.loading.compaction_velocity.0;
-    for k in 0..s.layers {
+    for k in st.layers.len() as u32..s.layers {
+        let Layering {
+            world,
+            info,
+            layers,
+            z_lo,
+            ..
+        } = &mut st;
         progress(
             &format!("layer {}/{}: placing", k + 1, s.layers),
             k as f64 / s.layers as f64,
         );
-        let (ng, nf, z_hi) = builder.add_layer(&mut world, &mut info, k, z_lo, sand, rubber)?;
+        let (ng, nf, z_hi) = builder.add_layer(world, info, k, *z_lo, sand, rubber)?;
         progress(
             &format!(
                 "layer {}/{}: {ng} grains, {nf} fibres placed up to {:.2} mm; compacting (dt {:.2e} s, set by {})",
@@ -154,7 +200,7 @@ pub fn prepare(
             (k as f64 + 0.1) / s.layers as f64,
         );
         let target = h * (k + 1) as f64 / s.layers as f64;
-        set_plate_z(&mut world, &walls, z_hi + 1e-3 * r_min);
+        set_plate_z(world, &walls, z_hi + 1e-3 * r_min);
         world.walls[walls.top].motion = WallMotion::Velocity(Vec3::new(0.0, 0.0, -v_c));
         world.walls[walls.top].vel = Vec3::new(0.0, 0.0, -v_c);
         let travel = z_hi - target;
@@ -170,8 +216,8 @@ pub fn prepare(
         while steps < max_steps {
             world.compute_forces();
             if moving {
-                servo.apply(&mut world, walls.top);
-                let z = plate_z(&world, &walls);
+                servo.apply(world, walls.top);
+                let z = plate_z(world, &walls);
                 window.push(world.walls[walls.top].force.z);
                 if z <= target {
                     moving = false;
@@ -197,7 +243,7 @@ pub fn prepare(
             if !moving {
                 still += 1;
                 // At rest: rms speed below 1 % of the compaction speed, after at least 1000 steps.
-                if still > 1000 && still.is_multiple_of(200) && rms_speed(&world) < 0.01 * v_c {
+                if still > 1000 && still.is_multiple_of(200) && rms_speed(world) < 0.01 * v_c {
                     break;
                 }
             }
@@ -210,9 +256,9 @@ pub fn prepare(
         }
         if moving {
             // Out of steps while still moving: report it as not having reached its target.
-            jammed = plate_z(&world, &walls) > target;
+            jammed = plate_z(world, &walls) > target;
         }
-        let reached = plate_z(&world, &walls);
+        let reached = plate_z(world, &walls);
         layers.push(LayerReport {
             layer: k + 1,
             grains: ng,
@@ -223,8 +269,17 @@ pub fn prepare(
             insertion_top_m: z_hi,
             steps,
         });
-        z_lo = reached;
+        *z_lo = reached;
+        st.rng = builder.rng.clone();
+        st.wall_seconds = wall_before + t_start.elapsed().as_secs_f64();
+        after_layer(&st)?;
     }
+    let Layering {
+        world,
+        info,
+        layers,
+        ..
+    } = st;
     let mut final_materials = materials.clone();
     let mu_r = match (s.rolling_resistance, s.variant) {
         (Some(m), _) => Some(m),
@@ -340,6 +395,60 @@ pub struct Outcome {
     pub sphere_steps_per_second: f64,
 }
 
+/// The shear stage at the top of step `k` (before that step's forces): what a checkpoint keeps of
+/// it.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct Shearing {
+    pub specimen: Specimen,
+    pub prep: report::Preparation,
+    pub k: u64,
+    pub rows: Vec<measure::Row>,
+    pub probe: measure::Probe,
+    pub tally: measure::ServoTally,
+    pub servo: servo::Servo,
+    pub rose_start: Vec<usize>,
+    /// Wall-clock seconds of the whole run and of the shear stage before this state was saved.
+    pub wall_seconds: f64,
+    pub shear_seconds: f64,
+}
+
+/// A run between two of its steps, from which it can continue: during the preparation (between
+/// layers) or during the shear.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub enum RunState {
+    Layering(Box<Layering>),
+    Shearing(Box<Shearing>),
+}
+
+/// A borrowed [`RunState`], as handed to the checkpoint callback (same encoding).
+#[derive(Debug, serde::Serialize)]
+pub enum RunStateRef<'a> {
+    Layering(&'a Layering),
+    Shearing(&'a Shearing),
+}
+
+impl RunStateRef<'_> {
+    /// Step counter and a readable stage name.
+    pub fn describe(&self, cfg: &ShearConfig) -> (u64, String, f64) {
+        match self {
+            RunStateRef::Layering(l) => (
+                l.world.step,
+                format!("layer {}/{} done", l.layers.len(), cfg.specimen.layers),
+                l.world.time,
+            ),
+            RunStateRef::Shearing(s) => (s.k, format!("shear step {}", s.k), s.specimen.world.time),
+        }
+    }
+}
+
+/// Where and how often a run saves its state.
+pub struct Checkpoints<'a> {
+    /// Shear steps between two saves; the state is also saved after each layer and at the start
+    /// of the shear (after consolidation). 0: never.
+    pub every: u64,
+    pub save: &'a mut dyn FnMut(RunStateRef) -> Result<(), String>,
+}
+
 /// Runs the whole test; `frame` is called with the world at the VTK instants (start of shear and
 /// evenly in strain), so the caller decides where frames go.
 pub fn run(
@@ -349,8 +458,142 @@ pub fn run(
     progress: Progress,
     frame: &mut dyn FnMut(&World, usize) -> Result<(), String>,
 ) -> Result<Outcome, String> {
+    let mut none = |_: RunStateRef| Ok(());
+    let ck = Checkpoints {
+        every: 0,
+        save: &mut none,
+    };
+    run_resumable(cfg, shapes, materials, progress, frame, ck, None)
+}
+
+/// [`run`] with checkpoints, continuing from `resume` if given. A run resumed from a state saved
+/// by an earlier (killed) run of the same configuration ends bit-identical to an uninterrupted
+/// run: the state holds everything the remaining steps read, and nothing depends on wall-clock
+/// time or on the number of threads.
+pub fn run_resumable(
+    cfg: &ShearConfig,
+    shapes: &[GrainShape],
+    materials: &crate::engine::world::MaterialTable,
+    progress: Progress,
+    frame: &mut dyn FnMut(&World, usize) -> Result<(), String>,
+    ck: Checkpoints,
+    resume: Option<RunState>,
+) -> Result<Outcome, String> {
     let t0 = std::time::Instant::now();
-    let mut sp = prepare(cfg, shapes, materials, progress)?;
+    let every_ck = ck.every;
+    let save = ck.save;
+    let mut st = match resume {
+        Some(RunState::Shearing(st)) => *st,
+        other => {
+            let start = match other {
+                Some(RunState::Layering(l)) => Some(*l),
+                _ => None,
+            };
+            let mut after_layer = |l: &Layering| {
+                if every_ck > 0 {
+                    save(RunStateRef::Layering(l))
+                } else {
+                    Ok(())
+                }
+            };
+            let wall_before = start.as_ref().map_or(0.0, |l| l.wall_seconds);
+            let t_prep = std::time::Instant::now();
+            let sp = prepare_resumable(cfg, shapes, materials, progress, start, &mut after_layer)?;
+            let mut st = start_shear(cfg, materials, sp, progress);
+            st.wall_seconds = wall_before + t_prep.elapsed().as_secs_f64();
+            if every_ck > 0 {
+                save(RunStateRef::Shearing(&st))?;
+            }
+            st
+        }
+    };
+    let wall_before = st.wall_seconds - t0.elapsed().as_secs_f64();
+    let shear_before = st.shear_seconds;
+    let d = cfg.box_.diameter.0;
+    let v = cfg.loading.shear_velocity.0;
+    let dt = st.specimen.world.params.dt;
+    let total = (cfg.loading.max_shear_strain * d / v / dt).ceil() as u64;
+    let every = ((cfg.run.record_every_strain * d / v / dt).round() as u64).max(1);
+    let nframes = cfg.run.vtk_frames.max(1) as u64;
+    let frame_every = (total / nframes).max(1);
+    let k_resume = st.k;
+    let t_shear = std::time::Instant::now();
+    while st.k <= total {
+        let k = st.k;
+        if every_ck > 0 && k > k_resume && k.is_multiple_of(every_ck) {
+            st.wall_seconds = wall_before + t0.elapsed().as_secs_f64();
+            st.shear_seconds = shear_before + t_shear.elapsed().as_secs_f64();
+            save(RunStateRef::Shearing(&st))?;
+        }
+        let Shearing {
+            specimen: sp,
+            rows,
+            probe,
+            tally,
+            servo,
+            rose_start,
+            ..
+        } = &mut st;
+        let w = &mut sp.world;
+        w.compute_forces();
+        servo.apply(w, sp.walls.top);
+        if k > 0 {
+            probe.accumulate(w);
+        }
+        if k % every == 0 || k == total {
+            rows.push(probe.row(w));
+        }
+        if k == 0 {
+            *rose_start = crate::analysis::fabric::rose(&crate::analysis::fabric::samples(w), 18);
+        }
+        if k % frame_every == 0 || k == total {
+            frame(w, (k / frame_every) as usize)?;
+        }
+        tally.sample(w, sp.walls.top);
+        if k < total {
+            w.integrate();
+        }
+        if k % 1000 == 0 {
+            progress("shear", k as f64 / total as f64);
+        }
+        st.k += 1;
+    }
+    let shear_seconds = shear_before + t_shear.elapsed().as_secs_f64();
+    let Shearing {
+        specimen: sp,
+        prep,
+        rows,
+        tally,
+        rose_start,
+        ..
+    } = st;
+    let w = &sp.world;
+    let rose_end = crate::analysis::fabric::rose(&crate::analysis::fabric::samples(w), 18);
+    let g: Vec<f64> = rows.iter().map(|r| r.shear_strain).collect();
+    let tau: Vec<f64> = rows.iter().map(|r| r.tau).collect();
+    let ev: Vec<f64> = rows.iter().map(|r| r.volumetric_strain).collect();
+    let features = crate::analysis::curve::features(&g, &tau, &ev, prep.height_m, d, 0.2, 0.1);
+    let spheres = w.state.spheres.len() as f64;
+    Ok(Outcome {
+        rows,
+        prep,
+        features,
+        servo: tally.stats(),
+        rose_start,
+        rose_end,
+        wall_seconds: wall_before + t0.elapsed().as_secs_f64(),
+        sphere_steps_per_second: spheres * total as f64 / shear_seconds.max(1e-9),
+        specimen: sp,
+    })
+}
+
+/// Consolidation, the preparation report, and the shear stage set up at step 0.
+fn start_shear(
+    cfg: &ShearConfig,
+    materials: &crate::engine::world::MaterialTable,
+    mut sp: Specimen,
+    progress: Progress,
+) -> Shearing {
     let (_, _, porosity_compacted, h_compacted, pebble_compacted) = composition(&sp);
     let consolidation_steps = consolidate(cfg, &mut sp, progress);
     let (solid, mass_fraction, porosity, h0, pebble_porosity) = composition(&sp);
@@ -391,14 +634,10 @@ pub fn run(
         w.walls[k].motion = WallMotion::Velocity(Vec3::new(v, 0.0, 0.0));
         w.walls[k].vel = Vec3::new(v, 0.0, 0.0);
     }
-    let mut servo = servo::Servo::new(cfg.loading.normal_stress.0 * area, 1.0);
+    let target = cfg.loading.normal_stress.0 * area;
     let dt = w.params.dt;
-    let total = (cfg.loading.max_shear_strain * d / v / dt).ceil() as u64;
     let every = ((cfg.run.record_every_strain * d / v / dt).round() as u64).max(1);
-    let nframes = cfg.run.vtk_frames.max(1) as u64;
-    let frame_every = (total / nframes).max(1);
-    let mut rows = Vec::new();
-    let mut probe = measure::Probe::new(
+    let probe = measure::Probe::new(
         &sp.walls,
         area,
         d,
@@ -407,50 +646,18 @@ pub fn run(
         sp.rubber_material,
         &sp.bodies,
     );
-    let mut rose_start = Vec::new();
-    let t_shear = std::time::Instant::now();
-    for k in 0..=total {
-        w.compute_forces();
-        servo.apply(w, sp.walls.top);
-        if k > 0 {
-            probe.accumulate(w);
-        }
-        if k % every == 0 || k == total {
-            rows.push(probe.row(w));
-        }
-        if k == 0 {
-            rose_start = crate::analysis::fabric::rose(&crate::analysis::fabric::samples(w), 18);
-        }
-        if k % frame_every == 0 || k == total {
-            frame(w, (k / frame_every) as usize)?;
-        }
-        probe.servo_sample(w);
-        if k < total {
-            w.integrate();
-        }
-        if k % 1000 == 0 {
-            progress("shear", k as f64 / total as f64);
-        }
-    }
-    let shear_seconds = t_shear.elapsed().as_secs_f64();
-    let rose_end = crate::analysis::fabric::rose(&crate::analysis::fabric::samples(w), 18);
-    let g: Vec<f64> = rows.iter().map(|r| r.shear_strain).collect();
-    let tau: Vec<f64> = rows.iter().map(|r| r.tau).collect();
-    let ev: Vec<f64> = rows.iter().map(|r| r.volumetric_strain).collect();
-    let features = crate::analysis::curve::features(&g, &tau, &ev, h0, d, 0.2, 0.1);
-    let servo_stats = probe.servo_stats(cfg.loading.normal_stress.0 * area, every as usize);
-    let spheres = w.state.spheres.len() as f64;
-    Ok(Outcome {
-        rows,
-        prep,
-        features,
-        servo: servo_stats,
-        rose_start,
-        rose_end,
-        wall_seconds: t0.elapsed().as_secs_f64(),
-        sphere_steps_per_second: spheres * total as f64 / shear_seconds.max(1e-9),
+    Shearing {
         specimen: sp,
-    })
+        prep,
+        k: 0,
+        rows: Vec::new(),
+        probe,
+        tally: measure::ServoTally::new(target, every),
+        servo: servo::Servo::new(target, 1.0),
+        rose_start: Vec::new(),
+        wall_seconds: 0.0,
+        shear_seconds: 0.0,
+    }
 }
 
 /// The grain shapes of a run, at unit equivalent diameter.
@@ -460,8 +667,34 @@ pub fn grain_shapes(cfg: &ShearConfig, base: &std::path::Path) -> Result<Vec<Gra
 
 pub mod shapes;
 
+/// Name of the checkpoint file in a run folder.
+pub const CHECKPOINT: &str = "checkpoint.bin";
+/// Kind of run written into the checkpoint header.
+const KIND: &str = "shear";
+
+/// What a shear checkpoint holds besides its header (which holds the configuration): the grain
+/// templates and materials the run uses (so a resumed run does not depend on files or caches that
+/// may have changed), the VTK series written so far, and the run state.
+#[derive(serde::Deserialize)]
+struct Saved {
+    shapes: Vec<GrainShape>,
+    materials: crate::engine::world::MaterialTable,
+    pvd: Vec<crate::io::vtk::PvdEntry>,
+    state: RunState,
+}
+
+/// [`Saved`] borrowed, for writing (the same encoding).
+#[derive(serde::Serialize)]
+struct SavedRef<'a> {
+    shapes: &'a [GrainShape],
+    materials: &'a crate::engine::world::MaterialTable,
+    pvd: &'a [crate::io::vtk::PvdEntry],
+    state: RunStateRef<'a>,
+}
+
 /// Runs `cfg` into the prepared folder `dir`: VTK series of the shear stage (`series.pvd`,
-/// `vtk/`), then `shear.csv`, the plots and the summaries. Returns the summary text.
+/// `vtk/`), then `shear.csv`, the plots and the summaries. Returns the summary text. Checkpoints
+/// as `cfg.run.checkpoint_every` says.
 pub fn execute(
     cfg: &ShearConfig,
     base: &std::path::Path,
@@ -474,17 +707,104 @@ pub fn execute(
     let p = dir.join("run_config.txt");
     crate::io::atomic::write_atomic(&p, cfg_text.as_bytes())
         .map_err(|e| format!("{}: {e}", p.display()))?;
-    let mut pvd = crate::io::vtk::PvdSeries::new(&dir.join("series.pvd"));
+    execute_from(cfg, &shapes, &materials, dir, progress, Vec::new(), None)
+}
+
+/// Continues the run in `dir` from its checkpoint, with the configuration stored there (its
+/// checkpoint interval replaced by `checkpoint_every` if given). Returns the configuration too.
+pub fn resume(
+    dir: &std::path::Path,
+    checkpoint_every: Option<u64>,
+    progress: Progress,
+) -> Result<(String, Outcome, ShearConfig), String> {
+    let path = dir.join(CHECKPOINT);
+    if !path.exists() {
+        return Err(format!(
+            "{}: no checkpoint to resume from (a run writes one when run.checkpoint_every or --checkpoint-every is not 0)",
+            path.display()
+        ));
+    }
+    let (header, saved): (_, Saved) =
+        crate::io::checkpoint::read(&path, KIND).map_err(|e| e.to_string())?;
+    let mut cfg: ShearConfig = serde_json::from_value(header.config).map_err(|e| {
+        format!(
+            "{}: the configuration in the header is not a valid run: {e}",
+            path.display()
+        )
+    })?;
+    config::validate(&cfg, &format!("{} (stored configuration)", path.display()))
+        .map_err(|e| e.to_string())?;
+    if let Some(n) = checkpoint_every {
+        cfg.run.checkpoint_every = n;
+    }
+    let stale = crate::io::atomic::remove_stale_temps(dir)
+        + crate::io::atomic::remove_stale_temps(&dir.join("vtk"));
+    progress(
+        &format!(
+            "resuming from {} ({}; {stale} partial file(s) of the killed run removed)",
+            path.display(),
+            header.stage
+        ),
+        0.0,
+    );
+    let (text, outcome) = execute_from(
+        &cfg,
+        &saved.shapes,
+        &saved.materials,
+        dir,
+        progress,
+        saved.pvd,
+        Some(saved.state),
+    )?;
+    Ok((text, outcome, cfg))
+}
+
+fn execute_from(
+    cfg: &ShearConfig,
+    shapes: &[GrainShape],
+    materials: &crate::engine::world::MaterialTable,
+    dir: &std::path::Path,
+    progress: Progress,
+    pvd_entries: Vec<crate::io::vtk::PvdEntry>,
+    resume: Option<RunState>,
+) -> Result<(String, Outcome), String> {
+    let pvd = std::cell::RefCell::new(crate::io::vtk::PvdSeries::new(&dir.join("series.pvd")));
+    for e in &pvd_entries {
+        pvd.borrow_mut().add(e.time, e.part, &e.name, &e.file);
+    }
     let vtk_dir = dir.join("vtk");
     let mut frame = |w: &World, k: usize| -> Result<(), String> {
         let parts = crate::io::output::write_frame(w, &vtk_dir, k).map_err(|e| e.to_string())?;
+        let mut pvd = pvd.borrow_mut();
         for (part, (name, file)) in parts.iter().enumerate() {
             pvd.add(w.time, part as u32, name, &format!("vtk/{file}"));
         }
         pvd.write().map_err(|e| e.to_string())
     };
-    let outcome = run(cfg, &shapes, &materials, progress, &mut frame)?;
+    let ck_path = dir.join(CHECKPOINT);
+    let mut save = |state: RunStateRef| -> Result<(), String> {
+        let (step, stage, time) = state.describe(cfg);
+        let pvd = pvd.borrow();
+        let saved = SavedRef {
+            shapes,
+            materials,
+            pvd: pvd.entries(),
+            state,
+        };
+        crate::io::checkpoint::write(&ck_path, KIND, step, &stage, time, cfg, &saved)
+            .map_err(|e| e.to_string())?;
+        Ok(())
+    };
+    let ck = Checkpoints {
+        every: cfg.run.checkpoint_every,
+        save: &mut save,
+    };
+    let outcome = run_resumable(cfg, shapes, materials, progress, &mut frame, ck, resume)?;
     let text = report::write(dir, cfg, &outcome)?;
+    // The run is complete and its outputs written: its checkpoint has served.
+    if ck_path.exists() {
+        std::fs::remove_file(&ck_path).map_err(|e| format!("{}: {e}", ck_path.display()))?;
+    }
     Ok((text, outcome))
 }
 

@@ -13,6 +13,7 @@
 use crate::engine::world::World;
 use crate::engine::Vec3;
 
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Servo {
     pub target: f64,
     pub v_max: f64,

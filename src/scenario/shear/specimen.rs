@@ -42,7 +42,7 @@ use std::f64::consts::PI;
 
 /// A grain shape at unit equivalent-volume diameter: member spheres about the shape's centroid
 /// and the clump's (union) volume.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct GrainShape {
     pub name: String,
     pub spheres: Vec<(Vec3, f64)>,
@@ -62,7 +62,7 @@ impl GrainShape {
 }
 
 /// Indices of the box walls in `World::walls`.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
 pub struct BoxWalls {
     pub bottom: usize,
     pub lower_ring: usize,
@@ -84,7 +84,7 @@ impl BoxWalls {
 }
 
 /// What the preparation reached, layer by layer.
-#[derive(Debug, Clone, serde::Serialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct LayerReport {
     pub layer: u32,
     pub grains: usize,
@@ -98,7 +98,7 @@ pub struct LayerReport {
 }
 
 /// Per-body bookkeeping the analysis needs.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct BodyInfo {
     pub rubber: bool,
     /// Solid volume (clump union, sphere, or the fibre's share of its union volume).
@@ -108,6 +108,7 @@ pub struct BodyInfo {
 }
 
 /// The prepared specimen.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Specimen {
     pub world: World,
     pub walls: BoxWalls,

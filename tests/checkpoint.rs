@@ -1,0 +1,244 @@
+//! Checkpoints of the direct-shear run. A run killed with SIGKILL at random moments (chosen by
+//! the test, printed so a failure can be replayed) and resumed with `--resume` ends with the same
+//! bytes in `shear.csv`, every VTK frame and `series.pvd` as an uninterrupted run without
+//! checkpoints; damaged, foreign and missing checkpoints are refused with one clear message.
+//!
+//! The specimen is a micro box (8 × 4 mm, 2 layers, 2 % strain, ~60 bodies): the property under
+//! test is exact continuation, which does not depend on size, and the test runs the case ~3 times.
+
+use rand::{Rng, SeedableRng};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+const CONFIG: &str = r#"
+preset = "mini"
+name = "checkpoint-micro"
+[box]
+diameter = "8 mm"
+height = "4 mm"
+[specimen]
+rubber_fraction = 0.2
+layers = 2
+[loading]
+max_shear_strain = 0.02
+compaction_velocity = "2 m/s"
+[run]
+seed = 3
+record_every_strain = 0.002
+vtk_frames = 3
+"#;
+
+fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_sandrubber")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!(
+        "sandrubber-checkpoint-{name}-{}",
+        std::process::id()
+    ));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Every output file of a finished run that must match bit for bit, with its bytes.
+fn outputs(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut files = vec![
+        (
+            "shear.csv".to_string(),
+            std::fs::read(dir.join("shear.csv")).unwrap(),
+        ),
+        (
+            "series.pvd".to_string(),
+            std::fs::read(dir.join("series.pvd")).unwrap(),
+        ),
+    ];
+    let mut vtk: Vec<_> = std::fs::read_dir(dir.join("vtk"))
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .collect();
+    vtk.sort();
+    for p in vtk {
+        let name = format!("vtk/{}", p.file_name().unwrap().to_string_lossy());
+        files.push((name, std::fs::read(&p).unwrap()));
+    }
+    files
+}
+
+fn run_to_end(args: &[&str]) -> std::process::Output {
+    Command::new(bin())
+        .args(args)
+        .args(["--threads", "2"])
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn killed_runs_resume_bit_identical_to_an_uninterrupted_run() {
+    let root = scratch("kill");
+    let cfg = root.join("micro.toml");
+    std::fs::write(&cfg, CONFIG).unwrap();
+    let cfg_s = cfg.to_str().unwrap();
+
+    // The uninterrupted run, without checkpoints: saving must not disturb the run either.
+    let a = root.join("a");
+    let t = Instant::now();
+    let out = run_to_end(&["shear", cfg_s, "--out", a.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let t_full = t.elapsed().as_secs_f64();
+    assert!(!a.join("checkpoint.bin").exists());
+
+    // The interrupted run: killed twice at random moments, resumed each time.
+    let seed: u64 = std::env::var("SANDRUBBER_KILL_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| {
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .unwrap()
+                .subsec_nanos() as u64
+        });
+    eprintln!("kill moments from seed {seed} (replay with SANDRUBBER_KILL_SEED={seed})");
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+    let b = root.join("b");
+    let b_s = b.to_str().unwrap();
+    let mut kills = 0;
+    let mut resumes = 0;
+    for attempt in 0..20 {
+        let resume = b.join("checkpoint.bin").exists();
+        let mut cmd = Command::new(bin());
+        if resume {
+            cmd.args(["shear", "--resume", b_s]);
+            resumes += 1;
+        } else {
+            // Killed before its first checkpoint: the run starts again, as a user would.
+            cmd.args([
+                "shear",
+                cfg_s,
+                "--out",
+                b_s,
+                "--force",
+                "--checkpoint-every",
+                "400",
+            ]);
+        }
+        let mut child = cmd
+            .args(["--threads", "2"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        if kills < 2 {
+            // A fresh run is killed after its first checkpoint appeared plus a random delay, a
+            // resumed one after a random delay: in the preparation, the consolidation, the
+            // shear, or while a checkpoint is being written.
+            let delay = rng.gen_range(0.05..0.5) * t_full;
+            let mut t0 = Instant::now();
+            let mut waiting = !resume;
+            let mut finished = None;
+            while waiting || t0.elapsed().as_secs_f64() < delay {
+                if waiting && b.join("checkpoint.bin").exists() {
+                    waiting = false;
+                    t0 = Instant::now();
+                }
+                if let Some(s) = child.try_wait().unwrap() {
+                    finished = Some(s);
+                    break;
+                }
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            if finished.is_none() {
+                child.kill().unwrap(); // SIGKILL on Unix
+                child.wait().unwrap();
+                kills += 1;
+                eprintln!("attempt {attempt}: killed after {delay:.2} s (resumed: {resume})");
+                continue;
+            }
+        }
+        let out = child.wait_with_output().unwrap();
+        assert!(
+            out.status.success(),
+            "attempt {attempt}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        break;
+    }
+    assert_eq!(kills, 2, "the run was not interrupted twice");
+    assert!(resumes >= 2, "the run was resumed {resumes} time(s)");
+    assert!(
+        b.join("shear.csv").exists(),
+        "the interrupted run never finished"
+    );
+    assert!(
+        !b.join("checkpoint.bin").exists(),
+        "a finished run keeps no checkpoint"
+    );
+    eprintln!("{kills} kills, {resumes} resumes from a checkpoint");
+    let (oa, ob) = (outputs(&a), outputs(&b));
+    let names_a: Vec<_> = oa.iter().map(|f| &f.0).collect();
+    let names_b: Vec<_> = ob.iter().map(|f| &f.0).collect();
+    assert_eq!(names_a, names_b, "different sets of output files");
+    for ((name, x), (_, y)) in oa.iter().zip(&ob) {
+        assert!(
+            x == y,
+            "{name} differs between the uninterrupted and the resumed run"
+        );
+    }
+    // No temporary file of a killed writer left behind.
+    for d in [b.clone(), b.join("vtk")] {
+        for e in std::fs::read_dir(&d).unwrap().flatten() {
+            let n = e.file_name().to_string_lossy().to_string();
+            assert!(
+                !n.contains(".tmp-"),
+                "stale temporary file {n} in {}",
+                d.display()
+            );
+        }
+    }
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+fn fails_with(args: &[&str], expect: &str) {
+    let out = Command::new(bin()).args(args).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{args:?} succeeded");
+    assert!(
+        err.contains(expect),
+        "{args:?}: expected '{expect}' in:\n{err}"
+    );
+    assert!(!err.contains("panicked"), "{args:?} panicked:\n{err}");
+}
+
+#[test]
+fn missing_foreign_and_damaged_checkpoints_are_refused() {
+    let root = scratch("bad");
+    let d = root.to_str().unwrap();
+    fails_with(&["shear", "--resume", d], "no checkpoint to resume from");
+    let ck = root.join("checkpoint.bin");
+    std::fs::write(&ck, b"solid grain\nendsolid grain\n").unwrap();
+    fails_with(&["shear", "--resume", d], "not a sandrubber checkpoint");
+    std::fs::write(&ck, b"sandrubber checkpoint 99\n{}\n").unwrap();
+    fails_with(&["shear", "--resume", d], "checkpoint format 99");
+    std::fs::write(&ck, b"sandrubber checkpoint 1\n{not json\n").unwrap();
+    fails_with(&["shear", "--resume", d], "header (line 2) is not valid");
+    // A real header whose payload was cut short.
+    let program = format!("sandrubber {}", env!("CARGO_PKG_VERSION"));
+    let header = format!(
+        r#"{{"kind":"shear","program":"{program}","step":1,"stage":"x","time":0.0,"config":{{}},"payload_bytes":100,"payload_sha256":"00"}}"#
+    );
+    std::fs::write(&ck, format!("sandrubber checkpoint 1\n{header}\nabc")).unwrap();
+    fails_with(&["shear", "--resume", d], "truncated");
+    let other = header.replace("\"shear\"", "\"fibre_tension\"");
+    std::fs::write(&ck, format!("sandrubber checkpoint 1\n{other}\nabc")).unwrap();
+    fails_with(&["shear", "--resume", d], "expected a 'shear' run");
+    // A folder with an unfinished run is not overwritten by a new run without --force.
+    fails_with(&["shear", "--out", d], "--resume");
+    let _ = std::fs::remove_dir_all(&root);
+}
