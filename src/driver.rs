@@ -63,6 +63,17 @@ pub fn run(
             frames += 1;
         }
         world.integrate();
+        // Every step of the first 64 (an insertion overlap is still visible then), then every
+        // 64: one pass over the spheres, cheap next to 64 steps of contacts.
+        if k < 64 || k % 64 == 63 || k + 1 == steps {
+            if let Err(b) = crate::engine::health::check(world) {
+                w.finish()?;
+                return Err(OutputError::BlowUp {
+                    dir: dir.to_path_buf(),
+                    blowup: Box::new(b),
+                });
+            }
+        }
         if k % report_every == 0 || k + 1 == steps {
             progress(k + 1, steps, world.time);
         }

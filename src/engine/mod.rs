@@ -8,6 +8,7 @@
 pub mod clump;
 pub mod contacts;
 pub mod grid;
+pub mod health;
 pub mod integrate;
 pub mod state;
 pub mod wall;

@@ -30,6 +30,11 @@ pub enum OutputError {
         path: PathBuf,
         source: std::io::Error,
     },
+    #[error("{blowup}; the outputs up to that step are kept in '{}'", dir.display())]
+    BlowUp {
+        dir: PathBuf,
+        blowup: Box<crate::engine::health::BlowUp>,
+    },
 }
 
 /// What goes into `manifest.json`.

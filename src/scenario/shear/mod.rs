@@ -240,6 +240,9 @@ pub fn prepare_resumable(
             }
             world.integrate();
             steps += 1;
+            if steps.is_multiple_of(64) {
+                crate::engine::health::check(world).map_err(|b| format!("layer {}: {b}", k + 1))?;
+            }
             if !moving {
                 still += 1;
                 // At rest: rms speed below 1 % of the compaction speed, after at least 1000 steps.
@@ -327,7 +330,11 @@ pub fn composition(sp: &Specimen) -> (f64, f64, f64, f64, f64) {
 }
 
 /// Gravity and friction on; the servo brings the top plate to σn and the specimen to rest.
-pub fn consolidate(cfg: &ShearConfig, sp: &mut Specimen, progress: Progress) -> u64 {
+pub fn consolidate(
+    cfg: &ShearConfig,
+    sp: &mut Specimen,
+    progress: Progress,
+) -> Result<u64, String> {
     let d = cfg.box_.diameter.0;
     let area = PI * 0.25 * d * d;
     let target = cfg.loading.normal_stress.0 * area;
@@ -345,6 +352,9 @@ pub fn consolidate(cfg: &ShearConfig, sp: &mut Specimen, progress: Progress) -> 
         servo.apply(w, sp.walls.top);
         w.integrate();
         steps += 1;
+        if steps.is_multiple_of(64) {
+            crate::engine::health::check(w).map_err(|b| format!("consolidation: {b}"))?;
+        }
         window.push(w.walls[sp.walls.top].force.z);
         if window.len() >= 2000 {
             let mean = window.iter().sum::<f64>() / window.len() as f64;
@@ -371,7 +381,7 @@ pub fn consolidate(cfg: &ShearConfig, sp: &mut Specimen, progress: Progress) -> 
         ),
         1.0,
     );
-    steps
+    Ok(steps)
 }
 
 /// The inertial number `I = γ̇·d̄·√(ρ_s/σn)` with `γ̇ = v/h` (the whole specimen height: a lower
@@ -463,7 +473,33 @@ pub fn run(
         every: 0,
         save: &mut none,
     };
-    run_resumable(cfg, shapes, materials, progress, frame, ck, None)
+    run_resumable(cfg, shapes, materials, progress, frame, ck, None).map_err(|e| e.to_string())
+}
+
+/// Why a run stopped early.
+#[derive(Debug, Clone)]
+pub enum RunError {
+    Failed(String),
+    /// The state blew up during the shear (see [`crate::engine::health`]); the rows recorded so
+    /// far are kept for the caller to write.
+    BlowUp {
+        message: String,
+        rows: Vec<measure::Row>,
+    },
+}
+
+impl From<String> for RunError {
+    fn from(s: String) -> Self {
+        RunError::Failed(s)
+    }
+}
+
+impl std::fmt::Display for RunError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunError::Failed(s) | RunError::BlowUp { message: s, .. } => f.write_str(s),
+        }
+    }
 }
 
 /// [`run`] with checkpoints, continuing from `resume` if given. A run resumed from a state saved
@@ -478,7 +514,7 @@ pub fn run_resumable(
     frame: &mut dyn FnMut(&World, usize) -> Result<(), String>,
     ck: Checkpoints,
     resume: Option<RunState>,
-) -> Result<Outcome, String> {
+) -> Result<Outcome, RunError> {
     let t0 = std::time::Instant::now();
     let every_ck = ck.every;
     let save = ck.save;
@@ -499,7 +535,7 @@ pub fn run_resumable(
             let wall_before = start.as_ref().map_or(0.0, |l| l.wall_seconds);
             let t_prep = std::time::Instant::now();
             let sp = prepare_resumable(cfg, shapes, materials, progress, start, &mut after_layer)?;
-            let mut st = start_shear(cfg, materials, sp, progress);
+            let mut st = start_shear(cfg, materials, sp, progress)?;
             st.wall_seconds = wall_before + t_prep.elapsed().as_secs_f64();
             if every_ck > 0 {
                 save(RunStateRef::Shearing(&st))?;
@@ -553,6 +589,14 @@ pub fn run_resumable(
         if k < total {
             w.integrate();
         }
+        if k % 64 == 63 {
+            if let Err(b) = crate::engine::health::check(w) {
+                return Err(RunError::BlowUp {
+                    message: format!("shear: {b}"),
+                    rows: std::mem::take(rows),
+                });
+            }
+        }
         if k % 1000 == 0 {
             progress("shear", k as f64 / total as f64);
         }
@@ -593,9 +637,9 @@ fn start_shear(
     materials: &crate::engine::world::MaterialTable,
     mut sp: Specimen,
     progress: Progress,
-) -> Shearing {
+) -> Result<Shearing, String> {
     let (_, _, porosity_compacted, h_compacted, pebble_compacted) = composition(&sp);
-    let consolidation_steps = consolidate(cfg, &mut sp, progress);
+    let consolidation_steps = consolidate(cfg, &mut sp, progress)?;
     let (solid, mass_fraction, porosity, h0, pebble_porosity) = composition(&sp);
     let d = cfg.box_.diameter.0;
     let area = PI * 0.25 * d * d;
@@ -646,7 +690,7 @@ fn start_shear(
         sp.rubber_material,
         &sp.bodies,
     );
-    Shearing {
+    Ok(Shearing {
         specimen: sp,
         prep,
         k: 0,
@@ -657,7 +701,7 @@ fn start_shear(
         rose_start: Vec::new(),
         wall_seconds: 0.0,
         shear_seconds: 0.0,
-    }
+    })
 }
 
 /// The grain shapes of a run, at unit equivalent diameter.
@@ -799,7 +843,21 @@ fn execute_from(
         every: cfg.run.checkpoint_every,
         save: &mut save,
     };
-    let outcome = run_resumable(cfg, shapes, materials, progress, &mut frame, ck, resume)?;
+    let outcome = match run_resumable(cfg, shapes, materials, progress, &mut frame, ck, resume) {
+        Ok(o) => o,
+        Err(RunError::Failed(e)) => return Err(e),
+        Err(RunError::BlowUp { message, rows }) => {
+            // Keep what the run had measured: the rows so far, and the frames already written.
+            let p = dir.join("shear.csv");
+            crate::io::atomic::write_atomic(&p, report::csv_text(&rows).as_bytes())
+                .map_err(|e| format!("{message}; and {}: {e}", p.display()))?;
+            return Err(format!(
+                "{message}; the {} rows of shear.csv and the VTK frames up to that step are kept in {}",
+                rows.len(),
+                dir.display()
+            ));
+        }
+    };
     let text = report::write(dir, cfg, &outcome)?;
     // The run is complete and its outputs written: its checkpoint has served.
     if ck_path.exists() {
