@@ -186,3 +186,40 @@ region = { min = [0, 0, 0], max = [10e-3, 10e-3, 48e-3] }"#;
     );
     assert_identical(&a, &b);
 }
+
+#[test]
+fn one_and_two_threads_give_bit_identical_fibres() {
+    // 200 seven-sphere bonded fibres (4 × 1 mm) on a lattice, alternately along x and y, dropped
+    // into the box: they land, bend, slide over each other and pile up.
+    let (side, height) = (10e-3, 50e-3);
+    let mut fibres = String::new();
+    for layer in 0..20 {
+        for a in 0..2 {
+            for b in 0..5 {
+                let (u, v) = (2.5e-3 + 5e-3 * a as f64, 1e-3 + 2e-3 * b as f64);
+                let (x, y, dir) = if layer % 2 == 0 {
+                    (u, v, "[1, 0, 0]")
+                } else {
+                    (v, u, "[0, 1, 0]")
+                };
+                let z = 2e-3 + 1.5e-3 * layer as f64;
+                fibres.push_str(&format!(
+                    "[[fibre]]\nmaterial = \"g\"\ncentre = [{x:e}, {y:e}, {z:e}]\ndirection = {dir}\nlength = 4e-3\nwidth = 1e-3\n"
+                ));
+            }
+        }
+    }
+    let text = scenario(&fibres, side, height, 15_000);
+    let a = run_on(1, &text);
+    let b = run_on(2, &text);
+    assert_eq!(a.fibres.len(), 200);
+    assert!(
+        a.contact_count() > 300,
+        "the run must have contacts to mean anything: {}",
+        a.contact_count()
+    );
+    assert_identical(&a, &b);
+    for (p, q) in a.bonds.state.iter().zip(&b.bonds.state) {
+        assert_eq!(p.f_n.to_bits(), q.f_n.to_bits(), "bond forces differ");
+    }
+}
