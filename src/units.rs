@@ -67,14 +67,15 @@ impl Dim {
 /// Parses `"<number> <unit>"` (or a bare number, taken as SI) for dimension `dim`.
 pub fn parse(text: &str, dim: Dim) -> Result<f64, String> {
     let t = text.trim();
-    let split = t
-        .find(|c: char| c.is_whitespace())
+    // The number is the longest prefix that parses as one, so "100kPa", "100 kPa" and "1e5"
+    // all read; the rest, trimmed, is the unit.
+    let split = (1..=t.len())
+        .rev()
+        .filter(|&k| t.is_char_boundary(k))
+        .find(|&k| t[..k].parse::<f64>().is_ok())
         .map(|k| (&t[..k], t[k..].trim()))
-        .unwrap_or((t, ""));
-    let value: f64 = split
-        .0
-        .parse()
-        .map_err(|_| format!("'{text}' is not a number followed by a unit"))?;
+        .ok_or_else(|| format!("'{text}' is not a number followed by a unit"))?;
+    let value: f64 = split.0.parse().expect("prefix parsed above");
     let factor = if split.1.is_empty() {
         1.0
     } else {
@@ -165,6 +166,15 @@ mod tests {
         let e = parse("2 Mpa", Dim::Pressure).unwrap_err();
         assert!(e.contains("unknown unit 'Mpa'") && e.contains("MPa"), "{e}");
         assert!(parse("abc mm", Dim::Length).is_err());
+        // No space between number and unit, exponents, signs.
+        assert_eq!(parse("100kPa", Dim::Pressure).unwrap(), 1e5);
+        assert_eq!(parse("1e5", Dim::Pressure).unwrap(), 1e5);
+        assert_eq!(parse("2e-3 m", Dim::Length).unwrap(), 2e-3);
+        assert_eq!(parse("1.5mm", Dim::Length).unwrap(), 1.5e-3);
+        assert_eq!(parse("-5 kPa", Dim::Pressure).unwrap(), -5e3);
+        assert!(parse("nan kPa", Dim::Pressure).unwrap_err().contains("finite"));
+        assert!(parse("", Dim::Pressure).is_err());
+        assert!(parse("µm", Dim::Length).is_err());
     }
 }
 
