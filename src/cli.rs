@@ -86,7 +86,8 @@ pub enum Command {
     Crosscheck {
         /// Case ids (see --list); default: every quick case.
         cases: Vec<String>,
-        /// Every case, including the statistical deposition (slow live: ~1 min per seed).
+        /// Every case, including the statistical ones: the depositions and the mini direct shear (slow
+        /// live: ~1 min per seed).
         #[arg(long, conflicts_with = "cases")]
         all: bool,
         /// Run YADE (yade -n -x) and LIGGGHTS in scratch folders instead of reading the committed

@@ -3,9 +3,9 @@
 //! table is snapshot (`tests/snapshots/`, numbers rounded by `compare::rounded` so the snapshot is
 //! the same on every machine). When `yade` (and `liggghts`) is on the PATH, the quick cases are
 //! also run live and must reproduce the committed references within the same tolerances; when it
-//! is absent, one line says the committed references were used. The statistical depositions
-//! (cases 6 and 7) are compared with their committed references only (live they take ~3 min:
-//! `sandrubber crosscheck --all --live`).
+//! is absent, one line says the committed references were used. The statistical cases (the
+//! depositions 6 and 7 and the mini direct shear 9) are compared with their committed references
+//! only (live they take ~3 min and ~3 min: `sandrubber crosscheck --all --live`).
 
 use sandrubber::harness::{self, cases::Code, compare, external, Options};
 use std::path::PathBuf;

@@ -152,6 +152,45 @@ def steering_ghosts(c, members):
     return ghosts
 
 
+class PlateServo:
+    """The PI servo of a plate (state.json `servo`, src/harness/shear_case.rs, the law of
+    src/scenario/shear/servo.rs): every `gain_every` steps kp = alpha/(sum kn . dt) over the plate's
+    touching contacts; e = F_z - target; ki = kp/(integral_steps . dt); the integral of e clamped to
+    +-v_max/ki; v_z = clamp(kp e + ki I, +-v_max). Called between InteractionLoop and
+    NewtonIntegrator, which then moves the plate by v_z dt, as our engine does."""
+
+    def __init__(self, sv, fid):
+        self.sv = sv
+        self.fid = fid
+        self.kp = 0.0
+        self.integral = 0.0
+        self.count = 0
+
+    def apply(self):
+        sv, dt = self.sv, O.dt
+        if self.count % sv["gain_every"] == 0 or self.kp == 0.0:
+            k = 0.0
+            for i in O.bodies[self.fid].intrs():
+                if i.isReal and i.geom.penetrationDepth > 0:
+                    k += i.phys.kn
+            if k > 0.0:
+                self.kp = sv["alpha"] / (k * dt)
+            elif self.kp == 0.0:
+                self.kp = float("inf")  # no contact yet: approach at the largest speed
+        self.count += 1
+        e = O.forces.f(self.fid, sync=True)[2] - sv["target"]
+        vmax = sv["v_max"]
+        if math.isinf(self.kp):
+            v = -vmax
+        else:
+            ki = self.kp / (sv["integral_steps"] * dt)
+            self.integral += e * dt
+            lim = vmax / ki
+            self.integral = min(max(self.integral, -lim), lim)
+            v = min(max(self.kp * e + ki * self.integral, -vmax), vmax)
+        O.bodies[self.fid].state.vel = Vector3(0.0, 0.0, v)
+
+
 class Case:
     """The YADE scene of one state.json, and the recorder of its probes."""
 
@@ -227,14 +266,25 @@ class Case:
                 c = clumps[s["clump"]]
                 done_clumps.add(c["id"])
                 self.add_clump(c, spheres, sphere_mat)
+        self.wall_facets = {}  # our wall index -> YADE ids of its facets (one for a plane)
+        self.facet_normal = {}  # YADE facet id -> unit normal from its vertices
         for f in ym["facets"]:
             w = st["walls"][f["wall"]]
-            fb = utils.facet([v3(p) for p in f["vertices"]], material=mat_ids[f["material"]], fixed=True)
+            vs = [v3(p) for p in f["vertices"]]
+            fb = utils.facet(vs, material=mat_ids[f["material"]], fixed=True)
             fid = O.bodies.append(fb)
             fb.state.vel = v3(f["velocity"])
-            self.wall_id[w["id"]] = fid
+            self.wall_id.setdefault(w["id"], fid)
+            self.wall_facets.setdefault(w["id"], []).append(fid)
             self.wall_name[fid] = w["name"]
+            self.facet_normal[fid] = (vs[1] - vs[0]).cross(vs[2] - vs[0]).normalized()
+        self.rings = [r["wall"] for r in ym.get("rings", [])]
+        self.facet_stats = {}
+        self.servo = None
+        if st.get("servo") is not None:
+            self.servo = PlateServo(st["servo"], self.wall_id[st["servo"]["wall"]])
         self.pos0 = {b: Vector3(O.bodies[y].state.pos) for b, y in self.body_id.items()}
+        self.facet_pos0 = {f: Vector3(O.bodies[f].state.pos) for f in self.wall_name}
         self.q0 = {b: Quaternion(O.bodies[y].state.ori) for b, y in self.body_id.items()}
 
         O.dt = st["dt"]
@@ -356,6 +406,74 @@ class Case:
                      len(ghosts), (cy - cc).norm(), off / (ib[0, 0] + ib[1, 1] + ib[2, 2])))
 
     # --- probes ------------------------------------------------------------------------------
+    def wall_force(self, w):
+        """Force of the spheres on our wall `w`: the sum over its facets."""
+        f = Vector3(0, 0, 0)
+        for fid in self.wall_facets[w]:
+            f = f + O.forces.f(fid, sync=True)
+        return f
+
+    def outside_extent(self, w, x):
+        """True when a sphere centred at `x` is outside the extent in which our wall `w` acts
+        (src/engine/wall.rs: a cylinder between its end planes, a ring face in front of it and
+        between its radii), at the wall's present displacement."""
+        sh = self.st["walls"][w]["shape"]
+        fid = self.wall_id[w]
+        disp = O.bodies[fid].state.pos - self.facet_pos0[fid]
+        if sh["kind"] == "cylinder":
+            h = (x - v3(sh["base"]) - disp).dot(v3(sh["axis"]))
+            return h < 0.0 or h > sh["height"]
+        if sh["kind"] == "annulus":
+            n = v3(sh["normal"])
+            q = x - v3(sh["centre"]) - disp
+            d = q.dot(n)
+            rd = (q - n * d).norm()
+            return d < 0.0 or rd < sh["inner"] or rd > sh["outer"]
+        return False
+
+    def count_facet_contacts(self):
+        """Per faceted ring: touching sphere-facet contacts, those through a facet edge or corner
+        (contact normal not the facet's), and the spheres touching two or more facets of the same
+        ring (module docs of src/harness/yade_map.rs). Accumulated over every 20th recorded step."""
+        for w in self.rings:
+            per_sphere = {}
+            edge = 0
+            edge_f = Vector3(0, 0, 0)
+            out = 0
+            out_f = Vector3(0, 0, 0)
+            n = 0
+            for fid in self.wall_facets.get(w, []):
+                for i in O.bodies[fid].intrs():
+                    if not i.isReal or i.geom.penetrationDepth <= 0:
+                        continue
+                    n += 1
+                    sph = i.id2 if i.id1 == fid else i.id1
+                    per_sphere[sph] = per_sphere.get(sph, 0) + 1
+                    if self.outside_extent(w, O.bodies[sph].state.pos):
+                        out += 1
+                        f = i.phys.normalForce + i.phys.shearForce
+                        out_f = out_f + (-f if i.id1 == fid else f)
+                    if abs(i.geom.normal.dot(self.facet_normal[fid])) < 1.0 - 1e-9:
+                        edge += 1
+                        # Force of the sphere on the facet (Law2 puts -F on id1, +F on id2).
+                        f = i.phys.normalForce + i.phys.shearForce
+                        edge_f = edge_f + (-f if i.id1 == fid else f)
+            name = self.st["walls"][w]["name"]
+            acc = self.facet_stats.setdefault(name, {"samples": 0, "contacts": 0, "edge_or_corner": 0, "spheres": 0,
+                                                     "spheres_on_two_or_more_facets": 0,
+                                                     "edge_or_corner_force_sum_N": [0.0, 0.0, 0.0],
+                                                     "centre_outside_extent": 0,
+                                                     "centre_outside_extent_force_sum_N": [0.0, 0.0, 0.0]})
+            acc["samples"] += 1
+            acc["centre_outside_extent"] += out
+            for c in range(3):
+                acc["edge_or_corner_force_sum_N"][c] += edge_f[c]
+                acc["centre_outside_extent_force_sum_N"][c] += out_f[c]
+            acc["contacts"] += n
+            acc["edge_or_corner"] += edge
+            acc["spheres"] += len(per_sphere)
+            acc["spheres_on_two_or_more_facets"] += sum(1 for c in per_sphere.values() if c > 1)
+
     def probe(self, p):
         k = p["kind"]
         ax = {"x": 0, "y": 1, "z": 2}
@@ -373,10 +491,15 @@ class Case:
             d = (O.bodies[b].state.pos - O.bodies[a].state.pos).norm()
             return self.radius[a] + self.radius[b] - d
         if k == "wall_force":
-            return O.forces.f(self.wall_id[p["wall"]], sync=True)[ax[p["axis"]]]
+            return self.wall_force(p["wall"])[ax[p["axis"]]]
         if k == "wall_load":
             weight = sum(O.bodies[y].state.mass for y in self.body_id.values()) * v3(self.st["gravity"]).norm()
-            return O.forces.f(self.wall_id[p["wall"]], sync=True)[ax[p["axis"]]] / weight
+            return self.wall_force(p["wall"])[ax[p["axis"]]] / weight
+        if k == "wall_stress":
+            return sum(self.wall_force(w)[ax[p["axis"]]] for w in p["walls"]) / p["area"]
+        if k == "wall_disp":
+            fid = self.wall_id[p["wall"]]
+            return (O.bodies[fid].state.pos - self.facet_pos0[fid])[ax[p["axis"]]]
         if k in ("disp", "vel", "omega", "rot"):
             st = O.bodies[self.body_id[p["body"]]].state
             if k == "disp":
@@ -486,7 +609,11 @@ class Case:
             made = self.check_bonds()
             if made:
                 print("sandrubber_yade: step %d: %d non-bond interactions made cohesionless" % (n, made))
+        if self.servo is not None:
+            self.servo.apply()
         if n % st["record_every"] == 0 or n == last:
+            if self.rings and len(self.rows) % 20 == 0:
+                self.count_facet_contacts()
             self.rows.append([n, O.time] + [self.probe(c["probe"]) for c in self.probes])
             if len(self.seen) < 50:
                 self.check_stiffness()
@@ -581,8 +708,11 @@ class Case:
             for t, name in self.frames:
                 f.write('<DataSet timestep="%.17g" group="" part="0" name="spheres" file="%s"/>\n' % (t, name))
             f.write('</Collection>\n</VTKFile>\n')
+        checks = dict(getattr(self, "checks", {}))
+        if self.facet_stats:
+            checks["facet_contacts"] = self.facet_stats
         with open("yade_checks.json", "w") as f:
-            json.dump(getattr(self, "checks", {}), f, indent=1)
+            json.dump(checks, f, indent=1)
 
 
 def main(expect_case):
@@ -598,6 +728,18 @@ def main(expect_case):
           % (st["case"], len(case.radius), len(st["clumps"]), len(case.wall_id), O.dt, st["steps"]))
     O.run(st["steps"], True)
     case.write()
+    for name, acc in sorted(case.facet_stats.items()):
+        m = max(acc["samples"], 1)
+        print("sandrubber_yade: facet contacts of ring %s (summed over every 20th recorded step): %d contacts, %d through "
+              "an edge or corner, %d of %d spheres on two or more facets, %d with the sphere centre outside the "
+              "extent of our wall; mean force per sampled step of the edge and corner contacts (%.4g, %.4g, %.4g) N, "
+              "of the contacts outside our extent (%.4g, %.4g, %.4g) N"
+              % (name, acc["contacts"], acc["edge_or_corner"], acc["spheres_on_two_or_more_facets"], acc["spheres"],
+                 acc["centre_outside_extent"],
+                 acc["edge_or_corner_force_sum_N"][0] / m, acc["edge_or_corner_force_sum_N"][1] / m,
+                 acc["edge_or_corner_force_sum_N"][2] / m,
+                 acc["centre_outside_extent_force_sum_N"][0] / m, acc["centre_outside_extent_force_sum_N"][1] / m,
+                 acc["centre_outside_extent_force_sum_N"][2] / m))
     chk = getattr(case, "checks", {})
     print("sandrubber_yade: wrote yade_history.csv (%d rows), series.pvd (%d frames); stiffness check: "
           "%d contacts, max relative mismatch %.3g" % (len(case.rows), len(case.frames),

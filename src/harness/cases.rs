@@ -8,7 +8,7 @@
 //! radius per case there). Values are SI; the scenarios are generated with shortest round-trip
 //! float formatting, so the numbers below are the numbers simulated.
 
-use super::probe::{Axis, Column, Lattice, Probe, QComp};
+use super::probe::{Axis, Column, Lattice, Probe, QComp, WallSum};
 use crate::engine::state::dof;
 use crate::engine::world::World;
 use crate::engine::{Quat, Vec3};
@@ -79,6 +79,12 @@ pub enum Kind {
     /// *spread*, `max(range_ours, range_ref)`, the largest max−min over the seeds of one code of
     /// the per-seed window means, all relative to `|mean_ref|`.
     Ensemble { seeds: &'static [u64], window: f64 },
+    /// One run per seed and code, compared as curves: each run's history is cut into `bins`
+    /// equal intervals of steps (step 0 left out) and averaged in each; per bin, the ensemble
+    /// means of the two codes are compared. `max rel` is the largest difference of the bin means
+    /// over `S = max_b |⟨ref⟩_b|`, `RMS rel` their RMS; tolerance `max(check tolerance, spread)`
+    /// with spread the largest range over the seeds of one code in any bin, over `S`.
+    Curves { seeds: &'static [u64], bins: usize },
 }
 
 /// One cross-check case.
@@ -100,6 +106,10 @@ pub struct Case {
     /// What the scenario text cannot say, set in code on the built world before the state is
     /// exported (blocked DOFs, prescribed velocities, external loads).
     pub setup: fn(&mut World),
+    /// Instead of `scenario` and `setup`: a specimen made by one of our scenarios for a seed
+    /// (case 9: prepared and consolidated by the shear scenario), with its run length and the
+    /// servo of its top plate.
+    pub prepared: Option<fn(u64) -> Result<super::shear_case::Prepared, String>>,
     pub columns: Vec<Column>,
     pub references: Vec<Reference>,
 }
@@ -109,7 +119,7 @@ impl Case {
     pub fn seeds(&self) -> Vec<u64> {
         match &self.kind {
             Kind::Deterministic => vec![0],
-            Kind::Ensemble { seeds, .. } => seeds.to_vec(),
+            Kind::Ensemble { seeds, .. } | Kind::Curves { seeds, .. } => seeds.to_vec(),
         }
     }
     pub fn reference(&self, code: Code) -> Option<&Reference> {
@@ -719,6 +729,7 @@ pub fn all() -> Vec<Case> {
             vtk_every: 20,
             scenario: scen_normal_impact,
             setup: no_setup,
+            prepared: None,
             columns: vec![
                 col("fn_N", "normal force [N]", Probe::ContactFn { a: 0, b: 1 }),
                 col(
@@ -825,6 +836,7 @@ pub fn all() -> Vec<Case> {
             vtk_every: 20,
             scenario: scen_oblique_impact,
             setup: no_setup,
+            prepared: None,
             columns: vec![
                 col(
                     "wall_fz_N",
@@ -968,6 +980,7 @@ pub fn all() -> Vec<Case> {
             vtk_every: 1000,
             scenario: scen_slide_roll,
             setup: no_setup,
+            prepared: None,
             columns: vec![
                 col(
                     "wall_fx_N",
@@ -1047,6 +1060,7 @@ pub fn all() -> Vec<Case> {
             vtk_every: 1000,
             scenario: scen_settle,
             setup: no_setup,
+            prepared: None,
             columns: vec![
                 col(
                     "wall_fz_N",
@@ -1098,6 +1112,7 @@ pub fn all() -> Vec<Case> {
             vtk_every: 500,
             scenario: scen_clump_drop,
             setup: no_setup,
+            prepared: None,
             columns: vec![
                 disp("ux_m", "displacement x [m]", 0, X),
                 disp("uy_m", "displacement y [m]", 0, Y),
@@ -1209,6 +1224,7 @@ pub fn all() -> Vec<Case> {
             vtk_every: 100,
             scenario: scen_clump_collision,
             setup: no_setup,
+            prepared: None,
             columns: clump_collision_columns(),
             references: vec![Reference {
                 code: Code::Yade,
@@ -1245,6 +1261,7 @@ pub fn all() -> Vec<Case> {
             vtk_every: 5000,
             scenario: scen_deposit,
             setup: no_setup,
+            prepared: None,
             columns: vec![
                 col(
                     "solid_fraction",
@@ -1330,6 +1347,7 @@ pub fn all() -> Vec<Case> {
             vtk_every: 5000,
             scenario: scen_clump_deposit,
             setup: no_setup,
+            prepared: None,
             columns: vec![
                 col(
                     "union_fraction",
@@ -1413,6 +1431,7 @@ pub fn all() -> Vec<Case> {
             vtk_every: 1000,
             scenario: scen_fibre_tension,
             setup: setup_fibre_tension,
+            prepared: None,
             columns: vec![
                 col(
                     "tip_fz_N",
@@ -1465,6 +1484,7 @@ pub fn all() -> Vec<Case> {
             vtk_every: 1000,
             scenario: scen_fibre_cantilever,
             setup: setup_fibre_cantilever,
+            prepared: None,
             columns: vec![
                 disp("tip_uz_m", "tip deflection z [m]", 6, Z),
                 disp("tip_ux_m", "tip displacement x [m]", 6, X),
@@ -1516,6 +1536,7 @@ pub fn all() -> Vec<Case> {
             vtk_every: 1000,
             scenario: scen_fibre_twist,
             setup: setup_fibre_twist,
+            prepared: None,
             columns: vec![
                 col(
                     "tip_mz_Nm",
@@ -1583,7 +1604,122 @@ pub fn all() -> Vec<Case> {
                 .collect(),
             }],
         },
+        mini_shear(),
     ]
+}
+
+/// Why the mini-shear tolerances are what they are (reference/README.md, case 9).
+const SHEAR_SPREAD: &str = "chaotic: curve of bin means, tolerance = max(floor, spread over seeds)";
+const SHEAR_TAU: &str = "chaotic, tolerance = max(faceting error, spread); known difference: \
+                         YADE's facet rings have edges at the split plane that our walls lack \
+                         (contacts there carry 4–16 % of τ in YADE), YADE's τ is higher on every seed";
+const SHEAR_RISE: &str =
+    "KNOWN MODEL DIFFERENCE (floor 0.25, not a spread): the ring edges at the \
+                          split plane that YADE's facets have and our walls lack make YADE dilate \
+                          16–21 % more on every seed";
+
+/// Case 9: the shear stage of a mini direct shear ([`super::shear_case`]).
+fn mini_shear() -> Case {
+    let cfg = super::shear_case::config(1);
+    let d = cfg.box_.diameter.0;
+    let area = std::f64::consts::PI * 0.25 * d * d;
+    // Wall indices of the shear box (scenario::shear::specimen::box_walls).
+    let (lower_ring, upper_ring, upper_rim, top) = (1, 3, 4, 5);
+    use Axis::{X, Z};
+    Case {
+        id: "mini_shear",
+        number: "9",
+        title: "mini direct shear (statistical)",
+        about: "The shear stage of a mini direct shear: per seed, a specimen of ~490 sand grains \
+                (Table 1 sand with rule \"yade\", spheres of the grains' volume, 0.8–1.2 mm) \
+                prepared in two compacted layers and consolidated at σn = 100 kPa in an 8 mm \
+                split cylinder (specimen ≈ 5 mm high) by our shear scenario, exported without \
+                contact history; then in both codes the lower half moves at 25 mm/s to 8 % shear \
+                strain while the PI servo holds the top plate at σn, gravity, local damping 0.7. \
+                The rings and rim faces are facet polygons in YADE (yade_map). Compared over the \
+                whole history, in 10 strain bins: τ (x force on the upper ring and rim over \
+                πD²/4), the plate rise, the plate's σn and the coordination number.",
+        kind: Kind::Curves {
+            seeds: &[1, 2, 3],
+            bins: 10,
+        },
+        quick: false,
+        vtk_every: 2000,
+        scenario: |_| String::new(),
+        setup: no_setup,
+        prepared: Some(super::shear_case::prepare),
+        columns: vec![
+            col(
+                "shear_disp_m",
+                "displacement of the lower half [m] (γ = u/D)",
+                Probe::WallDisp {
+                    wall: lower_ring,
+                    axis: X,
+                },
+            ),
+            col(
+                "tau_Pa",
+                "τ: x force on the upper ring and rim / (πD²/4) [Pa]",
+                Probe::WallStress(WallSum {
+                    walls: vec![upper_ring, upper_rim],
+                    axis: X,
+                    area,
+                }),
+            ),
+            col(
+                "sigma_n_Pa",
+                "σn: force on the top plate / (πD²/4) [Pa]",
+                Probe::WallStress(WallSum {
+                    walls: vec![top],
+                    axis: Z,
+                    area,
+                }),
+            ),
+            col(
+                "plate_rise_m",
+                "rise of the top plate since the start of shear [m] (dilation > 0)",
+                Probe::WallDisp { wall: top, axis: Z },
+            ),
+            col(
+                "coordination",
+                "coordination number of the grains",
+                Probe::Coordination,
+            ),
+        ],
+        references: vec![Reference {
+            code: Code::Yade,
+            script: "mini_shear.py",
+            checks: vec![
+                Check {
+                    column: "tau_Pa",
+                    // Floor: the faceting error of τ, measured at step 0 (identical positions,
+                    // only the wall geometry differs) as up to 9.9e-2 of S over the seeds
+                    // (reference/README.md, case 9).
+                    tolerance: 0.1,
+                    note: SHEAR_TAU,
+                },
+                Check {
+                    column: "plate_rise_m",
+                    // Floor: the known model difference below (YADE dilates 16–21 % more on every
+                    // seed); a stated bound, not a spread.
+                    tolerance: 0.25,
+                    note: SHEAR_RISE,
+                },
+                Check {
+                    column: "sigma_n_Pa",
+                    // Floor: the servo's band, 2 % of σn (the direct-shear issue's acceptance).
+                    tolerance: 0.02,
+                    note: "servo-held: both codes hold σn in each bin within 0.3 %",
+                },
+                Check {
+                    column: "coordination",
+                    // Floor: the seed spread of the grains' coordination, 4e-2 (measured 4.3e-2).
+                    tolerance: 0.04,
+                    note: SHEAR_SPREAD,
+                },
+            ],
+        }],
+    }
 }
 
 /// The case named `id`.

@@ -18,6 +18,12 @@
 //! RMS over that window of the difference of the ensemble-mean histories over `|⟨r⟩|`, and the
 //! tolerance is `max(check tolerance, spread)` with spread the largest range (max − min over the
 //! seeds) of either code over `|⟨r⟩|`.
+//!
+//! Curves ([`super::cases::Kind::Curves`]): the same over the whole history, bin by bin: each
+//! run's rows after step 0 are averaged in `bins` equal step intervals; with `⟨·⟩_b` the ensemble
+//! mean of bin `b` and `S = max_b |⟨r⟩_b|`, `max rel = max_b |⟨o⟩_b − ⟨r⟩_b| / S`, `RMS rel` the
+//! RMS over the bins, and the tolerance `max(check tolerance, max_b range_b / S)`, `range_b` the
+//! larger of the two codes' max − min over the seeds in bin `b`.
 
 use super::cases::{Case, Check, Code, Kind};
 use super::history::History;
@@ -268,6 +274,118 @@ pub fn ensemble_row(
     )
 }
 
+/// Means of `column` of `h` in `bins` equal step intervals `(b·L/n, (b+1)·L/n]`, `L` the last
+/// step (step 0, the start, is left out); `None` when the column is missing or a bin is empty.
+fn bin_means(h: &History, column: &str, bins: usize) -> Option<Vec<f64>> {
+    let c = h.index(column)?;
+    let last = *h.steps.last()? as f64;
+    let mut sum = vec![0.0; bins];
+    let mut n = vec![0usize; bins];
+    for (s, r) in h.steps.iter().zip(&h.rows) {
+        if *s == 0 {
+            continue;
+        }
+        let b = (((*s as f64 / last) * bins as f64).ceil() as usize).clamp(1, bins) - 1;
+        sum[b] += r[c];
+        n[b] += 1;
+    }
+    n.iter()
+        .zip(&sum)
+        .map(|(&k, &x)| (k > 0).then(|| x / k as f64))
+        .collect()
+}
+
+/// A row for `check` of a curves case (module docs), from one history per seed of each code.
+pub fn curves_row(
+    ours: &[History],
+    reference: &[History],
+    code: Code,
+    check: &Check,
+    bins: usize,
+) -> Row {
+    let fail = |msg: String| Row {
+        quantity: check.column.to_string(),
+        code,
+        max_rel: f64::NAN,
+        rms_rel: f64::NAN,
+        tolerance: check.tolerance,
+        pass: false,
+        compared: 0,
+        note: msg,
+    };
+    let per_seed = |runs: &[History]| -> Option<Vec<Vec<f64>>> {
+        runs.iter()
+            .map(|h| bin_means(h, check.column, bins))
+            .collect()
+    };
+    let (Some(bo), Some(br)) = (per_seed(ours), per_seed(reference)) else {
+        return fail(format!(
+            "column '{}' missing or a bin empty in a run",
+            check.column
+        ));
+    };
+    if bo.is_empty() || br.is_empty() || bins == 0 {
+        return fail("no runs".into());
+    }
+    let stats = |runs: &[Vec<f64>], b: usize| {
+        let v: Vec<f64> = runs.iter().map(|r| r[b]).collect();
+        let mean = v.iter().sum::<f64>() / v.len() as f64;
+        let hi = v.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        let lo = v.iter().cloned().fold(f64::INFINITY, f64::min);
+        (mean, hi - lo)
+    };
+    let so: Vec<(f64, f64)> = (0..bins).map(|b| stats(&bo, b)).collect();
+    let sr: Vec<(f64, f64)> = (0..bins).map(|b| stats(&br, b)).collect();
+    let scale = sr.iter().map(|x| x.0.abs()).fold(0.0, f64::max);
+    if scale.is_nan() || scale <= 0.0 || so.iter().any(|x| x.0.is_nan()) {
+        return fail(format!(
+            "reference curve of '{}' has scale {scale}",
+            check.column
+        ));
+    }
+    let diff: Vec<f64> = so
+        .iter()
+        .zip(&sr)
+        .map(|(o, r)| (o.0 - r.0).abs() / scale)
+        .collect();
+    let (worst, max_rel) = diff
+        .iter()
+        .cloned()
+        .enumerate()
+        .fold((0, 0.0), |a, (b, d)| if d > a.1 { (b, d) } else { a });
+    let rms_rel = (diff.iter().map(|d| d * d).sum::<f64>() / bins as f64).sqrt();
+    let spread = so
+        .iter()
+        .zip(&sr)
+        .map(|(o, r)| o.1.max(r.1))
+        .fold(0.0, f64::max)
+        / scale;
+    let tolerance = check.tolerance.max(spread);
+    let note = format!(
+        "{}; {} bins, scale {:.4e}; largest difference in bin {}/{}: ours {:.4e}, {} {:.4e}; spread {:.2e}; {} seeds",
+        check.note,
+        bins,
+        scale,
+        worst + 1,
+        bins,
+        so[worst].0,
+        code.name(),
+        sr[worst].0,
+        spread,
+        bo.len().min(br.len())
+    );
+    Row {
+        quantity: check.column.to_string(),
+        code,
+        max_rel,
+        rms_rel,
+        tolerance,
+        pass: max_rel <= tolerance,
+        compared: bins,
+        note,
+    }
+}
+
 /// Rows of `case` against one code: `ours[i]`, `reference[i]` for the i-th seed.
 pub fn case_rows(case: &Case, code: Code, ours: &[History], reference: &[History]) -> Vec<Row> {
     let Some(r) = case.reference(code) else {
@@ -283,6 +401,11 @@ pub fn case_rows(case: &Case, code: Code, ours: &[History], reference: &[History
             .checks
             .iter()
             .map(|c| ensemble_row(ours, reference, code, c, *window).0)
+            .collect(),
+        Kind::Curves { bins, .. } => r
+            .checks
+            .iter()
+            .map(|c| curves_row(ours, reference, code, c, *bins))
             .collect(),
     }
 }
@@ -404,6 +527,56 @@ mod tests {
         // A reference that stops early is not compared over its prefix only.
         let e = metric(&h(&[0.0, 1.0, 2.0]), &h(&[0.0, 1.0]), "q").unwrap_err();
         assert!(e.contains("ends at step 1, ours at step 2"), "{e}");
+    }
+
+    /// A run of `n` rows after step 0 whose column `q` is `f(step)`.
+    fn run(n: u64, f: impl Fn(u64) -> f64) -> History {
+        let mut h = History::new(vec!["q".into()]);
+        for k in 0..=n {
+            h.push(k, k as f64, vec![f(k)]);
+        }
+        h
+    }
+
+    #[test]
+    fn curves_compare_bin_means_against_the_seed_spread() {
+        let check = Check {
+            column: "q",
+            tolerance: 0.01,
+            note: "test",
+        };
+        // Reference seeds 2t/n ± 0.1 (range 0.2 in every bin), ours 2t/n + 0.05: the last bin's
+        // mean is 1.95 over (1.9, 2.0], so S = 1.95 and the largest bin difference is 0.05/S.
+        let n = 100;
+        let r: Vec<History> = [-0.1, 0.1]
+            .iter()
+            .map(|&o| run(n, move |k| 2.0 * k as f64 / n as f64 + o))
+            .collect();
+        let o = vec![run(n, |k| 2.0 * k as f64 / n as f64 + 0.05)];
+        let row = curves_row(&o, &r, Code::Yade, &check, 10);
+        let s = 2.0 * (91.0 + 100.0) / 2.0 / 100.0;
+        assert!((row.max_rel - 0.05 / s).abs() < 1e-12, "{row:?}");
+        assert!((row.rms_rel - 0.05 / s).abs() < 1e-12, "{row:?}");
+        assert!((row.tolerance - 0.2 / s).abs() < 1e-12, "{row:?}");
+        assert!(row.pass);
+        // Shifted by 0.3, beyond the spread: fails; without the spread the floor decides.
+        let o = vec![run(n, |k| 2.0 * k as f64 / n as f64 + 0.3)];
+        assert!(!curves_row(&o, &r, Code::Yade, &check, 10).pass);
+        let same = vec![run(n, |k| 2.0 * k as f64 / n as f64)];
+        let row = curves_row(&o, &same, Code::Yade, &check, 10);
+        assert!(!row.pass && row.tolerance == 0.01, "{row:?}");
+        // Step 0 is left out of the bins; a missing column is an error row, not a pass.
+        let spike = vec![run(n, |k| if k == 0 { 1e9 } else { 1.0 })];
+        let ones = vec![run(n, |_| 1.0)];
+        assert_eq!(
+            curves_row(&spike, &ones, Code::Yade, &check, 10).max_rel,
+            0.0
+        );
+        let missing = Check {
+            column: "none",
+            ..check
+        };
+        assert!(!curves_row(&ones, &ones, Code::Yade, &missing, 10).pass);
     }
 
     #[test]

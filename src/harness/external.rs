@@ -65,6 +65,10 @@ pub const YADE_SCRIPTS: &[(&str, &str)] = &[
         "fibre_twist.py",
         include_str!("../../yade_scripts/fibre_twist.py"),
     ),
+    (
+        "mini_shear.py",
+        include_str!("../../yade_scripts/mini_shear.py"),
+    ),
 ];
 
 /// The LIGGGHTS inputs, by file name.

@@ -23,6 +23,7 @@ pub mod history;
 pub mod probe;
 pub mod report;
 pub mod sha256;
+pub mod shear_case;
 pub mod state;
 pub mod yade_map;
 
@@ -42,6 +43,8 @@ use std::path::{Path, PathBuf};
 pub enum HarnessError {
     #[error("unknown case '{name}' (known: {known})")]
     UnknownCase { name: String, known: String },
+    #[error("case '{case}': preparing the specimen failed: {message}")]
+    Prepare { case: String, message: String },
     #[error("the scenario of case '{case}' is invalid: {source}")]
     Scenario {
         case: String,
@@ -125,16 +128,49 @@ pub fn load_case(case: &Case, seed: u64) -> Result<config::Loaded, HarnessError>
     Ok(loaded)
 }
 
-/// Runs `case` for `seed` in our engine, recording its probes at steps `0, k, 2k, …` and the
-/// last (`k = output.history_every` of the scenario); writes a VTK series (physical time) into
-/// `vtk_dir` when given.
-pub fn run_ours(case: &Case, seed: u64, vtk_dir: Option<&Path>) -> Result<OurRun, HarnessError> {
+/// The world a run starts from, its length, and the top-plate servo of a shear case.
+struct Start {
+    world: World,
+    steps: u64,
+    every: u64,
+    servo: Option<shear_case::ServoExport>,
+}
+
+fn start(case: &Case, seed: u64) -> Result<Start, HarnessError> {
+    if let Some(prepare) = case.prepared {
+        let p = prepare(seed).map_err(|message| HarnessError::Prepare {
+            case: case.id.to_string(),
+            message,
+        })?;
+        return Ok(Start {
+            world: p.world,
+            steps: p.steps,
+            every: p.record_every,
+            servo: Some(p.servo),
+        });
+    }
     let loaded = load_case(case, seed)?;
-    let steps = loaded.steps;
-    let every = loaded.output.history_every;
-    let mut world = loaded.world;
+    Ok(Start {
+        world: loaded.world,
+        steps: loaded.steps,
+        every: loaded.output.history_every,
+        servo: None,
+    })
+}
+
+/// Runs `case` for `seed` in our engine, recording its probes at steps `0, k, 2k, …` and the
+/// last (`k = output.history_every` of the scenario, or the prepared case's interval); writes a
+/// VTK series (physical time) into `vtk_dir` when given. A servo-held plate (case 9) gets its
+/// velocity after the forces of each step, before the probes are read.
+pub fn run_ours(case: &Case, seed: u64, vtk_dir: Option<&Path>) -> Result<OurRun, HarnessError> {
+    let Start {
+        mut world,
+        steps,
+        every,
+        servo: servo_export,
+    } = start(case, seed)?;
     let initial = world.clone();
-    let st = state::export(
+    let mut st = state::export(
         &world,
         case.id,
         case.title,
@@ -144,6 +180,13 @@ pub fn run_ours(case: &Case, seed: u64, vtk_dir: Option<&Path>) -> Result<OurRun
         case.vtk_every,
         &case.columns,
     );
+    st.servo = servo_export.clone();
+    let mut servo = servo_export.as_ref().map(|s| {
+        (
+            s.wall,
+            crate::scenario::shear::servo::Servo::new(s.target, s.v_max),
+        )
+    });
     let state_json = st.to_json();
     let rec = Recorder::new(&world, &case.columns);
     let mut h = History::new(case.columns.iter().map(|c| c.name.clone()).collect());
@@ -157,6 +200,9 @@ pub fn run_ours(case: &Case, seed: u64, vtk_dir: Option<&Path>) -> Result<OurRun
     let mut frame = 0;
     for k in 0..steps {
         world.compute_forces();
+        if let Some((wall, s)) = servo.as_mut() {
+            s.apply(&mut world, *wall);
+        }
         let last = k + 1 == steps;
         if k % every == 0 || last {
             h.push(k, world.time, rec.row(&world, &case.columns));
@@ -192,7 +238,7 @@ pub fn history_path(case: &Case, root: &Path, code: Code, seed: u64) -> PathBuf 
 fn seed_dir(case: &Case, case_dir: &Path, seed: u64) -> PathBuf {
     match case.kind {
         Kind::Deterministic => case_dir.to_path_buf(),
-        Kind::Ensemble { .. } => case_dir.join(format!("seed_{seed}")),
+        Kind::Ensemble { .. } | Kind::Curves { .. } => case_dir.join(format!("seed_{seed}")),
     }
 }
 
@@ -517,7 +563,10 @@ pub fn run_case(
                             t0.elapsed().as_secs_f64()
                         ));
                         for l in &lr.summary {
-                            if l.contains("stiffness check") || l.contains(": clump ") {
+                            if l.contains("stiffness check")
+                                || l.contains(": clump ")
+                                || l.contains("facet contacts")
+                            {
                                 rep.notes.push(format!(
                                     "{}: {}",
                                     code.name(),

@@ -14,6 +14,8 @@
 //! | `contact_overlap {a, b}` | `r_a + r_b − |x_b − x_a|` (negative when apart) |
 //! | `wall_force {wall, axis}` | component of the force the spheres exert on the wall |
 //! | `wall_load {wall, axis}` | the same over the total weight `Σ m·|g|` of the bodies |
+//! | `wall_stress {walls, axis, area}` | the component summed over the listed walls, over `area` (Pa for N, m²) |
+//! | `wall_disp {wall, axis}` | displacement of the wall since the start |
 //! | `disp {body, axis}` | `x(n) − x(0)` of the body centre of mass |
 //! | `vel {body, axis}` | `v(n−½)` |
 //! | `vel_sync {body, axis}` | `v(n) = ½(v(n−½) + v(n+½))`, the velocity-Verlet velocity (LIGGGHTS) |
@@ -68,6 +70,8 @@ pub enum Probe {
     ContactOverlap { a: usize, b: usize },
     WallForce { wall: usize, axis: Axis },
     WallLoad { wall: usize, axis: Axis },
+    WallStress(WallSum),
+    WallDisp { wall: usize, axis: Axis },
     Disp { body: usize, axis: Axis },
     Vel { body: usize, axis: Axis },
     VelSync { body: usize, axis: Axis },
@@ -80,6 +84,15 @@ pub enum Probe {
     Coordination,
     SolidFraction { lo: [f64; 3], hi: [f64; 3] },
     UnionFraction(Lattice),
+}
+
+/// The walls, component and area of a `wall_stress` probe (in `state.json` its fields sit next to
+/// `kind`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WallSum {
+    pub walls: Vec<usize>,
+    pub axis: Axis,
+    pub area: f64,
 }
 
 /// The box `[lo, hi]` and its `n[0] × n[1] × n[2]` cells of a `union_fraction` probe (in
@@ -142,6 +155,20 @@ impl Recorder {
         let sp = &w.state.spheres;
         let get = |v: &[Vec3], k: usize, a: Axis| v.get(k).map_or(f64::NAN, |x| x[a.index()]);
         match *p {
+            Probe::WallStress(ref ws) => {
+                let mut f = 0.0;
+                for &k in &ws.walls {
+                    let Some(x) = w.walls.get(k) else {
+                        return f64::NAN;
+                    };
+                    f += x.force[ws.axis.index()];
+                }
+                f / ws.area
+            }
+            Probe::WallDisp { wall, axis } => w
+                .walls
+                .get(wall)
+                .map_or(f64::NAN, |x| x.displacement[axis.index()]),
             Probe::ContactFn { a, b: bb } => {
                 let key = (a.min(bb) as u32, a.max(bb) as u32);
                 match w.contacts.pairs.binary_search(&key) {
@@ -336,6 +363,18 @@ mod tests {
         };
         let s = serde_json::to_string(&p).unwrap();
         assert_eq!(s, r#"{"kind":"wall_force","wall":0,"axis":"z"}"#);
+        assert_eq!(serde_json::from_str::<Probe>(&s).unwrap(), p);
+        // The walls of a wall_stress probe sit next to `kind`, as the YADE script reads them.
+        let p = Probe::WallStress(WallSum {
+            walls: vec![3, 4],
+            axis: Axis::X,
+            area: 0.5,
+        });
+        let s = serde_json::to_string(&p).unwrap();
+        assert_eq!(
+            s,
+            r#"{"kind":"wall_stress","walls":[3,4],"axis":"x","area":0.5}"#
+        );
         assert_eq!(serde_json::from_str::<Probe>(&s).unwrap(), p);
     }
 }

@@ -222,6 +222,10 @@ pub struct StateFile {
     /// Constant external loads on bodies (left out when there are none).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub loads: Vec<LoadExport>,
+    /// The PI servo of a plate (case 9; left out otherwise), see
+    /// [`super::shear_case::ServoExport`].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub servo: Option<super::shear_case::ServoExport>,
     /// The history columns (`step`, `time_s` first, then these).
     pub probes: Vec<Column>,
     /// Parameters for YADE (Method A), when the case maps exactly.
@@ -557,6 +561,7 @@ pub fn export(
                 moment: a3(&m),
             })
             .collect(),
+        servo: None,
         probes: probes.to_vec(),
         yade: mapping.as_ref().ok().cloned(),
         yade_unmapped: mapping.err().map(|e: MapError| e.to_string()),

@@ -10,12 +10,25 @@
 //! μ  = tan(φ),  φ = MatchMaker value of the material pair (here: always given explicitly).
 //! ```
 //!
-//! Sphere–sphere contacts have `R1 = r1`, `R2 = r2`. Planes are YADE **facets** (one large
-//! triangle per plane, see [`FACET_INRADIUS`]), whose geometry functor
+//! Sphere–sphere contacts have `R1 = r1`, `R2 = r2`. Walls are YADE **facets**: one large
+//! triangle per plane (see [`FACET_INRADIUS`]); the inner surface of a finite cylinder as `N`
+//! rectangles (two triangles each) and a flat ring face as `N` trapezoids, on the regular polygon
+//! of the circle's area ([`RingPolygon`], `N` from [`RING_DEVIATION`]). The geometry functor
 //! `Ig2_Facet_Sphere_ScGeom` sets `R1 = 2r` (facet) and `R2 = r` (sphere) and puts the contact
 //! point in the middle of the overlap, as we do. (YADE's `Wall` puts it on the wall surface, so
 //! the relative velocity uses the arm `r − δ` while the torque uses `r − δ/2`: an `O(δ/r)`
 //! difference in the tangential kinematics that facets avoid.)
+//!
+//! What facets do not reproduce of our cylinder and ring walls (`engine::wall`): a facet also
+//! touches a sphere at its **edges and corners**. Ours act only while the sphere's centre lies in
+//! the wall's extent (a cylinder between its end planes, a ring face between its radii), and a
+//! polygon has edges where the circle has none: a sphere near the edge between two adjacent
+//! facets touches both (the second through its edge, overlap `r − √(s² + (r − δ)²)` at distance
+//! `s` from the edge, so for `s < √(2rδ)`), and a sphere straddling the rim of a ring touches the
+//! polygon's end edge where ours feels nothing. The YADE script counts these contacts
+//! (`yade_checks.json`, `facet_contacts`). Not mapped: a wall servo-controlled by the engine's
+//! own proportional law (`WallMotion::Servo`), and cylinders or rings that would need more than
+//! 4096 facets.
 //!
 //! Overwriting `i.phys.kn` after creation would miss the first contact step, so the stiffness is
 //! produced by the material parameters themselves ("Method A"): every contact law of the case must
@@ -89,6 +102,94 @@ pub struct YadeMapping {
     /// `(material i, material j, φ_ij)` for `MatchMaker(matches=...)`, radians.
     pub friction_angles: Vec<(usize, usize, f64)>,
     pub facets: Vec<YadeFacet>,
+    /// The polygon of every faceted cylinder and flat ring (left out without them).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub rings: Vec<YadeRing>,
+}
+
+/// Largest distance between a faceted circle and the true one, as a fraction of the smallest
+/// sphere radius of the case. The polygon has the circle's area (see [`RingPolygon`]), so the
+/// faces lie inside the circle by `R − a` and the corners outside by `a/cos(π/N) − R`; with
+/// `x = π/N` these are `R·x²/6` and `R·x²/3` to leading order, so `N = ⌈π·√(R/(3·ε))⌉` (rounded up
+/// to a multiple of 4, so that faces are normal to ±x and ±y) keeps the larger below `ε`.
+pub const RING_DEVIATION: f64 = 0.005;
+
+/// A cylinder's or flat ring's circle of radius `R` as a regular polygon of `N` sides with the
+/// circle's area: apothem `a = R·√(x/tan x)`, `x = π/N`; vertex `j` at angle `(2j + 1)·x` from
+/// `t1`, so face 0 is normal to `t1`.
+#[derive(Debug, Clone, Copy)]
+pub struct RingPolygon {
+    pub radius: f64,
+    pub segments: usize,
+    pub apothem: f64,
+    pub vertex_radius: f64,
+}
+
+/// What a faceted ring is, for the record (`state.json` `yade.rings`).
+#[derive(Debug, Clone, Serialize)]
+pub struct YadeRing {
+    pub wall: usize,
+    pub radius: f64,
+    pub segments: usize,
+    pub apothem: f64,
+    pub vertex_radius: f64,
+    /// `max(R − a, a/cos(π/N) − R)`, m.
+    pub max_deviation: f64,
+}
+
+impl RingPolygon {
+    /// The polygon for a circle of `radius` met by spheres of radius at least `r_min`.
+    pub fn new(
+        radius: f64,
+        r_min: f64,
+        wall: &crate::engine::wall::Wall,
+    ) -> Result<Self, MapError> {
+        if !(radius > 0.0 && r_min.is_finite() && r_min > 0.0) {
+            return Err(MapError(format!(
+                "wall '{}': a ring of radius {radius:e} m met by spheres of radius {r_min:e} m cannot be faceted",
+                wall.name
+            )));
+        }
+        let eps = RING_DEVIATION * r_min;
+        let n = (std::f64::consts::PI * (radius / (3.0 * eps)).sqrt()).ceil() as usize;
+        let n = n.div_ceil(4).max(2) * 4;
+        if n > 4096 {
+            return Err(MapError(format!(
+                "wall '{}': a ring of radius {radius:e} m would need {n} facets to stay within {eps:e} m of the circle",
+                wall.name
+            )));
+        }
+        let x = std::f64::consts::PI / n as f64;
+        let apothem = radius * (x / x.tan()).sqrt();
+        Ok(RingPolygon {
+            radius,
+            segments: n,
+            apothem,
+            vertex_radius: apothem / x.cos(),
+        })
+    }
+
+    /// Vertex `j` (mod N) of the polygon centred on `c` in the plane spanned by `t1`, `t2`.
+    pub fn vertex(&self, c: &Vec3, t1: &Vec3, t2: &Vec3, j: usize) -> Vec3 {
+        let ang =
+            (2 * (j % self.segments) + 1) as f64 * std::f64::consts::PI / self.segments as f64;
+        c + (t1 * ang.cos() + t2 * ang.sin()) * self.vertex_radius
+    }
+
+    pub fn max_deviation(&self) -> f64 {
+        (self.radius - self.apothem).max(self.vertex_radius - self.radius)
+    }
+
+    fn summary(&self, wall: usize) -> YadeRing {
+        YadeRing {
+            wall,
+            radius: self.radius,
+            segments: self.segments,
+            apothem: self.apothem,
+            vertex_radius: self.vertex_radius,
+            max_deviation: self.max_deviation(),
+        }
+    }
 }
 
 /// Equivalent modulus of a sphere–sphere law at radii `r1`, `r2`.
@@ -213,25 +314,25 @@ impl YadeMapping {
                 ));
             }
         }
-        // Planes as facets.
+        // Walls as facets: a plane as one large triangle, a cylinder and a flat ring as polygons.
         let centroid = {
             let b = &world.state.bodies;
             b.pos.iter().fold(Vec3::zeros(), |s, p| s + p) / b.len().max(1) as f64
         };
+        let r_min = ranges
+            .iter()
+            .flatten()
+            .map(|r| r.0)
+            .fold(f64::INFINITY, f64::min);
         let mut facets = Vec::new();
+        let mut rings = Vec::new();
         for (k, w) in world.walls.iter().enumerate() {
-            let WallShape::Plane { point, normal } = &w.shape else {
-                return Err(MapError(format!(
-                    "wall '{}' is a cylinder; only planes are mapped",
-                    w.name
-                )));
-            };
             let velocity = match &w.motion {
                 WallMotion::Fixed => Vec3::zeros(),
                 WallMotion::Velocity(v) => *v,
                 WallMotion::Servo { .. } => {
                     return Err(MapError(format!(
-                        "wall '{}' is servo-controlled; only fixed and prescribed-velocity walls are mapped",
+                        "wall '{}' is servo-controlled by the engine's proportional law; only fixed and prescribed-velocity walls are mapped (a scenario's own servo is exported as `servo`)",
                         w.name
                     )))
                 }
@@ -282,27 +383,80 @@ impl YadeMapping {
                 poisson: ewnu / ew,
                 density: mats.density[w.material as usize],
             });
-            // Equilateral triangle centred on the projection of the centroid.
-            let c = centroid - normal * (centroid - point).dot(normal);
-            let (t1, t2) = plane_basis(normal);
-            let rc = 2.0 * FACET_INRADIUS;
-            let v = |ang: f64| {
-                let p = c + (t1 * ang.cos() + t2 * ang.sin()) * rc;
-                [p.x, p.y, p.z]
+            let vel = [velocity.x, velocity.y, velocity.z];
+            let mut push = |vertices: [Vec3; 3]| {
+                facets.push(YadeFacet {
+                    wall: k,
+                    material: mi,
+                    vertices: vertices.map(|p| [p.x, p.y, p.z]),
+                    velocity: vel,
+                })
             };
-            let deg = std::f64::consts::PI / 180.0;
-            facets.push(YadeFacet {
-                wall: k,
-                material: mi,
-                vertices: [v(90.0 * deg), v(210.0 * deg), v(330.0 * deg)],
-                velocity: [velocity.x, velocity.y, velocity.z],
-            });
+            match &w.shape {
+                WallShape::Plane { point, normal } => {
+                    // Equilateral triangle centred on the projection of the centroid.
+                    let c = centroid - normal * (centroid - point).dot(normal);
+                    let (t1, t2) = plane_basis(normal);
+                    let rc = 2.0 * FACET_INRADIUS;
+                    let v = |deg: f64| {
+                        let ang = deg.to_radians();
+                        c + (t1 * ang.cos() + t2 * ang.sin()) * rc
+                    };
+                    push([v(90.0), v(210.0), v(330.0)]);
+                }
+                WallShape::Cylinder {
+                    base,
+                    axis,
+                    radius,
+                    height,
+                } => {
+                    let poly = RingPolygon::new(*radius, r_min, w)?;
+                    let (t1, t2) = plane_basis(axis);
+                    let top = axis * *height;
+                    for j in 0..poly.segments {
+                        let (p, q) = (
+                            poly.vertex(base, &t1, &t2, j),
+                            poly.vertex(base, &t1, &t2, j + 1),
+                        );
+                        // Inner side: counter-clockwise seen from the axis.
+                        push([p, p + top, q + top]);
+                        push([p, q + top, q]);
+                    }
+                    rings.push(poly.summary(k));
+                }
+                WallShape::Annulus {
+                    centre,
+                    normal,
+                    inner,
+                    outer,
+                } => {
+                    let poly = RingPolygon::new(*inner, r_min, w)?;
+                    let (t1, t2) = plane_basis(normal);
+                    // Outer polygon: the same angles, apothem `outer`.
+                    let out = outer / (std::f64::consts::PI / poly.segments as f64).cos();
+                    for j in 0..poly.segments {
+                        let (p, q) = (
+                            poly.vertex(centre, &t1, &t2, j),
+                            poly.vertex(centre, &t1, &t2, j + 1),
+                        );
+                        let (po, qo) = (
+                            centre + (p - centre) * (out / poly.vertex_radius),
+                            centre + (q - centre) * (out / poly.vertex_radius),
+                        );
+                        // Counter-clockwise seen from the side `normal` points to (t1 × t2 = normal).
+                        push([p, po, qo]);
+                        push([p, qo, q]);
+                    }
+                    rings.push(poly.summary(k));
+                }
+            }
         }
         let m = YadeMapping {
             materials,
             sphere_material,
             friction_angles,
             facets,
+            rings,
         };
         m.check(world)?;
         Ok(m)
@@ -368,5 +522,57 @@ impl YadeMapping {
             }
         }
         Ok(worst)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::wall::{Wall, WallMotion, WallShape};
+
+    fn ring() -> Wall {
+        Wall::new(
+            "ring",
+            WallShape::Cylinder {
+                base: Vec3::zeros(),
+                axis: Vec3::z(),
+                radius: 4e-3,
+                height: 1e-3,
+            },
+            WallMotion::Fixed,
+            0,
+        )
+    }
+
+    #[test]
+    fn ring_polygon_has_the_circle_area_and_stays_within_the_stated_deviation() {
+        let (r, r_min) = (4e-3, 0.3e-3);
+        let p = RingPolygon::new(r, r_min, &ring()).unwrap();
+        assert!(p.segments.is_multiple_of(4), "{p:?}");
+        let x = std::f64::consts::PI / p.segments as f64;
+        // Area N·a²·tan(π/N) against πR²: round-off only (a few ulps of the square root).
+        let area = p.segments as f64 * p.apothem * p.apothem * x.tan();
+        assert!((area / (std::f64::consts::PI * r * r) - 1.0).abs() < 1e-14);
+        // The deviation bound is what N was chosen for; one segment fewer (a multiple of 4 below)
+        // would exceed it, so N is not larger than needed by more than the rounding to 4.
+        assert!(p.max_deviation() <= RING_DEVIATION * r_min, "{p:?}");
+        let fewer = p.segments - 4;
+        let xf = std::f64::consts::PI / fewer as f64;
+        let af = r * (xf / xf.tan()).sqrt();
+        assert!(af / xf.cos() - r > RING_DEVIATION * r_min * 0.9, "{fewer}");
+        // Face 0 is normal to t1: its midpoint lies on t1 at the apothem.
+        let (t1, t2) = plane_basis(&Vec3::z());
+        let mid = (p.vertex(&Vec3::zeros(), &t1, &t2, p.segments - 1)
+            + p.vertex(&Vec3::zeros(), &t1, &t2, 0))
+            * 0.5;
+        assert!((mid - t1 * p.apothem).norm() < 1e-15, "{mid:?}");
+    }
+
+    #[test]
+    fn ring_polygon_refuses_what_it_cannot_facet() {
+        let e = RingPolygon::new(4e-3, 0.0, &ring()).unwrap_err();
+        assert!(e.to_string().contains("wall 'ring'"), "{e}");
+        let e = RingPolygon::new(1.0, 1e-7, &ring()).unwrap_err();
+        assert!(e.to_string().contains("facets"), "{e}");
     }
 }

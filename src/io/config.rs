@@ -770,6 +770,16 @@ pub fn materials(spec: &str, dir: &Path) -> Result<MaterialTable, ConfigError> {
     material_table(&sc, spec, dir)
 }
 
+/// The material table of a material-file text (`[[material]]`, `[[pair]]`); `file` names it in
+/// errors.
+pub fn materials_from_str(text: &str, file: &str) -> Result<MaterialTable, ConfigError> {
+    let sc: Scenario = parse_toml(
+        &format!("materials = \"none\"\n{text}\n[simulation]\nsteps = 1\n"),
+        file,
+    )?;
+    material_table(&sc, file, Path::new("."))
+}
+
 fn material_table(sc: &Scenario, file: &str, dir: &Path) -> Result<MaterialTable, ConfigError> {
     #[derive(Deserialize)]
     #[serde(deny_unknown_fields)]

@@ -13,6 +13,13 @@
 use crate::engine::world::World;
 use crate::engine::Vec3;
 
+/// Fraction `α` of the force error one step removes against a rigid packing (`kp = α/(Σkn·dt)`).
+pub const ALPHA: f64 = 0.2;
+/// Integral time constant in steps (`ki = kp/(INTEGRAL_STEPS·dt)`).
+pub const INTEGRAL_STEPS: f64 = 250.0;
+/// Steps between re-evaluations of `Σkn` (and so of `kp`).
+pub const GAIN_EVERY: u64 = 50;
+
 pub struct Servo {
     pub target: f64,
     pub v_max: f64,
@@ -27,7 +34,7 @@ impl Servo {
         Servo {
             target,
             v_max,
-            alpha: 0.2,
+            alpha: ALPHA,
             integral: 0.0,
             kp: 0.0,
             count: 0,
@@ -37,7 +44,7 @@ impl Servo {
     /// Sets the plate's velocity for the coming integration (call after `compute_forces`).
     pub fn apply(&mut self, w: &mut World, top: usize) {
         let dt = w.params.dt;
-        if self.count.is_multiple_of(50) || self.kp == 0.0 {
+        if self.count.is_multiple_of(GAIN_EVERY) || self.kp == 0.0 {
             let mut k = 0.0;
             for (&(_, wi), h) in w.wall_contacts.pairs.iter().zip(&w.wall_contacts.hist) {
                 if wi as usize == top && h.active {
@@ -55,7 +62,7 @@ impl Servo {
         let e = w.walls[top].force.z - self.target;
         let kp = if self.kp.is_finite() { self.kp } else { 0.0 };
         let v = if self.kp.is_finite() {
-            let ki = kp / (250.0 * dt);
+            let ki = kp / (INTEGRAL_STEPS * dt);
             self.integral += e * dt;
             // Anti-windup: the integral alone never asks for more than v_max.
             let lim = self.v_max / ki;
