@@ -212,3 +212,62 @@ fn spheres_at_rest(st: &serde_json::Value) -> bool {
             .all(|k| s[*k].as_f64() == Some(0.0))
     })
 }
+
+#[test]
+fn mini_shear_state_maps_the_split_box_onto_facets_and_exports_the_servo() {
+    // Case 9: the prepared specimen of seed 1 (our shear scenario), exported as the case exports
+    // it. Every wall must be mapped (planes one facet, the two rings and two rim faces 2·N facets
+    // each), the polygon within the stated deviation of the circle, and the servo's target the
+    // normal stress times the nominal area.
+    use harness::{shear_case, state, yade_map};
+    let case = harness::cases::find("mini_shear").unwrap();
+    let p = shear_case::prepare(1).unwrap();
+    let st = state::export(
+        &p.world,
+        case.id,
+        case.title,
+        1,
+        p.steps,
+        p.record_every,
+        0,
+        &case.columns,
+    );
+    let y = st
+        .yade
+        .as_ref()
+        .unwrap_or_else(|| panic!("{:?}", st.yade_unmapped));
+    assert_eq!(y.rings.len(), 4);
+    let n = y.rings[0].segments;
+    assert_eq!(y.facets.len(), 2 + 4 * 2 * n);
+    let r_min = p
+        .world
+        .state
+        .spheres
+        .radius
+        .iter()
+        .cloned()
+        .fold(f64::INFINITY, f64::min);
+    for r in &y.rings {
+        assert!(r.max_deviation <= yade_map::RING_DEVIATION * r_min, "{r:?}");
+    }
+    // No contact history is carried into the shear stage; the lower half moves, the rest is fixed.
+    assert!(p.world.contacts.is_empty() && p.world.wall_contacts.is_empty());
+    assert_eq!(p.world.step, 0);
+    for (k, w) in p.world.walls.iter().enumerate() {
+        let moving = p.walls.lower().contains(&k);
+        assert_eq!(w.vel.x != 0.0, moving, "wall {}", w.name);
+    }
+    let sv = &p.servo;
+    let want = 100e3 * std::f64::consts::PI * 0.25 * 8e-3 * 8e-3;
+    // Round-off only: the stress and the area are converted from their units once.
+    assert!((sv.target / want - 1.0).abs() < 1e-12, "{}", sv.target);
+    assert_eq!(sv.wall, p.walls.top);
+    let json: serde_json::Value = serde_json::from_str(&{
+        let mut st = st;
+        st.servo = Some(p.servo.clone());
+        st.to_json()
+    })
+    .unwrap();
+    assert_eq!(json["servo"]["gain_every"], 50);
+    assert_eq!(json["walls"][2]["shape"]["kind"], "annulus");
+}
