@@ -1616,7 +1616,8 @@ const SHEAR_TAU: &str = "chaotic, tolerance = max(faceting error, spread); known
 const SHEAR_RISE: &str =
     "KNOWN MODEL DIFFERENCE (floor 0.25, not a spread): the ring edges at the \
                           split plane that YADE's facets have and our walls lack make YADE dilate \
-                          16–21 % more on every seed";
+                          16–21 % more on every seed (with such edges added to ours, 1.7e-2: \
+                          reference/README.md)";
 
 /// Case 9: the shear stage of a mini direct shear ([`super::shear_case`]).
 fn mini_shear() -> Case {
