@@ -15,8 +15,16 @@ pub struct Cli {
 pub enum Command {
     /// Run a scenario file and write its run folder (history.csv, VTK series, manifest).
     Run {
-        /// Scenario TOML file.
-        scenario: PathBuf,
+        /// Scenario TOML file (not needed with --resume).
+        #[arg(required_unless_present = "resume")]
+        scenario: Option<PathBuf>,
+        /// Save the run state to <run folder>/checkpoint.bin every N steps (0: off).
+        #[arg(long, value_name = "N", default_value_t = 0)]
+        checkpoint_every: u64,
+        /// Continue the run in DIR from its checkpoint.bin; ends bit-identical to an
+        /// uninterrupted run.
+        #[arg(long, value_name = "DIR", conflicts_with_all = ["scenario", "out", "force"])]
+        resume: Option<PathBuf>,
         /// Run folder (default: runs/<scenario name>).
         #[arg(long)]
         out: Option<PathBuf>,

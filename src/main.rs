@@ -130,16 +130,39 @@ fn try_main(cli: Cli) -> Result<()> {
         }
         Command::Run {
             scenario,
+            checkpoint_every,
+            resume,
             out,
             threads,
             force,
         } => {
+            if let Some(dir) = resume {
+                let (pool, n) = pool(threads)?;
+                let mut cb = |_: u64, _: u64, _: f64| {};
+                let summary = pool.install(|| driver::resume(&dir, checkpoint_every, &mut cb))?;
+                println!(
+                    "resumed and finished {}: {} steps, {:.4e} s simulated, {:.3e} sphere-steps/s on {n} thread(s)",
+                    dir.display(),
+                    summary.steps,
+                    summary.time,
+                    summary.sphere_steps_per_second
+                );
+                return Ok(());
+            }
+            let scenario = scenario.context("a scenario file is required")?;
             let loaded = config::load(&scenario)?;
             let name = scenario
                 .file_stem()
                 .map(|s| s.to_string_lossy().to_string())
                 .unwrap_or_else(|| "run".into());
             let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(&name));
+            if !force && dir.join(driver::CHECKPOINT).exists() {
+                anyhow::bail!(
+                    "{}: holds an unfinished run with a checkpoint; continue it with `sandrubber run --resume {}`, or replace it with --force",
+                    dir.display(),
+                    dir.display()
+                );
+            }
             driver::prepare_dir(&dir, force)?;
             let (pool, n) = pool(threads)?;
             eprintln!("{}: {}", scenario.display(), loaded.info.join("; "));
@@ -155,7 +178,8 @@ fn try_main(cli: Cli) -> Result<()> {
                 bar.set_position(k);
                 bar.set_message(format!("{t:.4e} s"));
             };
-            let summary = pool.install(|| driver::run(loaded, &dir, &name, n, &mut cb))?;
+            let summary =
+                pool.install(|| driver::run(loaded, &dir, &name, n, checkpoint_every, &mut cb))?;
             bar.finish_and_clear();
             println!(
                 "{} steps, {:.4e} s simulated, {:.1} s wall, {:.3e} sphere-steps/s on {n} thread(s), {} list rebuilds",

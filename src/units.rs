@@ -172,7 +172,9 @@ mod tests {
         assert_eq!(parse("2e-3 m", Dim::Length).unwrap(), 2e-3);
         assert_eq!(parse("1.5mm", Dim::Length).unwrap(), 1.5e-3);
         assert_eq!(parse("-5 kPa", Dim::Pressure).unwrap(), -5e3);
-        assert!(parse("nan kPa", Dim::Pressure).unwrap_err().contains("finite"));
+        assert!(parse("nan kPa", Dim::Pressure)
+            .unwrap_err()
+            .contains("finite"));
         assert!(parse("", Dim::Pressure).is_err());
         assert!(parse("µm", Dim::Length).is_err());
     }

@@ -242,3 +242,150 @@ fn missing_foreign_and_damaged_checkpoints_are_refused() {
     fails_with(&["shear", "--out", d], "--resume");
     let _ = std::fs::remove_dir_all(&root);
 }
+
+/// 400 spheres rained into a box; long enough to be killed mid-way.
+const SCENARIO: &str = r#"
+materials = "none"
+[simulation]
+steps = 60000
+dt = 8e-6
+damping = 0.3
+seed = 5
+[output]
+history_every = 500
+vtk_every = 10000
+[[material]]
+name = "g"
+density = 2650
+[[material]]
+name = "w"
+density = 7850
+[[pair]]
+materials = ["g", "g"]
+normal = { model = "linear_fixed", kn = 1e3 }
+tangential = { model = "coulomb", kappa = 1.5, mu = 0.5 }
+[[pair]]
+materials = ["g", "w"]
+normal = { model = "linear_fixed", kn = 1e3 }
+tangential = { model = "coulomb", kappa = 1.5, mu = 0.3 }
+[[wall]]
+name = "bottom"
+material = "w"
+shape = { kind = "plane", point = [0, 0, 0], normal = [0, 0, 1] }
+[[wall]]
+name = "x0"
+material = "w"
+shape = { kind = "plane", point = [0, 0, 0], normal = [1, 0, 0] }
+[[wall]]
+name = "x1"
+material = "w"
+shape = { kind = "plane", point = [8e-3, 0, 0], normal = [-1, 0, 0] }
+[[wall]]
+name = "y0"
+material = "w"
+shape = { kind = "plane", point = [0, 0, 0], normal = [0, 1, 0] }
+[[wall]]
+name = "y1"
+material = "w"
+shape = { kind = "plane", point = [0, 8e-3, 0], normal = [0, -1, 0] }
+[[generate]]
+kind = "random_spheres"
+count = 400
+radius_min = 0.4e-3
+radius_max = 0.5e-3
+material = "g"
+region = { min = [0, 0, 0], max = [8e-3, 8e-3, 30e-3] }
+"#;
+
+/// The scenario runner (`sandrubber run`): killed once after its first checkpoint and resumed,
+/// it ends with the same bytes in `history.csv`, `series.pvd` and every VTK frame.
+#[test]
+fn a_killed_scenario_run_resumes_bit_identical() {
+    let root = scratch("run");
+    let file = root.join("rain.toml");
+    std::fs::write(&file, SCENARIO).unwrap();
+    let f = file.to_str().unwrap();
+    let a = root.join("a");
+    let out = run_to_end(&["run", f, "--out", a.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let b = root.join("b");
+    let b_s = b.to_str().unwrap();
+    let mut child = Command::new(bin())
+        .args([
+            "run",
+            f,
+            "--out",
+            b_s,
+            "--checkpoint-every",
+            "3000",
+            "--threads",
+            "2",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    while !b.join("checkpoint.bin").exists() {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "finished before its first checkpoint"
+        );
+        assert!(t0.elapsed().as_secs() < 600, "no checkpoint appeared");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    // A little later: past the first checkpoint, before the end (the run takes several seconds).
+    std::thread::sleep(Duration::from_millis(300));
+    let killed = child.try_wait().unwrap().is_none();
+    child.kill().ok();
+    child.wait().unwrap();
+    assert!(killed, "the run ended before it could be killed");
+    let out = run_to_end(&["run", "--resume", b_s]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(!b.join("checkpoint.bin").exists());
+    let files = |d: &Path| {
+        let mut v = vec![
+            (
+                "history.csv".to_string(),
+                std::fs::read(d.join("history.csv")).unwrap(),
+            ),
+            (
+                "series.pvd".to_string(),
+                std::fs::read(d.join("series.pvd")).unwrap(),
+            ),
+        ];
+        let mut vtk: Vec<_> = std::fs::read_dir(d.join("vtk"))
+            .unwrap()
+            .flatten()
+            .map(|e| e.path())
+            .collect();
+        vtk.sort();
+        for p in vtk {
+            v.push((
+                p.file_name().unwrap().to_string_lossy().to_string(),
+                std::fs::read(&p).unwrap(),
+            ));
+        }
+        v
+    };
+    let (fa, fb) = (files(&a), files(&b));
+    assert_eq!(
+        fa.iter().map(|x| &x.0).collect::<Vec<_>>(),
+        fb.iter().map(|x| &x.0).collect::<Vec<_>>()
+    );
+    for ((n, x), (_, y)) in fa.iter().zip(&fb) {
+        assert!(
+            x == y,
+            "{n} differs between the uninterrupted and the resumed run"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&root);
+}

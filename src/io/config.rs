@@ -128,7 +128,7 @@ fn default_damping() -> f64 {
     0.7
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Output {
     /// Steps between rows of `history.csv`.

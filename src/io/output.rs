@@ -52,6 +52,15 @@ pub struct Manifest {
     pub started: String,
 }
 
+/// Where a [`RunWriter`] was when a checkpoint was taken.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct WriterState {
+    pub history_bytes: u64,
+    pub frame: usize,
+    pub rows: u64,
+    pub pvd: Vec<vtk::PvdEntry>,
+}
+
 /// Writes one run's outputs.
 pub struct RunWriter {
     dir: PathBuf,
@@ -190,6 +199,65 @@ impl RunWriter {
         self.pvd.write()?;
         self.frame += 1;
         Ok(())
+    }
+
+    /// Flushes the history and returns what a checkpoint needs to reopen the writer at this
+    /// point ([`RunWriter::reopen`]).
+    pub fn state(&mut self) -> Result<WriterState, OutputError> {
+        let path = self.history_path.clone();
+        let h = self.history.as_mut().expect("open until finish");
+        h.flush().map_err(|source| OutputError::Write {
+            path: path.clone(),
+            source,
+        })?;
+        let bytes = h
+            .get_ref()
+            .metadata()
+            .map_err(|source| OutputError::Write { path, source })?
+            .len();
+        Ok(WriterState {
+            history_bytes: bytes,
+            frame: self.frame,
+            rows: self.rows,
+            pvd: self.pvd.entries().to_vec(),
+        })
+    }
+
+    /// Reopens the writer of the run folder `dir` where `st` was taken: `history.csv` is cut
+    /// back to the rows written then (a killed run may have written more), the VTK series
+    /// continues from the same frame.
+    pub fn reopen(dir: &Path, st: &WriterState) -> Result<Self, OutputError> {
+        let history_path = dir.join("history.csv");
+        let err = |source| OutputError::Write {
+            path: history_path.clone(),
+            source,
+        };
+        let f = std::fs::OpenOptions::new()
+            .write(true)
+            .open(&history_path)
+            .map_err(err)?;
+        let len = f.metadata().map_err(err)?.len();
+        if len < st.history_bytes {
+            return Err(err(std::io::Error::other(format!(
+                "has {len} bytes, fewer than the {} the checkpoint recorded: it was changed after the run was killed",
+                st.history_bytes
+            ))));
+        }
+        f.set_len(st.history_bytes).map_err(err)?;
+        let mut f = f;
+        std::io::Seek::seek(&mut f, std::io::SeekFrom::End(0)).map_err(err)?;
+        let mut pvd = PvdSeries::new(&dir.join("series.pvd"));
+        for e in &st.pvd {
+            pvd.add(e.time, e.part, &e.name, &e.file);
+        }
+        Ok(RunWriter {
+            dir: dir.to_path_buf(),
+            history: Some(std::io::BufWriter::new(f)),
+            history_path,
+            pvd,
+            frame: st.frame,
+            rows: st.rows,
+        })
     }
 
     /// Flushes the history.
