@@ -24,6 +24,8 @@ pub fn settled_packing(n: usize, log: &mut dyn FnMut(String)) -> World {
             mu: 0.5,
         },
         rolling: None,
+        damping: None,
+        cohesion: None,
     };
     let materials = MaterialTable {
         names: vec!["grain".into()],

@@ -64,6 +64,11 @@ impl Dim {
     }
 }
 
+/// The unit names accepted for `dim` (the SI unit first).
+pub fn units_of(dim: Dim) -> Vec<&'static str> {
+    dim.units().iter().map(|(u, _)| *u).collect()
+}
+
 /// Parses `"<number> <unit>"` (or a bare number, taken as SI) for dimension `dim`.
 pub fn parse(text: &str, dim: Dim) -> Result<f64, String> {
     let t = text.trim();

@@ -118,6 +118,7 @@ struct Kin<'a> {
     body: &'a [u32],
     material: &'a [u16],
     omega: &'a [Vec3],
+    mass: &'a [f64],
 }
 
 impl<'a> Kin<'a> {
@@ -129,6 +130,7 @@ impl<'a> Kin<'a> {
             body: &st.spheres.body,
             material: &st.spheres.material,
             omega: &st.bodies.omega,
+            mass: &st.bodies.mass,
         }
     }
 }
@@ -627,6 +629,12 @@ fn sphere_sphere(
         omega_sum: wi + wj,
         rel_omega: wj - wi,
         tension,
+        mass: if law.damping.is_some() {
+            let (mi, mj) = (k.mass[bi], k.mass[bj]);
+            mi * mj / (mi + mj)
+        } else {
+            0.0
+        },
     };
     let f = contact::update(law, h, &g, dt, ri, Some(rj));
     Some(Contribution {
@@ -673,6 +681,7 @@ fn sphere_wall(
         omega_sum: w,
         rel_omega: -w,
         tension: false,
+        mass: k.mass[b],
     };
     let f = contact::update(law, h, &g, dt, r, None);
     Some(Contribution {

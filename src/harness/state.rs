@@ -246,6 +246,9 @@ pub fn rule_text(law: &PairLaw) -> String {
             "kn = π·min(r1, r2)²·E*/(r1 + r2), plane: kn = π·r·E* (rule \"pfc\", E* = {e_star:e} Pa)"
         ),
         Normal::LinearFixed { kn } => format!("kn = {kn:e} N/m (linear_fixed)"),
+        Normal::Hertz { e_star, poisson } => format!(
+            "Fn = 4/3·E*·√R*·δ^1.5 (hertz, E* = {e_star:e} Pa, ν = {poisson:e}; ks from Mindlin's ratio)"
+        ),
     };
     let Tangential::Coulomb { kappa, mu } = law.tangential;
     format!(

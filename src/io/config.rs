@@ -175,6 +175,12 @@ pub struct PairDef {
     /// Rolling resistance (`{ model = "rrlinear", mu_r = 0.05 }`); none by default.
     #[serde(default)]
     pub rolling: Option<crate::physics::contact::Rolling>,
+    /// Viscous contact damping (`{ model = "viscous", ratio = 0.3 }`); none by default.
+    #[serde(default)]
+    pub damping: Option<crate::physics::contact::Damping>,
+    /// Cohesion (`{ model = "constant", stress = "20 kPa" }`); none by default.
+    #[serde(default)]
+    pub cohesion: Option<crate::physics::contact::Cohesion>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -895,6 +901,20 @@ fn material_table(sc: &Scenario, file: &str, dir: &Path) -> Result<MaterialTable
                     format!("expected > 0 N/m, got {kn}"),
                 ))
             }
+            Normal::Hertz { e_star, .. } if !positive(e_star) => {
+                return Err(ConfigError::new(
+                    src,
+                    format!("{field}.normal.e_star"),
+                    format!("expected > 0 Pa, got {e_star}"),
+                ))
+            }
+            Normal::Hertz { poisson, .. } if !(-1.0 < poisson && poisson < 0.5) => {
+                return Err(ConfigError::new(
+                    src,
+                    format!("{field}.normal.poisson"),
+                    format!("expected a Poisson ratio in (−1, 0.5), got {poisson}"),
+                ))
+            }
             _ => {}
         }
         let Tangential::Coulomb { kappa, mu } = p.tangential;
@@ -921,10 +941,30 @@ fn material_table(sc: &Scenario, file: &str, dir: &Path) -> Result<MaterialTable
                 ));
             }
         }
+        if let Some(crate::physics::contact::Damping::Viscous { ratio }) = p.damping {
+            if !(0.0..1.0).contains(&ratio) {
+                return Err(ConfigError::new(
+                    src,
+                    format!("{field}.damping.ratio"),
+                    format!("expected a damping ratio in [0, 1), got {ratio}"),
+                ));
+            }
+        }
+        if let Some(crate::physics::contact::Cohesion::Constant { stress }) = p.cohesion {
+            if !(stress >= 0.0 && stress.is_finite()) {
+                return Err(ConfigError::new(
+                    src,
+                    format!("{field}.cohesion.stress"),
+                    format!("expected a finite stress ≥ 0 Pa, got {stress}"),
+                ));
+            }
+        }
         let law = PairLaw {
             normal: p.normal,
             tangential: p.tangential,
             rolling: p.rolling,
+            damping: p.damping,
+            cohesion: p.cohesion,
         };
         laws[a * n + b] = Some(law);
         laws[b * n + a] = Some(law);
@@ -1345,12 +1385,12 @@ fn build(sc: Scenario, text: &str, file: &str, dir: &Path) -> Result<Loaded, Con
             for &(b, is_wall) in &partners {
                 let law = materials.law(a, b).expect("checked above");
                 let k = if is_wall {
-                    law.birth(r, None).kn
+                    law.dt_stiffness(r, None)
                 } else {
                     [
-                        law.birth(r, Some(r)).kn,
-                        law.birth(r, Some(rmax)).kn,
-                        law.birth(r, Some(rmin)).kn,
+                        law.dt_stiffness(r, Some(r)),
+                        law.dt_stiffness(r, Some(rmax)),
+                        law.dt_stiffness(r, Some(rmin)),
                     ]
                     .into_iter()
                     .fold(0.0, f64::max)

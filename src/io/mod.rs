@@ -2,6 +2,7 @@
 
 pub mod atomic;
 pub mod config;
+pub mod measurement;
 pub mod output;
 pub mod plot;
 pub mod plot_more;

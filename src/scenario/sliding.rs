@@ -70,6 +70,8 @@ fn law(o: &Options, mu: f64) -> PairLaw {
         },
         tangential: Tangential::Coulomb { kappa: o.kappa, mu },
         rolling: None,
+        damping: None,
+        cohesion: None,
     }
 }
 
@@ -163,6 +165,8 @@ fn build_fibre(o: &Options) -> (World, f64) {
             mu: 0.71,
         },
         rolling: None,
+        damping: None,
+        cohesion: None,
     };
     let materials = MaterialTable {
         names: vec!["particle".into(), "block".into()],

@@ -4,6 +4,9 @@
 //! wall); `overlap δ = r1 + r2 − |x2 − x1|`; the force returned acts on sphere 1, the opposite on
 //! sphere 2. Contact point `c = x1 + (r1 − δ/2)·n` (YADE's ScGeom).
 
+pub mod cohesion_constant;
+pub mod damping_viscous;
+pub mod normal_hertz;
 pub mod normal_linear;
 pub mod rolling_rrlinear;
 pub mod tangential_coulomb;
@@ -11,6 +14,8 @@ pub mod tangential_coulomb;
 use crate::engine::Vec3;
 use serde::{Deserialize, Serialize};
 
+pub use cohesion_constant::Cohesion;
+pub use damping_viscous::Damping;
 pub use normal_linear::StiffnessRule;
 pub use rolling_rrlinear::Rolling;
 
@@ -30,6 +35,12 @@ pub enum Normal {
         #[serde(deserialize_with = "crate::units::with::stiffness")]
         kn: f64,
     },
+    /// Hertz–Mindlin (see [`normal_hertz`]): `Fn = 4/3·E*·√R*·δ^(3/2)`, `ks = kn·2(1−ν)/(2−ν)`.
+    Hertz {
+        #[serde(deserialize_with = "crate::units::with::pressure")]
+        e_star: f64,
+        poisson: f64,
+    },
 }
 
 /// Tangential slot.
@@ -47,6 +58,10 @@ pub struct PairLaw {
     pub tangential: Tangential,
     /// Rolling resistance; `None` (the paper's main model) for `M_c = 0`.
     pub rolling: Option<Rolling>,
+    /// Viscous contact damping (see [`damping_viscous`]); `None` in the paper's model.
+    pub damping: Option<Damping>,
+    /// Cohesion (see [`cohesion_constant`]); `None` in the paper's model.
+    pub cohesion: Option<Cohesion>,
 }
 
 /// Parameters of one contact, fixed when it forms.
@@ -80,6 +95,8 @@ impl PairLaw {
         let kn = match self.normal {
             Normal::Linear { e_star, rule } => normal_linear::stiffness(rule, e_star, r1, r2),
             Normal::LinearFixed { kn } => kn,
+            // The tangent stiffness vanishes at first touch; it is recomputed every step.
+            Normal::Hertz { .. } => 0.0,
         };
         let (ks, mu) = match self.tangential {
             Tangential::Coulomb { kappa, mu } => (kn / kappa, mu),
@@ -91,12 +108,30 @@ impl PairLaw {
     /// (used to derive the critical time step).
     pub fn max_stiffness(&self, r_min: f64, r_max: f64) -> f64 {
         let cand = [
-            self.birth(r_max, Some(r_max)).kn,
-            self.birth(r_max, Some(r_min)).kn,
-            self.birth(r_max, None).kn,
-            self.birth(r_min, None).kn,
+            self.dt_stiffness(r_max, Some(r_max)),
+            self.dt_stiffness(r_max, Some(r_min)),
+            self.dt_stiffness(r_max, None),
+            self.dt_stiffness(r_min, None),
         ];
         cand.into_iter().fold(0.0, f64::max)
+    }
+
+    /// The normal stiffness that sets the time step for radii `r1`, `r2`: the linear `kn`; for
+    /// Hertz the tangent stiffness at an overlap of [`normal_hertz::DT_OVERLAP`]`·R*`; with
+    /// viscous damping divided by [`damping_viscous::dt_factor`]`²` (a damped oscillator needs a
+    /// shorter leapfrog step).
+    pub fn dt_stiffness(&self, r1: f64, r2: Option<f64>) -> f64 {
+        let k = match self.normal {
+            Normal::Hertz { e_star, .. } => {
+                let rs = normal_hertz::effective_radius(r1, r2);
+                normal_hertz::stiffness(e_star, rs, normal_hertz::DT_OVERLAP * rs)
+            }
+            _ => self.birth(r1, r2).kn,
+        };
+        match self.damping {
+            Some(Damping::Viscous { ratio }) => k / damping_viscous::dt_factor(ratio).powi(2),
+            None => k,
+        }
     }
 }
 
@@ -113,6 +148,8 @@ pub struct Geometry {
     pub rel_omega: Vec3,
     /// The normal spring may pull (the bilateral linear part inside a fibre); otherwise no tension.
     pub tension: bool,
+    /// Reduced mass of the two bodies (the body's mass against a wall); used by viscous damping.
+    pub mass: f64,
 }
 
 /// What a contact exerts this step.
@@ -159,10 +196,15 @@ pub fn update(
         }
     }
     h.normal = g.normal;
-    let fn_signed = if g.tension {
-        h.params.kn * g.overlap
-    } else {
-        normal_linear::force(h.params.kn, g.overlap)
+    let mut fn_signed = match law.normal {
+        Normal::Hertz { e_star, poisson } => {
+            let rs = normal_hertz::effective_radius(r1, r2);
+            h.params.kn = normal_hertz::stiffness(e_star, rs, g.overlap);
+            h.params.ks = h.params.kn * normal_hertz::shear_ratio(poisson);
+            normal_hertz::force(e_star, rs, g.overlap)
+        }
+        _ if g.tension => h.params.kn * g.overlap,
+        _ => normal_linear::force(h.params.kn, g.overlap),
     };
     let fn_mag = fn_signed.abs();
     let vt = g.rel_vel - g.normal * g.normal.dot(&g.rel_vel);
@@ -171,12 +213,29 @@ pub fn update(
             tangential_coulomb::update(&mut h.shear, &vt, h.params.ks, h.params.mu, fn_mag, dt)
         }
     }
-    let mut energy = 0.5 * fn_signed * g.overlap
+    let elastic_normal = match law.normal {
+        Normal::Hertz { .. } => 0.4 * fn_signed * g.overlap,
+        _ => 0.5 * fn_signed * g.overlap,
+    };
+    let mut energy = elastic_normal
         + if h.params.ks > 0.0 {
             0.5 * h.shear.norm_squared() / h.params.ks
         } else {
             0.0
         };
+    // Dashpots and cohesion act on the force only; the springs' history is unchanged.
+    let mut shear_total = h.shear;
+    if let Some(Damping::Viscous { ratio }) = law.damping {
+        let vn = g.normal.dot(&g.rel_vel);
+        fn_signed -= damping_viscous::coefficient(ratio, g.mass, h.params.kn) * vn;
+        if h.shear.norm() < h.params.mu * fn_mag {
+            // `shear` acts on body 2: its dashpot opposes body 2's tangential velocity.
+            shear_total -= vt * damping_viscous::coefficient(ratio, g.mass, h.params.ks);
+        }
+    }
+    if let Some(Cohesion::Constant { stress }) = law.cohesion {
+        fn_signed -= cohesion_constant::pull_off(stress, r1, r2);
+    }
     let mut moment = Vec3::zeros();
     if let Some(Rolling::Rrlinear { mu_r }) = law.rolling {
         let rbar = rolling_rrlinear::effective_radius(r1, r2);
@@ -191,7 +250,7 @@ pub fn update(
         moment = -h.rolling;
     }
     ContactForce {
-        force: -(g.normal * fn_signed + h.shear),
+        force: -(g.normal * fn_signed + shear_total),
         fn_mag: fn_signed,
         energy,
         moment,

@@ -348,11 +348,11 @@ pub fn with_rolling(m: &MaterialTable, sand: u16, mu_r: f64) -> MaterialTable {
 fn k_max(m: &MaterialTable, a: u16, r: f64, partners: &[(u16, f64)], wall: u16) -> f64 {
     let mut k: f64 = m
         .law(a, wall)
-        .map(|l: &PairLaw| l.birth(r, None).kn)
+        .map(|l: &PairLaw| l.dt_stiffness(r, None))
         .unwrap_or(0.0);
     for &(b, rb) in partners {
         if let Some(l) = m.law(a, b) {
-            k = k.max(l.birth(r, Some(rb)).kn).max(l.birth(r, Some(r)).kn);
+            k = k.max(l.dt_stiffness(r, Some(rb))).max(l.dt_stiffness(r, Some(r)));
         }
     }
     k
