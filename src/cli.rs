@@ -207,6 +207,71 @@ pub enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// The effect catalog: every candidate physical effect with its parameter, range, default and
+    /// the physics file it switches on; one `[effects]` line of a direct-shear run file turns it on.
+    Effects,
+    /// Reads a measurement (TOML manifest + CSV) and prints what it holds, in SI; exits 2 with a
+    /// message naming the file and the line or field if anything is wrong.
+    Measurement {
+        /// The manifest (measurement.toml).
+        manifest: PathBuf,
+    },
+    /// A synthetic direct-shear measurement: the model with a hidden effect switched on, on
+    /// packing SEED, with seeded Gaussian noise; writes DIR/test.csv + DIR/measurement.toml.
+    Synth {
+        /// The model's run file (TOML; may start from a preset).
+        #[arg(long)]
+        config: PathBuf,
+        /// The hidden effect, EFFECT=VALUE (e.g. rolling_resistance=0.2, cohesion="20 kPa").
+        #[arg(long)]
+        hidden: Option<String>,
+        /// Standard deviation of the noise on τ (e.g. "2 kPa"; bare numbers in Pa).
+        #[arg(long, default_value = "1 kPa")]
+        noise: String,
+        /// Standard deviation of the noise on the vertical displacement (e.g. "0.002 mm").
+        #[arg(long, default_value = "0.002 mm")]
+        noise_vertical: String,
+        /// Packing seed of the run and seed of the noise.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Output folder (refused if it exists, unless --force).
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long)]
+        force: bool,
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..=512))]
+        threads: Option<u16>,
+    },
+    /// Compares a direct-shear measurement with the model: runs (or reuses from the cache) the
+    /// model set up from the manifest's geometry and material on several packing seeds, and
+    /// reports the lab features and the per-phase curve errors against the combined measured and
+    /// simulated noise — where the model fails — as a table (stdout, compare.txt, CSV) and an
+    /// overlay plot (compare.png).
+    Compare {
+        /// The measurement manifest(s); with ≥ 3 normal stresses the peak and residual envelopes
+        /// (c, φ) are compared too.
+        #[arg(required = true)]
+        measurement: Vec<PathBuf>,
+        /// The model's run file.
+        #[arg(long)]
+        config: PathBuf,
+        /// Packing seeds of the model runs (its noise band).
+        #[arg(long, value_delimiter = ',', default_value = "1,2,3")]
+        seeds: Vec<u64>,
+        /// Output folder (refused if it exists, unless --force).
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long)]
+        force: bool,
+        /// Cache of model runs, keyed by a hash of the run's description and seed.
+        #[arg(long, default_value = ".sandrubber-cache")]
+        cache: PathBuf,
+        /// Do not read or write the cache.
+        #[arg(long)]
+        no_cache: bool,
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..=512))]
+        threads: Option<u16>,
+    },
     /// Benchmark: the 20,000-sphere settled packing of the engine-core issue, sphere-steps per second
     /// on 1 and 2 threads and the bare contact-kernel floor.
     Bench {

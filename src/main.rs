@@ -91,6 +91,36 @@ fn shear_config(
     Ok((cfg, base))
 }
 
+/// Reads a model run file for `synth`/`compare` (with the built-in effect registry).
+fn model_config(
+    path: &std::path::Path,
+) -> Result<(sandrubber::scenario::shear::config::ShearConfig, PathBuf)> {
+    use sandrubber::scenario::shear::config as sc;
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read", path.display()))?;
+    if text.trim().is_empty() {
+        anyhow::bail!(
+            "{}: is empty; expected at least `preset = \"mini\"`",
+            path.display()
+        );
+    }
+    let cfg = sc::from_str(&text, &path.display().to_string())?;
+    Ok((cfg, path.parent().map(PathBuf::from).unwrap_or_default()))
+}
+
+/// A progress callback printing one line per stage on stderr.
+fn stage_printer() -> impl FnMut(&str, f64) {
+    let t0 = std::time::Instant::now();
+    let mut last = String::new();
+    move |stage: &str, _f: f64| {
+        let head: String = stage.split(':').next().unwrap_or("").to_string();
+        if head != last {
+            eprintln!("[{:7.1} s] {stage}", t0.elapsed().as_secs_f64());
+            last = head;
+        }
+    }
+}
+
 fn try_main(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Check { scenario } => {
@@ -139,6 +169,151 @@ fn try_main(cli: Cli) -> Result<()> {
                 dir.display(),
                 summary.frames
             );
+            Ok(())
+        }
+        Command::Effects => {
+            print!(
+                "{}",
+                sandrubber::physics::effects::table(sandrubber::physics::effects::builtin())
+            );
+            Ok(())
+        }
+        Command::Measurement { manifest } => {
+            use sandrubber::io::measurement::{self, Data};
+            let m = measurement::load(&manifest)?;
+            match &m.data {
+                Data::DirectShear { conditions, curves } => {
+                    println!("{}: direct shear, {} curve(s) of {} rows; {:?}; area-corrected τ: {}; noise σ_τ = {} Pa, σ_v = {} m",
+                        manifest.display(), curves.len(), curves[0].dh.len(), conditions, m.area_corrected,
+                        m.noise.shear_stress, m.noise.vertical_displacement);
+                }
+                Data::FibreTension {
+                    fibre_length,
+                    fibre_width,
+                    curves,
+                } => {
+                    println!("{}: fibre tension of a {fibre_length} × {fibre_width} m fibre, {} curve(s) of {} rows; noise σ_F = {} N",
+                        manifest.display(), curves.len(), curves[0].elongation.len(), m.noise.force);
+                }
+            }
+            Ok(())
+        }
+        Command::Synth {
+            config: cfg_path,
+            hidden,
+            noise,
+            noise_vertical,
+            seed,
+            out,
+            force,
+            threads,
+        } => {
+            use sandrubber::units::{parse, Dim};
+            let (cfg, base) = model_config(&cfg_path)?;
+            let reg = sandrubber::physics::effects::builtin();
+            let hidden = match &hidden {
+                None => None,
+                Some(h) => {
+                    let (name, value) = h.split_once('=').ok_or_else(|| {
+                        anyhow::anyhow!("--hidden: expected EFFECT=VALUE, got '{h}'")
+                    })?;
+                    let name = name.trim();
+                    let e = reg.iter().find(|e| e.name == name).ok_or_else(|| {
+                        let names: Vec<&str> = reg.iter().map(|e| e.name).collect();
+                        anyhow::anyhow!(
+                            "--hidden: unknown effect '{name}'; expected one of: {}",
+                            names.join(", ")
+                        )
+                    })?;
+                    let v = e
+                        .parse(value.trim().trim_matches('"'))
+                        .map_err(|m| anyhow::anyhow!("--hidden {name}: {m}"))?;
+                    Some((e.name, v))
+                }
+            };
+            let noise = sandrubber::io::measurement::Noise {
+                shear_stress: parse(&noise, Dim::Pressure)
+                    .map_err(|e| anyhow::anyhow!("--noise: {e}"))?,
+                vertical_displacement: parse(&noise_vertical, Dim::Length)
+                    .map_err(|e| anyhow::anyhow!("--noise-vertical: {e}"))?,
+                force: 0.0,
+            };
+            if noise.shear_stress < 0.0 || noise.vertical_displacement < 0.0 {
+                anyhow::bail!("--noise, --noise-vertical: expected standard deviations ≥ 0");
+            }
+            driver::prepare_dir(&out, force)?;
+            let _ = std::fs::remove_dir(out.join("vtk"));
+            let (pool, _) = pool(threads)?;
+            let mut cb = stage_printer();
+            let res = pool.install(|| {
+                sandrubber::scenario::shear::lab::synth(
+                    &cfg, reg, hidden, noise, seed, &base, None, &out, &mut cb,
+                )
+            });
+            match res {
+                Ok(p) => {
+                    println!(
+                        "wrote {} and {}",
+                        p.display(),
+                        out.join("test.csv").display()
+                    );
+                    Ok(())
+                }
+                Err(e) => {
+                    let _ = std::fs::remove_dir_all(&out);
+                    Err(anyhow::anyhow!(e))
+                }
+            }
+        }
+        Command::Compare {
+            measurement,
+            config: cfg_path,
+            seeds,
+            out,
+            force,
+            cache,
+            no_cache,
+            threads,
+        } => {
+            use sandrubber::scenario::shear::lab;
+            // Read everything first: a bad input leaves no output folder behind.
+            let ms: Vec<_> = measurement
+                .iter()
+                .map(|p| sandrubber::io::measurement::load(p))
+                .collect::<Result<_, _>>()?;
+            for m in &ms {
+                lab::measured_curves(m).map_err(|e| anyhow::anyhow!(e))?;
+            }
+            let (cfg, base) = model_config(&cfg_path)?;
+            if seeds.is_empty() {
+                anyhow::bail!("--seeds: expected at least one seed");
+            }
+            driver::prepare_dir(&out, force)?;
+            let _ = std::fs::remove_dir(out.join("vtk"));
+            let (pool, _) = pool(threads)?;
+            let cache = (!no_cache).then_some(cache.as_path());
+            let mut cb = stage_printer();
+            let mut peaks = Vec::new();
+            for (k, m) in ms.iter().enumerate() {
+                let dir = if ms.len() == 1 {
+                    out.clone()
+                } else {
+                    out.join(format!("m{}", k + 1))
+                };
+                std::fs::create_dir_all(&dir)
+                    .with_context(|| format!("{}: cannot create", dir.display()))?;
+                let r = pool
+                    .install(|| lab::compare(m, &cfg, &seeds, &base, cache, &mut cb))
+                    .map_err(|e| anyhow::anyhow!(e))?;
+                let text = lab::write_report(&dir, m, &r).map_err(|e| anyhow::anyhow!(e))?;
+                print!("{text}");
+                peaks.push((r.config.loading.normal_stress.0, r));
+            }
+            if peaks.len() >= 3 {
+                let text = lab::write_envelopes(&out, &peaks).map_err(|e| anyhow::anyhow!(e))?;
+                print!("{text}");
+            }
+            println!("wrote {}", out.display());
             Ok(())
         }
         Command::Shear {

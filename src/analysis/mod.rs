@@ -4,3 +4,4 @@ pub mod curve;
 pub mod fabric;
 pub mod fibre;
 pub mod fit;
+pub mod lab;

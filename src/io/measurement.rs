@@ -174,17 +174,39 @@ enum VerticalSign {
 }
 
 /// A quantity of the manifest: a bare number (SI) or a string with a unit.
-fn quantity(file: &Path, t: &toml::Table, table: &str, key: &str, dim: Dim) -> Result<f64, MeasurementError> {
+fn quantity(
+    file: &Path,
+    t: &toml::Table,
+    table: &str,
+    key: &str,
+    dim: Dim,
+) -> Result<f64, MeasurementError> {
     let field = format!("{table}.{key}");
     let v = match t.get(key) {
-        None => return Err(err(file, &field, format!("missing; expected a value in {}", dim.si()))),
+        None => {
+            return Err(err(
+                file,
+                &field,
+                format!("missing; expected a value in {}", dim.si()),
+            ))
+        }
         Some(toml::Value::Float(x)) => *x,
         Some(toml::Value::Integer(i)) => *i as f64,
         Some(toml::Value::String(s)) => parse(s, dim).map_err(|e| err(file, &field, e))?,
-        Some(v) => return Err(err(file, &field, format!("expected a number or a string with a unit, got {v}"))),
+        Some(v) => {
+            return Err(err(
+                file,
+                &field,
+                format!("expected a number or a string with a unit, got {v}"),
+            ))
+        }
     };
     if !v.is_finite() {
-        return Err(err(file, &field, format!("expected a finite number, got {v}")));
+        return Err(err(
+            file,
+            &field,
+            format!("expected a finite number, got {v}"),
+        ));
     }
     Ok(v)
 }
@@ -195,11 +217,20 @@ fn number(file: &Path, t: &toml::Table, table: &str, key: &str) -> Result<f64, M
         None => Err(err(file, &field, "missing; expected a number")),
         Some(toml::Value::Float(x)) if x.is_finite() => Ok(*x),
         Some(toml::Value::Integer(i)) => Ok(*i as f64),
-        Some(v) => Err(err(file, &field, format!("expected a finite number, got {v}"))),
+        Some(v) => Err(err(
+            file,
+            &field,
+            format!("expected a finite number, got {v}"),
+        )),
     }
 }
 
-fn no_extra(file: &Path, t: &toml::Table, table: &str, known: &[&str]) -> Result<(), MeasurementError> {
+fn no_extra(
+    file: &Path,
+    t: &toml::Table,
+    table: &str,
+    known: &[&str],
+) -> Result<(), MeasurementError> {
     for k in t.keys() {
         if !known.contains(&k.as_str()) {
             return Err(err(
@@ -213,7 +244,12 @@ fn no_extra(file: &Path, t: &toml::Table, table: &str, known: &[&str]) -> Result
 }
 
 /// Factor from the column's unit to SI; the shear column may be a stress or a force.
-fn unit_factor(file: &Path, field: &str, unit: &str, dims: &[Dim]) -> Result<(f64, Dim), MeasurementError> {
+fn unit_factor(
+    file: &Path,
+    field: &str,
+    unit: &str,
+    dims: &[Dim],
+) -> Result<(f64, Dim), MeasurementError> {
     for &d in dims {
         if let Ok(f) = parse(&format!("1 {unit}"), d) {
             return Ok((f, d));
@@ -226,15 +262,23 @@ fn unit_factor(file: &Path, field: &str, unit: &str, dims: &[Dim]) -> Result<(f6
     Err(err(
         file,
         format!("{field}.unit"),
-        format!("unknown unit '{unit}'; expected one of: {}", known.join(", ")),
+        format!(
+            "unknown unit '{unit}'; expected one of: {}",
+            known.join(", ")
+        ),
     ))
 }
 
 /// The columns of a CSV file by header name, as numbers; rows with line numbers for errors.
 fn read_csv(path: &Path, wanted: &[(&str, &str)]) -> Result<Vec<Vec<f64>>, MeasurementError> {
-    let bytes = std::fs::read(path).map_err(|e| err(path, "(file)", format!("cannot read: {e}")))?;
+    let bytes =
+        std::fs::read(path).map_err(|e| err(path, "(file)", format!("cannot read: {e}")))?;
     if bytes.iter().all(|b| b.is_ascii_whitespace()) {
-        return Err(err(path, "(file)", "is empty; expected a header line and data rows"));
+        return Err(err(
+            path,
+            "(file)",
+            "is empty; expected a header line and data rows",
+        ));
     }
     let mut rdr = csv::ReaderBuilder::new()
         .comment(Some(b'#'))
@@ -268,7 +312,11 @@ fn read_csv(path: &Path, wanted: &[(&str, &str)]) -> Result<Vec<Vec<f64>>, Measu
         for (c, (&k, &(_, col))) in idx.iter().zip(wanted).enumerate() {
             let s = rec.get(k).unwrap_or("");
             let v: f64 = s.parse().map_err(|_| {
-                err(path, format!("line {line}, column '{col}'"), format!("expected a number, got '{s}'"))
+                err(
+                    path,
+                    format!("line {line}, column '{col}'"),
+                    format!("expected a number, got '{s}'"),
+                )
             })?;
             if !v.is_finite() {
                 return Err(err(
@@ -307,22 +355,36 @@ fn read_csv(path: &Path, wanted: &[(&str, &str)]) -> Result<Vec<Vec<f64>>, Measu
 }
 
 fn required<'a>(file: &Path, c: &'a Option<Col>, name: &str) -> Result<&'a Col, MeasurementError> {
-    c.as_ref()
-        .ok_or_else(|| err(file, format!("columns.{name}"), "missing; expected { column = \"…\", unit = \"…\" }"))
+    c.as_ref().ok_or_else(|| {
+        err(
+            file,
+            format!("columns.{name}"),
+            "missing; expected { column = \"…\", unit = \"…\" }",
+        )
+    })
 }
 
 /// Reads a measurement from its manifest (and the CSV files it names).
 pub fn load(manifest: &Path) -> Result<Measurement, MeasurementError> {
-    let text = std::fs::read_to_string(manifest).map_err(|e| err(manifest, "(file)", format!("cannot read: {e}")))?;
+    let text = std::fs::read_to_string(manifest)
+        .map_err(|e| err(manifest, "(file)", format!("cannot read: {e}")))?;
     if text.trim().is_empty() {
-        return Err(err(manifest, "(file)", "is empty; expected a measurement manifest (test, data, [conditions], [columns])"));
+        return Err(err(
+            manifest,
+            "(file)",
+            "is empty; expected a measurement manifest (test, data, [conditions], [columns])",
+        ));
     }
     let m: Manifest = toml::from_str(&text).map_err(|e: toml::de::Error| {
         let line = e
             .span()
             .map(|sp| text[..sp.start.min(text.len())].lines().count().max(1))
             .unwrap_or(0);
-        err(manifest, format!("line {line}"), e.message().trim().replace('\n', "; "))
+        err(
+            manifest,
+            format!("line {line}"),
+            e.message().trim().replace('\n', "; "),
+        )
     })?;
     let base = manifest.parent().unwrap_or(Path::new("."));
     let files: Vec<PathBuf> = std::iter::once(&m.data)
@@ -335,7 +397,11 @@ pub fn load(manifest: &Path) -> Result<Measurement, MeasurementError> {
         if v > 0.0 {
             Ok(v)
         } else {
-            Err(err(manifest, field, format!("expected {what} > 0, got {v}")))
+            Err(err(
+                manifest,
+                field,
+                format!("expected {what} > 0, got {v}"),
+            ))
         }
     };
     let (data, noise, area_corrected) = match m.test {
@@ -344,47 +410,118 @@ pub fn load(manifest: &Path) -> Result<Measurement, MeasurementError> {
                 manifest,
                 c,
                 "conditions",
-                &["normal_stress", "rubber_fraction", "porosity", "box_diameter", "box_height", "grain_size_min", "grain_size_max", "shear_rate"],
+                &[
+                    "normal_stress",
+                    "rubber_fraction",
+                    "porosity",
+                    "box_diameter",
+                    "box_height",
+                    "grain_size_min",
+                    "grain_size_max",
+                    "shear_rate",
+                ],
             )?;
             let rubber_fraction = number(manifest, c, "conditions", "rubber_fraction")?;
             if !(0.0..1.0).contains(&rubber_fraction) {
                 return Err(err(
                     manifest,
                     "conditions.rubber_fraction",
-                    format!("expected a mass fraction in [0, 1) (0.1 for 10 %), got {rubber_fraction}"),
+                    format!(
+                        "expected a mass fraction in [0, 1) (0.1 for 10 %), got {rubber_fraction}"
+                    ),
                 ));
             }
             let porosity = number(manifest, c, "conditions", "porosity")?;
             if !(porosity > 0.0 && porosity < 1.0) {
-                return Err(err(manifest, "conditions.porosity", format!("expected a value in (0, 1), got {porosity}")));
+                return Err(err(
+                    manifest,
+                    "conditions.porosity",
+                    format!("expected a value in (0, 1), got {porosity}"),
+                ));
             }
             let cond = ShearConditions {
-                normal_stress: pos(quantity(manifest, c, "conditions", "normal_stress", Dim::Pressure)?, "conditions.normal_stress", "a stress")?,
+                normal_stress: pos(
+                    quantity(manifest, c, "conditions", "normal_stress", Dim::Pressure)?,
+                    "conditions.normal_stress",
+                    "a stress",
+                )?,
                 rubber_fraction,
                 porosity,
-                box_diameter: pos(quantity(manifest, c, "conditions", "box_diameter", Dim::Length)?, "conditions.box_diameter", "a length")?,
-                box_height: pos(quantity(manifest, c, "conditions", "box_height", Dim::Length)?, "conditions.box_height", "a length")?,
-                grain_size_min: pos(quantity(manifest, c, "conditions", "grain_size_min", Dim::Length)?, "conditions.grain_size_min", "a length")?,
-                grain_size_max: pos(quantity(manifest, c, "conditions", "grain_size_max", Dim::Length)?, "conditions.grain_size_max", "a length")?,
-                shear_rate: pos(quantity(manifest, c, "conditions", "shear_rate", Dim::Velocity)?, "conditions.shear_rate", "a speed")?,
+                box_diameter: pos(
+                    quantity(manifest, c, "conditions", "box_diameter", Dim::Length)?,
+                    "conditions.box_diameter",
+                    "a length",
+                )?,
+                box_height: pos(
+                    quantity(manifest, c, "conditions", "box_height", Dim::Length)?,
+                    "conditions.box_height",
+                    "a length",
+                )?,
+                grain_size_min: pos(
+                    quantity(manifest, c, "conditions", "grain_size_min", Dim::Length)?,
+                    "conditions.grain_size_min",
+                    "a length",
+                )?,
+                grain_size_max: pos(
+                    quantity(manifest, c, "conditions", "grain_size_max", Dim::Length)?,
+                    "conditions.grain_size_max",
+                    "a length",
+                )?,
+                shear_rate: pos(
+                    quantity(manifest, c, "conditions", "shear_rate", Dim::Velocity)?,
+                    "conditions.shear_rate",
+                    "a speed",
+                )?,
             };
             if cond.grain_size_max < cond.grain_size_min {
-                return Err(err(manifest, "conditions.grain_size_max", format!("expected ≥ grain_size_min, got {} < {} m", cond.grain_size_max, cond.grain_size_min)));
+                return Err(err(
+                    manifest,
+                    "conditions.grain_size_max",
+                    format!(
+                        "expected ≥ grain_size_min, got {} < {} m",
+                        cond.grain_size_max, cond.grain_size_min
+                    ),
+                ));
             }
             let cols = &m.columns;
-            let h = required(manifest, &cols.horizontal_displacement, "horizontal_displacement")?;
+            let h = required(
+                manifest,
+                &cols.horizontal_displacement,
+                "horizontal_displacement",
+            )?;
             let s = required(manifest, &cols.shear, "shear")?;
-            let v = required(manifest, &cols.vertical_displacement, "vertical_displacement")?;
+            let v = required(
+                manifest,
+                &cols.vertical_displacement,
+                "vertical_displacement",
+            )?;
             let sign = match cols.vertical_positive {
                 Some(VerticalSign::Dilation) => 1.0,
                 Some(VerticalSign::Compression) => -1.0,
                 None => return Err(err(manifest, "columns.vertical_positive", "missing; expected \"dilation\" or \"compression\" (what a positive vertical displacement means)")),
             };
-            let (fh, _) = unit_factor(manifest, "columns.horizontal_displacement", &h.unit, &[Dim::Length])?;
-            let (fs, ds) = unit_factor(manifest, "columns.shear", &s.unit, &[Dim::Pressure, Dim::Force])?;
-            let (fv, _) = unit_factor(manifest, "columns.vertical_displacement", &v.unit, &[Dim::Length])?;
+            let (fh, _) = unit_factor(
+                manifest,
+                "columns.horizontal_displacement",
+                &h.unit,
+                &[Dim::Length],
+            )?;
+            let (fs, ds) = unit_factor(
+                manifest,
+                "columns.shear",
+                &s.unit,
+                &[Dim::Pressure, Dim::Force],
+            )?;
+            let (fv, _) = unit_factor(
+                manifest,
+                "columns.vertical_displacement",
+                &v.unit,
+                &[Dim::Length],
+            )?;
             let fn_ = match &cols.normal_stress {
-                Some(n) => Some(unit_factor(manifest, "columns.normal_stress", &n.unit, &[Dim::Pressure])?.0),
+                Some(n) => Some(
+                    unit_factor(manifest, "columns.normal_stress", &n.unit, &[Dim::Pressure])?.0,
+                ),
                 None => None,
             };
             let d = cond.box_diameter;
@@ -404,30 +541,68 @@ pub fn load(manifest: &Path) -> Result<Measurement, MeasurementError> {
                     .iter()
                     .zip(&dh)
                     .map(|(x, &u)| match ds {
-                        Dim::Force => x * fs / if cols.area_corrected { overlap_area(d, u) } else { 0.25 * std::f64::consts::PI * d * d },
+                        Dim::Force => {
+                            x * fs
+                                / if cols.area_corrected {
+                                    overlap_area(d, u)
+                                } else {
+                                    0.25 * std::f64::consts::PI * d * d
+                                }
+                        }
                         _ => x * fs,
                     })
                     .collect();
                 let dv = cs[2].iter().map(|x| sign * x * fv).collect();
                 let sigma_n = fn_.map(|k| cs[3].iter().map(|x| x * k).collect());
-                curves.push(ShearCurve { dh, tau, dv, sigma_n });
+                curves.push(ShearCurve {
+                    dh,
+                    tau,
+                    dv,
+                    sigma_n,
+                });
             }
-            no_extra(manifest, nz, "noise", &["shear_stress", "vertical_displacement"])?;
+            no_extra(
+                manifest,
+                nz,
+                "noise",
+                &["shear_stress", "vertical_displacement"],
+            )?;
             let noise = if nz.is_empty() {
                 Noise::default()
             } else {
                 Noise {
                     shear_stress: quantity(manifest, nz, "noise", "shear_stress", Dim::Pressure)?,
-                    vertical_displacement: quantity(manifest, nz, "noise", "vertical_displacement", Dim::Length)?,
+                    vertical_displacement: quantity(
+                        manifest,
+                        nz,
+                        "noise",
+                        "vertical_displacement",
+                        Dim::Length,
+                    )?,
                     force: 0.0,
                 }
             };
-            (Data::DirectShear { conditions: cond, curves }, noise, cols.area_corrected)
+            (
+                Data::DirectShear {
+                    conditions: cond,
+                    curves,
+                },
+                noise,
+                cols.area_corrected,
+            )
         }
         TestKind::FibreTension => {
             no_extra(manifest, c, "conditions", &["fibre_length", "fibre_width"])?;
-            let fibre_length = pos(quantity(manifest, c, "conditions", "fibre_length", Dim::Length)?, "conditions.fibre_length", "a length")?;
-            let fibre_width = pos(quantity(manifest, c, "conditions", "fibre_width", Dim::Length)?, "conditions.fibre_width", "a length")?;
+            let fibre_length = pos(
+                quantity(manifest, c, "conditions", "fibre_length", Dim::Length)?,
+                "conditions.fibre_length",
+                "a length",
+            )?;
+            let fibre_width = pos(
+                quantity(manifest, c, "conditions", "fibre_width", Dim::Length)?,
+                "conditions.fibre_width",
+                "a length",
+            )?;
             let cols = &m.columns;
             let e = required(manifest, &cols.elongation, "elongation")?;
             let f = required(manifest, &cols.force, "force")?;
@@ -435,7 +610,13 @@ pub fn load(manifest: &Path) -> Result<Measurement, MeasurementError> {
             let (ff, _) = unit_factor(manifest, "columns.force", &f.unit, &[Dim::Force])?;
             let mut curves = Vec::new();
             for p in &files {
-                let cs = read_csv(p, &[("elongation", e.column.as_str()), ("force", f.column.as_str())])?;
+                let cs = read_csv(
+                    p,
+                    &[
+                        ("elongation", e.column.as_str()),
+                        ("force", f.column.as_str()),
+                    ],
+                )?;
                 curves.push(TensionCurve {
                     elongation: cs[0].iter().map(|x| x * fe).collect(),
                     force: cs[1].iter().map(|x| x * ff).collect(),
@@ -445,9 +626,20 @@ pub fn load(manifest: &Path) -> Result<Measurement, MeasurementError> {
             let noise = if nz.is_empty() {
                 Noise::default()
             } else {
-                Noise { force: quantity(manifest, nz, "noise", "force", Dim::Force)?, ..Default::default() }
+                Noise {
+                    force: quantity(manifest, nz, "noise", "force", Dim::Force)?,
+                    ..Default::default()
+                }
             };
-            (Data::FibreTension { fibre_length, fibre_width, curves }, noise, false)
+            (
+                Data::FibreTension {
+                    fibre_length,
+                    fibre_width,
+                    curves,
+                },
+                noise,
+                false,
+            )
         }
     };
     let stated = noise.shear_stress > 0.0 || noise.force > 0.0;
@@ -458,10 +650,19 @@ pub fn load(manifest: &Path) -> Result<Measurement, MeasurementError> {
             "no noise estimate and no replicates; expected [noise] (one standard deviation) or `replicates = [\"…csv\"]`",
         ));
     }
-    if [noise.shear_stress, noise.vertical_displacement, noise.force].iter().any(|&x| x < 0.0) {
+    if [noise.shear_stress, noise.vertical_displacement, noise.force]
+        .iter()
+        .any(|&x| x < 0.0)
+    {
         return Err(err(manifest, "noise", "expected standard deviations ≥ 0"));
     }
-    Ok(Measurement { manifest: manifest.to_path_buf(), kind: m.test, data, area_corrected, noise })
+    Ok(Measurement {
+        manifest: manifest.to_path_buf(),
+        kind: m.test,
+        data,
+        area_corrected,
+        noise,
+    })
 }
 
 /// Overlap area of two circles of diameter `d` offset by `u` (the sheared section).
@@ -482,7 +683,11 @@ pub fn write_shear(
 ) -> Result<PathBuf, String> {
     let mut csv = String::from("dh_mm,tau_kPa,dv_mm,sigma_n_kPa\n");
     for k in 0..curve.dh.len() {
-        let sn = curve.sigma_n.as_ref().map(|s| s[k]).unwrap_or(conditions.normal_stress);
+        let sn = curve
+            .sigma_n
+            .as_ref()
+            .map(|s| s[k])
+            .unwrap_or(conditions.normal_stress);
         csv.push_str(&format!(
             "{:.6},{:.5},{:.6},{:.5}\n",
             curve.dh[k] * 1e3,
@@ -492,18 +697,20 @@ pub fn write_shear(
         ));
     }
     let c = conditions;
+    // Nine significant digits: the value read back is the one a lab would type (no 1-ulp tails).
+    let g = |x: f64| format!("{}", format!("{x:.9e}").parse::<f64>().unwrap_or(x));
     let manifest = format!(
         "# {comment}\ntest = \"direct_shear\"\ndata = \"test.csv\"\n\n[conditions]\nnormal_stress = \"{} kPa\"\nrubber_fraction = {}\nporosity = {}\nbox_diameter = \"{} mm\"\nbox_height = \"{} mm\"\ngrain_size_min = \"{} mm\"\ngrain_size_max = \"{} mm\"\nshear_rate = \"{} mm/s\"\n\n[columns]\nhorizontal_displacement = {{ column = \"dh_mm\", unit = \"mm\" }}\nshear = {{ column = \"tau_kPa\", unit = \"kPa\" }}\nvertical_displacement = {{ column = \"dv_mm\", unit = \"mm\" }}\nnormal_stress = {{ column = \"sigma_n_kPa\", unit = \"kPa\" }}\narea_corrected = false\nvertical_positive = \"dilation\"\n\n[noise]\nshear_stress = \"{} kPa\"\nvertical_displacement = \"{} mm\"\n",
-        c.normal_stress * 1e-3,
-        c.rubber_fraction,
-        c.porosity,
-        c.box_diameter * 1e3,
-        c.box_height * 1e3,
-        c.grain_size_min * 1e3,
-        c.grain_size_max * 1e3,
-        c.shear_rate * 1e3,
-        noise.shear_stress * 1e-3,
-        noise.vertical_displacement * 1e3,
+        g(c.normal_stress * 1e-3),
+        g(c.rubber_fraction),
+        g(c.porosity),
+        g(c.box_diameter * 1e3),
+        g(c.box_height * 1e3),
+        g(c.grain_size_min * 1e3),
+        g(c.grain_size_max * 1e3),
+        g(c.shear_rate * 1e3),
+        g(noise.shear_stress * 1e-3),
+        g(noise.vertical_displacement * 1e3),
     );
     let io = |e: crate::io::atomic::IoError| e.to_string();
     crate::io::atomic::write_atomic(&dir.join("test.csv"), csv.as_bytes()).map_err(io)?;

@@ -5,5 +5,6 @@ pub mod config;
 pub mod measurement;
 pub mod output;
 pub mod plot;
+pub mod plot_compare;
 pub mod plot_more;
 pub mod vtk;

@@ -7,4 +7,5 @@
 
 pub mod bond;
 pub mod contact;
+pub mod effects;
 pub mod forcing;

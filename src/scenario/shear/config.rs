@@ -169,6 +169,13 @@ pub struct ShearConfig {
     pub fibre: FibreSpec,
     pub loading: LoadingDef,
     pub run: RunDef,
+    /// Candidate effects switched on, one line each (`rolling_resistance = 0.05`); see
+    /// [`crate::physics::effects`]. Resolved into [`ShearConfig::active`] when read.
+    #[serde(default)]
+    pub effects: toml::Table,
+    /// The effects of `effects` with their values, SI, in registry order.
+    #[serde(skip)]
+    pub active: Vec<crate::physics::effects::Active>,
 }
 
 /// A bad run file: which file, which field, what was expected.
@@ -209,8 +216,18 @@ pub fn preset_text(name: &str) -> Option<&'static str> {
     }
 }
 
-/// Parses a run file's text (merged over its preset, if it names one) and validates it.
+/// Parses a run file's text (merged over its preset, if it names one) and validates it, with the
+/// built-in effect registry.
 pub fn from_str(text: &str, file: &str) -> Result<ShearConfig, ShearConfigError> {
+    from_str_with(text, file, crate::physics::effects::builtin())
+}
+
+/// As [`from_str`], with the effects of `registry` allowed in `[effects]`.
+pub fn from_str_with(
+    text: &str,
+    file: &str,
+    registry: &[&'static crate::physics::effects::Effect],
+) -> Result<ShearConfig, ShearConfigError> {
     let top: toml::Table = text.parse().map_err(|e: toml::de::Error| {
         let line = e
             .span()
@@ -254,8 +271,66 @@ pub fn from_str(text: &str, file: &str) -> Result<ShearConfig, ShearConfigError>
         };
         err(file, &field, e.message().trim().replace('\n', "; "))
     })?;
+    let mut cfg = cfg;
+    cfg.active = crate::physics::effects::resolve(&cfg.effects, registry)
+        .map_err(|(field, m)| err(file, &field, m))?;
     validate(&cfg, file)?;
     Ok(cfg)
+}
+
+impl ShearConfig {
+    /// Switches effect `name` on with `value` (SI), replacing an earlier value of it; keeps
+    /// registry order.
+    pub fn set_effect(
+        &mut self,
+        registry: &[&'static crate::physics::effects::Effect],
+        name: &str,
+        value: f64,
+    ) -> Result<(), String> {
+        let e = registry
+            .iter()
+            .find(|e| e.name == name)
+            .ok_or_else(|| format!("unknown effect '{name}'"))?;
+        e.parse(&value.to_string())?;
+        self.effects.insert(name.into(), toml::Value::Float(value));
+        self.active = crate::physics::effects::resolve(&self.effects, registry)
+            .map_err(|(f, m)| format!("{f}: {m}"))?;
+        Ok(())
+    }
+
+    /// The run with the grain-representation effects (angularity) applied to `specimen.variant`
+    /// and `shapes.distance`; call before building the grain shapes.
+    pub fn with_grain_effects(&self) -> ShearConfig {
+        use crate::physics::effects::{apply_all, Grains, Model};
+        let mut c = self.clone();
+        let mut grains = Grains {
+            clumps: c.specimen.variant == Variant::Clumps,
+            distance: c.shapes.distance,
+        };
+        let mut scratch = crate::engine::world::MaterialTable {
+            names: Vec::new(),
+            density: Vec::new(),
+            laws: Vec::new(),
+        };
+        let mut bond = crate::physics::bond::parallel_bond::BondParams::default();
+        apply_all(
+            &c.active,
+            &mut Model {
+                materials: &mut scratch,
+                bond: &mut bond,
+                grains: &mut grains,
+                sand: 0,
+                wall: 0,
+            },
+        );
+        c.shapes.distance = grains.distance;
+        c.specimen.variant = match (grains.clumps, c.specimen.variant) {
+            (true, _) => Variant::Clumps,
+            (false, Variant::Clumps) => Variant::Spheres,
+            (false, v) => v,
+        };
+        c
+    }
 }
 
 /// The `table.key` path of the line holding byte `offset` of a TOML text written by `toml`.

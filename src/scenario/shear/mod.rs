@@ -14,6 +14,7 @@
 //! shearing and `h₀` the specimen height then: **dilation positive**.
 
 pub mod config;
+pub mod lab;
 pub mod measure;
 pub mod report;
 pub mod servo;
@@ -87,6 +88,37 @@ fn timestep(
     )
 }
 
+/// The material laws and fibre bond with the run's effects (`[effects]`) switched on; the grain
+/// effects are applied separately ([`ShearConfig::with_grain_effects`]).
+pub fn with_effects(
+    cfg: &ShearConfig,
+    materials: &crate::engine::world::MaterialTable,
+    sand: u16,
+    wall: u16,
+) -> (
+    crate::engine::world::MaterialTable,
+    crate::physics::bond::parallel_bond::BondParams,
+) {
+    use crate::physics::effects::{apply_all, Grains, Model};
+    let mut m = materials.clone();
+    let mut bond = crate::physics::bond::parallel_bond::BondParams::default();
+    let mut grains = Grains {
+        clumps: cfg.specimen.variant == Variant::Clumps,
+        distance: cfg.shapes.distance,
+    };
+    apply_all(
+        &cfg.active,
+        &mut Model {
+            materials: &mut m,
+            bond: &mut bond,
+            grains: &mut grains,
+            sand,
+            wall,
+        },
+    );
+    (m, bond)
+}
+
 /// Prepares the specimen layer by layer (see [`specimen`]).
 pub fn prepare(
     cfg: &ShearConfig,
@@ -99,7 +131,8 @@ pub fn prepare(
     let h = cfg.box_.height.0;
     let u_max = cfg.loading.max_shear_strain * d;
     let s = &cfg.specimen;
-    let bond = crate::physics::bond::parallel_bond::BondParams::default();
+    let (effect_materials, bond) = with_effects(cfg, materials, sand, wall);
+    let materials = &effect_materials;
     let mut builder = specimen::Builder::new(cfg, shapes, materials.density[rubber as usize]);
     let fibre_r = 0.5 * cfg.fibre.width.0;
     let (dt_c, what) = timestep(
@@ -468,6 +501,7 @@ pub fn execute(
     dir: &std::path::Path,
     progress: Progress,
 ) -> Result<(String, Outcome), String> {
+    let cfg = &cfg.with_grain_effects();
     let materials = crate::io::config::materials("table1", base).map_err(|e| e.to_string())?;
     let shapes = grain_shapes(cfg, base)?;
     let cfg_text = format!("{cfg:#?}");

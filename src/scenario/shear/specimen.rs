@@ -352,7 +352,9 @@ fn k_max(m: &MaterialTable, a: u16, r: f64, partners: &[(u16, f64)], wall: u16) 
         .unwrap_or(0.0);
     for &(b, rb) in partners {
         if let Some(l) = m.law(a, b) {
-            k = k.max(l.dt_stiffness(r, Some(rb))).max(l.dt_stiffness(r, Some(r)));
+            k = k
+                .max(l.dt_stiffness(r, Some(rb)))
+                .max(l.dt_stiffness(r, Some(r)));
         }
     }
     k

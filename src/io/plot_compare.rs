@@ -1,0 +1,131 @@
+//! The overlay plot of a measurement against the model: τ and the vertical displacement against
+//! the horizontal displacement, the measured band (mean ± 2σ of its noise and replicates) and the
+//! simulated band (mean ± 2σ over packings), failing phases shaded. Same conventions as
+//! [`crate::io::plot`]: embedded font, atomic PNG, an error instead of a panic.
+
+use super::plot::{palette, write_rendered, PlotError, HEIGHT, WIDTH};
+use crate::analysis::lab::Comparison;
+use plotters::prelude::*;
+use std::path::Path;
+
+/// Writes the overlay of `cmp` to `path` (mm and kPa on the axes).
+pub fn write_overlay(path: &Path, title: &str, cmp: &Comparison) -> Result<(), PlotError> {
+    let x: Vec<f64> = cmp.grid.iter().map(|v| v * 1e3).collect();
+    let panels = [
+        (
+            "τ (kPa)",
+            1e-3,
+            &cmp.measured.mean.tau,
+            &cmp.measured.sd_tau,
+            &cmp.simulated.mean.tau,
+            &cmp.simulated.sd_tau,
+        ),
+        (
+            "vertical displacement (mm, dilation +)",
+            1e3,
+            &cmp.measured.mean.dv,
+            &cmp.measured.sd_dv,
+            &cmp.simulated.mean.dv,
+            &cmp.simulated.sd_dv,
+        ),
+    ];
+    let failing: Vec<(f64, f64)> = cmp
+        .phases
+        .iter()
+        .filter(|p| p.fails)
+        .map(|p| (p.from * 1e3, p.to * 1e3))
+        .collect();
+    let title = title.to_string();
+    write_rendered(path, |buf| {
+        let root = BitMapBackend::with_buffer(buf, (WIDTH, HEIGHT)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let root = root
+            .titled(&title, ("sans-serif", 18))
+            .map_err(|e| e.to_string())?;
+        let areas = root.split_evenly((2, 1));
+        for (area, (label, scale, mm, ms, sm, ss)) in areas.iter().zip(panels) {
+            let lo = |m: &[f64], s: &[f64]| -> Vec<f64> {
+                m.iter()
+                    .zip(s)
+                    .map(|(a, b)| (a - 2.0 * b) * scale)
+                    .collect()
+            };
+            let hi = |m: &[f64], s: &[f64]| -> Vec<f64> {
+                m.iter()
+                    .zip(s)
+                    .map(|(a, b)| (a + 2.0 * b) * scale)
+                    .collect()
+            };
+            let (ml, mh, sl, sh) = (lo(mm, ms), hi(mm, ms), lo(sm, ss), hi(sm, ss));
+            let all = ml
+                .iter()
+                .chain(&mh)
+                .chain(&sl)
+                .chain(&sh)
+                .filter(|v| v.is_finite());
+            let (mut y0, mut y1) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                (a.min(v), b.max(v))
+            });
+            if !(y1 > y0) {
+                (y0, y1) = (y0 - 1.0, y0 + 1.0);
+            }
+            let pad = 0.05 * (y1 - y0);
+            let (x0, x1) = (x[0], x[x.len() - 1].max(x[0] + 1e-9));
+            let mut chart = ChartBuilder::on(area)
+                .margin(10)
+                .x_label_area_size(35)
+                .y_label_area_size(70)
+                .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))
+                .map_err(|e| e.to_string())?;
+            chart
+                .configure_mesh()
+                .x_desc("horizontal displacement (mm)")
+                .y_desc(label)
+                .label_style(("sans-serif", 13))
+                .axis_desc_style(("sans-serif", 14))
+                .draw()
+                .map_err(|e| e.to_string())?;
+            for &(a, b) in &failing {
+                chart
+                    .draw_series(std::iter::once(Rectangle::new(
+                        [(a, y0 - pad), (b, y1 + pad)],
+                        RGBColor(255, 200, 200).mix(0.5).filled(),
+                    )))
+                    .map_err(|e| e.to_string())?;
+            }
+            for (k, (l, h, m, name)) in [(&ml, &mh, mm, "measured"), (&sl, &sh, sm, "model")]
+                .into_iter()
+                .enumerate()
+            {
+                let c = palette(k);
+                let poly: Vec<(f64, f64)> = x
+                    .iter()
+                    .zip(h.iter())
+                    .map(|(a, b)| (*a, *b))
+                    .chain(x.iter().zip(l.iter()).rev().map(|(a, b)| (*a, *b)))
+                    .collect();
+                chart
+                    .draw_series(std::iter::once(Polygon::new(poly, c.mix(0.25).filled())))
+                    .map_err(|e| e.to_string())?;
+                chart
+                    .draw_series(LineSeries::new(
+                        x.iter().zip(m.iter()).map(|(a, b)| (*a, b * scale)),
+                        c.stroke_width(2),
+                    ))
+                    .map_err(|e| e.to_string())?
+                    .label(format!("{name} (band ±2σ)"))
+                    .legend(move |(px, py)| {
+                        PathElement::new(vec![(px, py), (px + 20, py)], c.stroke_width(2))
+                    });
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 13))
+                .draw()
+                .map_err(|e| e.to_string())?;
+        }
+        root.present().map_err(|e| e.to_string())
+    })
+}
