@@ -47,21 +47,33 @@ fn cases() -> Vec<(PathBuf, String)> {
         .collect()
 }
 
-fn check_refusal(p: &Path, expect: &str, out: &std::process::Output, what: &str) -> Result<(), String> {
+fn check_refusal(
+    p: &Path,
+    expect: &str,
+    out: &std::process::Output,
+    what: &str,
+) -> Result<(), String> {
     let err = String::from_utf8_lossy(&out.stderr);
     let name = p.display().to_string();
     if out.status.code() != Some(2) {
-        return Err(format!("{name} ({what}): exit {:?}, expected 2; stderr: {err}", out.status.code()));
+        return Err(format!(
+            "{name} ({what}): exit {:?}, expected 2; stderr: {err}",
+            out.status.code()
+        ));
     }
     if err.contains("panicked") || err.contains("RUST_BACKTRACE") {
         return Err(format!("{name} ({what}): panicked: {err}"));
     }
     let lines: Vec<&str> = err.lines().filter(|l| l.starts_with("error:")).collect();
     if lines.len() != 1 {
-        return Err(format!("{name} ({what}): expected one error line, got: {err}"));
+        return Err(format!(
+            "{name} ({what}): expected one error line, got: {err}"
+        ));
     }
     if !lines[0].contains("tests/bad_measurement/") {
-        return Err(format!("{name} ({what}): the message does not name the file: {err}"));
+        return Err(format!(
+            "{name} ({what}): the message does not name the file: {err}"
+        ));
     }
     if !lines[0].contains(expect) {
         return Err(format!("{name} ({what}): expected '{expect}' in: {err}"));
@@ -78,7 +90,12 @@ fn every_bad_measurement_is_refused_with_one_clear_message_and_no_output() {
     let mut failures = Vec::new();
     for (k, (p, expect)) in cases.iter().enumerate() {
         let rel = p.strip_prefix(root()).unwrap().to_path_buf();
-        let out = bin().current_dir(root()).arg("measurement").arg(&rel).output().unwrap();
+        let out = bin()
+            .current_dir(root())
+            .arg("measurement")
+            .arg(&rel)
+            .output()
+            .unwrap();
         if let Err(e) = check_refusal(&rel, expect, &out, "measurement") {
             failures.push(e);
         }
@@ -87,7 +104,12 @@ fn every_bad_measurement_is_refused_with_one_clear_message_and_no_output() {
             .current_dir(root())
             .args(["compare"])
             .arg(&rel)
-            .args(["--config", "scenarios/shear_micro.toml", "--no-cache", "--out"])
+            .args([
+                "--config",
+                "scenarios/shear_micro.toml",
+                "--no-cache",
+                "--out",
+            ])
             .arg(&dir)
             .output()
             .unwrap();
@@ -95,7 +117,11 @@ fn every_bad_measurement_is_refused_with_one_clear_message_and_no_output() {
             failures.push(e);
         }
         if dir.exists() {
-            failures.push(format!("{}: compare left {} behind", rel.display(), dir.display()));
+            failures.push(format!(
+                "{}: compare left {} behind",
+                rel.display(),
+                dir.display()
+            ));
         }
     }
     let _ = std::fs::remove_dir_all(&tmp);
@@ -107,12 +133,20 @@ fn the_good_record_reads_back_in_si() {
     // good.csv with the catalog's valid manifest: mm → m and kPa → Pa exactly as typed.
     let dir = std::env::temp_dir().join(format!("sandrubber-goodmeas-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    std::fs::copy(root().join("tests/bad_measurement/good.csv"), dir.join("good.csv")).unwrap();
+    std::fs::copy(
+        root().join("tests/bad_measurement/good.csv"),
+        dir.join("good.csv"),
+    )
+    .unwrap();
     let manifest = std::fs::read_to_string(root().join("tests/bad_measurement/missing_sign.toml"))
         .unwrap()
-        .replace("area_corrected = false", "area_corrected = false\nvertical_positive = \"compression\"");
+        .replace(
+            "area_corrected = false",
+            "area_corrected = false\nvertical_positive = \"compression\"",
+        );
     std::fs::write(dir.join("m.toml"), manifest).unwrap();
-    let m = sandrubber::io::measurement::load(&dir.join("m.toml")).unwrap_or_else(|e| panic!("{e}"));
+    let m =
+        sandrubber::io::measurement::load(&dir.join("m.toml")).unwrap_or_else(|e| panic!("{e}"));
     let sandrubber::io::measurement::Data::DirectShear { conditions, curves } = &m.data else {
         panic!("not a direct shear")
     };

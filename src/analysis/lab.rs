@@ -242,7 +242,7 @@ pub struct FeatureRow {
     pub measured_sd: f64,
     pub simulated: f64,
     pub simulated_sd: f64,
-    /// (simulated − measured) / √(σm² + σs²).
+    /// (simulated − measured) / √(σm² + σs²), `σs` the model band of one run (see [`compare`]).
     pub z: f64,
     pub fails: bool,
 }
@@ -268,14 +268,45 @@ pub struct Comparison {
     pub measured: Band,
     pub simulated: Band,
     pub features: Vec<FeatureRow>,
-    /// "overall" first (as phase `None`), then the four phases.
+    /// The curve error over the whole grid.
     pub overall: PhaseRow,
+    /// |z| above this is outside the noise ([`z_threshold`] of the number of packings).
+    pub threshold: f64,
     pub phases: Vec<PhaseRow>,
 }
 
-/// How many combined standard deviations make a difference "outside the noise": 2 (a two-sided
-/// 95 % band for Gaussian noise).
-pub const Z_FAIL: f64 = 2.0;
+/// How many combined standard deviations make a difference "outside the noise" for a model band
+/// from `n` packings: the two-sided 95 % quantile of Student's t with `n − 1` degrees of freedom
+/// (the measurement is one more draw from the spread estimated from `n` runs: a prediction
+/// interval), 1.96 for many runs; 2 with a single run (no spread: the measured noise alone).
+pub fn z_threshold(n: usize) -> f64 {
+    const T975: [(usize, f64); 14] = [
+        (1, 12.71),
+        (2, 4.30),
+        (3, 3.18),
+        (4, 2.78),
+        (5, 2.57),
+        (6, 2.45),
+        (7, 2.36),
+        (8, 2.31),
+        (9, 2.26),
+        (10, 2.23),
+        (15, 2.13),
+        (20, 2.09),
+        (30, 2.04),
+        (usize::MAX, 1.96),
+    ];
+    if n < 2 {
+        return 2.0;
+    }
+    let df = n - 1;
+    // The quantile at the largest tabulated df not above `df` (conservative in between).
+    T975.iter()
+        .rev()
+        .find(|(d, _)| *d <= df)
+        .map(|t| t.1)
+        .unwrap_or(12.71)
+}
 
 /// Standard deviation of each feature of a measured curve under its stated noise, by 64
 /// perturbed copies (Gaussian, seeded: the result is reproducible).
@@ -322,7 +353,13 @@ pub fn compare(measured: &[Curve], noise: (f64, f64), simulated: &[Curve]) -> Co
         .map(|k| start + (end - start) * k as f64 / (npts - 1) as f64)
         .collect();
     let mb = band(measured, &grid, noise);
-    let sb = band(simulated, &grid, (0.0, 0.0));
+    let mut sb = band(simulated, &grid, (0.0, 0.0));
+    let threshold = z_threshold(simulated.len());
+    // The model band of one more run (what the measurement is compared with): the spread of a
+    // single run plus the uncertainty of the mean of `n`, σ·√(1 + 1/n).
+    let widen = (1.0 + 1.0 / simulated.len().max(1) as f64).sqrt();
+    sb.sd_tau.iter_mut().for_each(|s| *s *= widen);
+    sb.sd_dv.iter_mut().for_each(|s| *s *= widen);
     // Features: measured from the mean curve, its spread from the replicates and the noise.
     let fm = features(&mb.mean).values();
     let fn_ = feature_noise(&mb.mean, noise.0, noise.1);
@@ -339,6 +376,7 @@ pub fn compare(measured: &[Curve], noise: (f64, f64), simulated: &[Curve]) -> Co
         let (_, rep_sd) = mean_std(&rep.iter().map(|f| f[j]).collect::<Vec<_>>());
         let msd = (rep_sd * rep_sd + fn_[j] * fn_[j]).sqrt();
         let (sm, ssd) = mean_std(&sims.iter().map(|f| f[j]).collect::<Vec<_>>());
+        let ssd = ssd * widen;
         let comb = (msd * msd + ssd * ssd).sqrt();
         let z = if comb > 0.0 {
             (sm - fm[j]) / comb
@@ -355,7 +393,7 @@ pub fn compare(measured: &[Curve], noise: (f64, f64), simulated: &[Curve]) -> Co
             simulated: sm,
             simulated_sd: ssd,
             z,
-            fails: !(z.abs() <= Z_FAIL),
+            fails: z.is_nan() || z.abs() > threshold,
         });
     }
     let row = |phase: Phase, r: std::ops::Range<usize>| {
@@ -376,19 +414,20 @@ pub fn compare(measured: &[Curve], noise: (f64, f64), simulated: &[Curve]) -> Co
         }
         let n = r.len().max(1) as f64;
         let (z_tau, z_dv) = ((zt / n).sqrt(), (zv / n).sqrt());
+        let empty = r.is_empty();
         PhaseRow {
             phase,
-            from: grid.get(r.start).copied().unwrap_or(f64::NAN),
-            to: grid.get(r.end.max(1) - 1).copied().unwrap_or(f64::NAN),
+            from: if empty { f64::NAN } else { grid[r.start] },
+            to: if empty { f64::NAN } else { grid[r.end - 1] },
             rms_tau: (st / n).sqrt(),
             z_tau,
             rms_dv: (sv / n).sqrt(),
             z_dv,
-            fails: !r.is_empty() && (z_tau > Z_FAIL || z_dv > Z_FAIL),
+            fails: !empty && (z_tau > threshold || z_dv > threshold),
         }
     };
     let mut overall = row(Phase::PrePeak, 0..grid.len());
-    overall.fails = overall.z_tau > Z_FAIL || overall.z_dv > Z_FAIL;
+    overall.fails = overall.z_tau > threshold || overall.z_dv > threshold;
     let phases = phases(&mb.mean)
         .into_iter()
         .map(|(p, r)| row(p, r))
@@ -399,6 +438,7 @@ pub fn compare(measured: &[Curve], noise: (f64, f64), simulated: &[Curve]) -> Co
         simulated: sb,
         features: frows,
         overall,
+        threshold,
         phases,
     }
 }
@@ -464,7 +504,11 @@ mod tests {
     #[test]
     fn a_curve_compared_with_itself_passes_and_a_shifted_one_fails() {
         let c = synthetic();
-        let cmp = compare(&[c.clone()], (1e3, 1e-6), &[c.clone(), c.clone()]);
+        let cmp = compare(
+            std::slice::from_ref(&c),
+            (1e3, 1e-6),
+            &[c.clone(), c.clone()],
+        );
         assert!(cmp.features.iter().all(|f| !f.fails));
         assert!(cmp.phases.iter().all(|p| !p.fails));
         // 20 % more strength everywhere: 10–20 kPa against a 1 kPa noise fails in every phase.

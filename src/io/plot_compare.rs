@@ -66,7 +66,7 @@ pub fn write_overlay(path: &Path, title: &str, cmp: &Comparison) -> Result<(), P
             let (mut y0, mut y1) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
                 (a.min(v), b.max(v))
             });
-            if !(y1 > y0) {
+            if y1.partial_cmp(&y0) != Some(std::cmp::Ordering::Greater) {
                 (y0, y1) = (y0 - 1.0, y0 + 1.0);
             }
             let pad = 0.05 * (y1 - y0);

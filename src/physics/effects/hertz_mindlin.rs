@@ -11,9 +11,7 @@ pub const POISSON: f64 = 0.25;
 fn apply(m: &mut Model, e_star: f64) {
     let (sand, wall) = (m.sand, m.wall);
     m.for_pairs(
-        move |a, b| {
-            (a == sand || b == sand) && (a == sand || a == wall) && (b == sand || b == wall)
-        },
+        move |a, b| (a == sand && (b == sand || b == wall)) || (b == sand && a == wall),
         |l| {
             l.normal = Normal::Hertz {
                 e_star,

@@ -276,16 +276,17 @@ pub fn write_report(dir: &Path, m: &Measurement, r: &Report) -> Result<String, S
     let mut t = String::new();
     let _ = writeln!(
         t,
-        "{} against model '{}' over seeds {:?} (band: ±1σ; outside: |z| > {})",
+        "{} against model '{}' over seeds {:?} (±σ: one standard deviation; z = (model − measured)/combined σ; outside the noise: |z| > {:.2}, Student's t 95 % for {} runs)",
         m.manifest.display(),
         r.config.name,
         r.seeds,
-        lab::Z_FAIL
+        c.threshold,
+        r.seeds.len()
     );
     let _ = writeln!(
         t,
-        "{:<20} {:>12} {:>10} {:>12} {:>10} {:>7}  {}",
-        "feature", "measured", "±σ", "model", "±σ", "z", "unit"
+        "{:<20} {:>12} {:>10} {:>12} {:>10} {:>7}  unit",
+        "feature", "measured", "±σ", "model", "±σ", "z"
     );
     let mut fcsv =
         String::from("feature,unit,measured,measured_sd,model,model_sd,z,outside_noise\n");
@@ -319,12 +320,16 @@ pub fn write_report(dir: &Path, m: &Measurement, r: &Report) -> Result<String, S
     let overall =
         std::iter::once(("overall", &c.overall)).chain(c.phases.iter().map(|p| (p.phase.key(), p)));
     for (name, p) in overall {
+        let range = if p.from.is_nan() {
+            "(empty)".to_string()
+        } else {
+            format!("{:>8.3}–{:<8.3}", p.from * 1e3, p.to * 1e3)
+        };
         let _ = writeln!(
             t,
-            "{:<20} {:>8.3}–{:<8.3} {:>11.3} {:>7.2} {:>11.4} {:>7.2}{}",
+            "{:<20} {:>17} {:>11.3} {:>7.2} {:>11.4} {:>7.2}{}",
             name,
-            p.from * 1e3,
-            p.to * 1e3,
+            range,
             p.rms_tau * 1e-3,
             p.z_tau,
             p.rms_dv * 1e3,
@@ -448,7 +453,7 @@ pub fn write_envelopes(dir: &Path, runs: &[(f64, Report)]) -> Result<String, Str
             let (sm, ssd) = lab::mean_std(ss);
             let comb = (msd * msd + ssd * ssd).sqrt();
             let z = if comb > 0.0 { (sm - m0) / comb } else { 0.0 };
-            let fails = z.abs() > lab::Z_FAIL;
+            let fails = z.abs() > lab::z_threshold(nseeds);
             let k = if unit == "Pa" { 1e-3 } else { 1.0 };
             let u = if unit == "Pa" { "kPa" } else { "°" };
             let _ = writeln!(
