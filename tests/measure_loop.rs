@@ -1,7 +1,7 @@
 //! The measurement loop at micro scale (`scenarios/shear_micro.toml`, ~5–10 s per run on 2
 //! cores): `synth` writes a measurement with a hidden effect, `compare` finds the model without
 //! it outside the combined noise; a measurement made without a hidden effect (another packing)
-//! is within the noise. The three model runs are shared by both cases through a scratch cache.
+//! is within the noise. The four model runs are shared by both cases through a scratch cache.
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -31,7 +31,7 @@ fn compare_flags_a_hidden_effect_and_passes_the_null_case() {
     let _ = std::fs::remove_dir_all(&tmp);
     let p = |s: &str| tmp.join(s).display().to_string();
     let cache = p("cache");
-    // Packing seed 11 is not among the model's seeds 1–3: the measurement is another specimen.
+    // Packing seed 11 is not among the model's seeds 1–4: the measurement is another specimen.
     sandrubber(&[
         "synth",
         "--config",
@@ -56,7 +56,10 @@ fn compare_flags_a_hidden_effect_and_passes_the_null_case() {
         "--out",
         &p("null"),
     ]);
-    let seeds = "1,2,3";
+    // Four packings: with three, Student's t allows a wide band but the pointwise spread of the
+    // vertical displacement estimated from three runs is itself too uncertain (a null case
+    // failed its peak phase at z = 5.5 > 4.3 in trials); four gave z ≤ 1.6 for the null case.
+    let seeds = "1,2,3,4";
     let hidden = sandrubber(&[
         "compare",
         &p("hidden/measurement.toml"),
@@ -83,7 +86,7 @@ fn compare_flags_a_hidden_effect_and_passes_the_null_case() {
     ]);
     eprintln!("{hidden}\n{null}");
     // Rolling resistance μr = 0.3 on sand makes the micro specimen dilate about three times as
-    // much (final rise 0.45 mm against 0.18 ± 0.04 mm over three packings): it must fail there.
+    // much (final rise 0.45 mm against 0.16 ± 0.06 mm over four packings): it must fail there.
     assert!(hidden.contains("verdict: the model fails"), "{hidden}");
     let features = std::fs::read_to_string(tmp.join("cmp-hidden/compare_features.csv")).unwrap();
     let final_dv = features
@@ -101,8 +104,8 @@ fn compare_flags_a_hidden_effect_and_passes_the_null_case() {
             assert!(tmp.join(d).join(f).is_file(), "{d}/{f} missing");
         }
     }
-    // Reuse: the second comparison read the three model runs from the cache.
+    // Reuse: the second comparison read the four model runs from the cache.
     let n = std::fs::read_dir(&cache).unwrap().count();
-    assert_eq!(n, 3, "expected one cached run per seed");
+    assert_eq!(n, 4, "expected one cached run per seed");
     let _ = std::fs::remove_dir_all(&tmp);
 }
