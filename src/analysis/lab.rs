@@ -511,10 +511,11 @@ mod tests {
         );
         assert!(cmp.features.iter().all(|f| !f.fails));
         assert!(cmp.phases.iter().all(|p| !p.fails));
-        // 20 % more strength everywhere: 10–20 kPa against a 1 kPa noise fails in every phase.
+        // 20 % more strength everywhere: 12–20 kPa against a 1 kPa noise (z ≥ 12) fails in every
+        // phase; three identical runs (no spread) give the threshold t(2 dof) = 4.30.
         let mut s = c.clone();
         s.tau.iter_mut().for_each(|t| *t *= 1.2);
-        let cmp = compare(&[c], (1e3, 1e-6), &[s.clone(), s]);
+        let cmp = compare(&[c], (1e3, 1e-6), &[s.clone(), s.clone(), s]);
         assert!(
             cmp.features
                 .iter()
