@@ -25,6 +25,8 @@ fn pair(overlap: f64, factor: f64) -> World {
             mu: 0.5,
         },
         rolling: None,
+        damping: None,
+        cohesion: None,
     };
     let materials = MaterialTable {
         names: vec!["grain".into()],

@@ -30,6 +30,8 @@ fn law() -> impl Strategy<Value = PairLaw> {
             },
             tangential: Tangential::Coulomb { kappa, mu },
             rolling: mu_r.map(|mu_r| Rolling::Rrlinear { mu_r }),
+            damping: None,
+            cohesion: None,
         })
 }
 

@@ -3,7 +3,9 @@
 pub mod atomic;
 pub mod checkpoint;
 pub mod config;
+pub mod measurement;
 pub mod output;
 pub mod plot;
+pub mod plot_compare;
 pub mod plot_more;
 pub mod vtk;

@@ -14,6 +14,7 @@
 //! shearing and `h₀` the specimen height then: **dilation positive**.
 
 pub mod config;
+pub mod lab;
 pub mod measure;
 pub mod report;
 pub mod servo;
@@ -101,6 +102,37 @@ pub struct Layering {
     pub wall_seconds: f64,
 }
 
+/// The material laws and fibre bond with the run's effects (`[effects]`) switched on; the grain
+/// effects are applied separately ([`ShearConfig::with_grain_effects`]).
+pub fn with_effects(
+    cfg: &ShearConfig,
+    materials: &crate::engine::world::MaterialTable,
+    sand: u16,
+    wall: u16,
+) -> (
+    crate::engine::world::MaterialTable,
+    crate::physics::bond::parallel_bond::BondParams,
+) {
+    use crate::physics::effects::{apply_all, Grains, Model};
+    let mut m = materials.clone();
+    let mut bond = crate::physics::bond::parallel_bond::BondParams::default();
+    let mut grains = Grains {
+        clumps: cfg.specimen.variant == Variant::Clumps,
+        distance: cfg.shapes.distance,
+    };
+    apply_all(
+        &cfg.active,
+        &mut Model {
+            materials: &mut m,
+            bond: &mut bond,
+            grains: &mut grains,
+            sand,
+            wall,
+        },
+    );
+    (m, bond)
+}
+
 /// Prepares the specimen layer by layer (see [`specimen`]).
 pub fn prepare(
     cfg: &ShearConfig,
@@ -127,7 +159,8 @@ pub fn prepare_resumable(
     let h = cfg.box_.height.0;
     let u_max = cfg.loading.max_shear_strain * d;
     let s = &cfg.specimen;
-    let bond = crate::physics::bond::parallel_bond::BondParams::default();
+    let (effect_materials, bond) = with_effects(cfg, materials, sand, wall);
+    let materials = &effect_materials;
     let mut builder = specimen::Builder::new(cfg, shapes, materials.density[rubber as usize]);
     let fibre_r = 0.5 * cfg.fibre.width.0;
     let (dt_c, what) = timestep(
@@ -745,6 +778,7 @@ pub fn execute(
     dir: &std::path::Path,
     progress: Progress,
 ) -> Result<(String, Outcome), String> {
+    let cfg = &cfg.with_grain_effects();
     let materials = crate::io::config::materials("table1", base).map_err(|e| e.to_string())?;
     let shapes = grain_shapes(cfg, base)?;
     let cfg_text = format!("{cfg:#?}");
@@ -776,6 +810,9 @@ pub fn resume(
             path.display()
         )
     })?;
+    // The effects are stored as written (`[effects]`); resolve them again, as reading does.
+    cfg.active = crate::physics::effects::resolve(&cfg.effects, crate::physics::effects::builtin())
+        .map_err(|(field, m)| format!("{}: stored configuration: {field}: {m}", path.display()))?;
     config::validate(&cfg, &format!("{} (stored configuration)", path.display()))
         .map_err(|e| e.to_string())?;
     if let Some(n) = checkpoint_every {
