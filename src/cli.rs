@@ -207,17 +207,33 @@ pub enum Command {
         #[arg(long)]
         out: PathBuf,
     },
-    /// Benchmark: the 20,000-sphere settled packing of the engine-core issue, sphere-steps per second
-    /// on 1 and 2 threads and the bare contact-kernel floor.
+    /// Benchmark: sphere-steps per second of our engine on 1 and 2 threads, side by side with
+    /// LIGGGHTS and YADE on the same states, for the scenarios A (settled packing), B (clumps),
+    /// C (fibres), D (mini direct shear); the kernel floor, stage breakdown and allocations.
     Bench {
-        /// Number of spheres.
+        /// Scenarios to run, letters from A, B, C, D.
+        #[arg(long, value_delimiter = ',', default_value = "A,B,C,D")]
+        scenario: Vec<String>,
+        /// Number of spheres of scenario A.
         #[arg(long, default_value_t = 20_000)]
         spheres: usize,
-        /// Timed steps.
+        /// Timed steps (ours and LIGGGHTS).
         #[arg(long, default_value_t = 2_000)]
         steps: u64,
-        /// Thread counts to time.
+        /// Timed steps of YADE.
+        #[arg(long, default_value_t = 300)]
+        yade_steps: u64,
+        /// Thread counts to time (LIGGGHTS: MPI processes).
         #[arg(long, value_delimiter = ',', default_value = "1,2")]
         threads: Vec<usize>,
+        /// Time our engine only (do not run LIGGGHTS or YADE).
+        #[arg(long)]
+        ours_only: bool,
+        /// Cache folder for the settled packing of scenario A.
+        #[arg(long, default_value = ".sandrubber-cache/bench")]
+        cache: PathBuf,
+        /// Settle the packing again instead of reading the cache.
+        #[arg(long)]
+        no_cache: bool,
     },
 }

@@ -9,6 +9,10 @@ use indicatif::{ProgressBar, ProgressStyle};
 use sandrubber::{bench, driver, io::config};
 use std::path::PathBuf;
 
+/// Counts allocations for `sandrubber bench` (off, one relaxed load per allocation, otherwise).
+#[global_allocator]
+static ALLOC: bench::alloc::Counting = bench::alloc::Counting;
+
 fn main() {
     let cli = Cli::parse();
     if let Err(e) = try_main(cli) {
@@ -472,11 +476,36 @@ fn try_main(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Bench {
+            scenario,
             spheres,
             steps,
+            yade_steps,
             threads,
+            ours_only,
+            cache,
+            no_cache,
         } => {
-            let report = bench::run(spheres, steps, &threads, &mut |s| eprintln!("{s}"))?;
+            let mut scenarios = Vec::new();
+            for s in &scenario {
+                let s = s.trim().to_ascii_uppercase();
+                match s.as_str() {
+                    "A" | "B" | "C" | "D" => scenarios.push(s.chars().next().expect("one letter")),
+                    _ => anyhow::bail!(
+                        "--scenario: expected letters from A, B, C, D separated by commas, got '{s}'"
+                    ),
+                }
+            }
+            let opts = bench::Options {
+                scenarios,
+                spheres,
+                steps,
+                yade_steps,
+                threads,
+                external: !ours_only,
+                cache: (!no_cache).then_some(cache),
+                base: PathBuf::from("."),
+            };
+            let report = bench::run(&opts, &mut |s| eprintln!("{s}"))?;
             println!("{report}");
             Ok(())
         }

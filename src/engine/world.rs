@@ -276,34 +276,56 @@ impl World {
     /// per body and per wall, and the servo velocities. Observables read between this and
     /// [`Self::integrate`] all refer to the same instant `time`.
     pub fn compute_forces(&mut self) {
+        self.update_lists();
+        self.sphere_forces();
+        self.wall_forces();
+        self.bond_forces();
+        self.sum_forces();
+    }
+
+    /// Stage 1 of [`Self::compute_forces`]: rebuilds the Verlet lists if some sphere or wall has
+    /// moved more than half the skin since the last build.
+    pub fn update_lists(&mut self) {
         if self.needs_rebuild() {
             self.rebuild_lists();
         }
+    }
+
+    /// Stage 2 of [`Self::compute_forces`]: sphere–sphere contacts, in parallel; each writes
+    /// only its own entry.
+    pub fn sphere_forces(&mut self) {
+        let kin = Kin::of(&self.state);
+        sphere_contacts(&kin, &self.materials, &mut self.contacts, self.params.dt);
+    }
+
+    /// Stage 3 of [`Self::compute_forces`]: sphere–wall contacts.
+    pub fn wall_forces(&mut self) {
         let dt = self.params.dt;
         let kin = Kin::of(&self.state);
         let materials = &self.materials;
-        // Sphere–sphere contacts, in parallel; each writes only its own entry.
-        sphere_contacts(&kin, materials, &mut self.contacts, dt);
-        // Sphere–wall contacts.
-        {
-            let walls = &self.walls;
-            let PairList { pairs, hist, out } = &mut self.wall_contacts;
-            pairs
-                .par_iter()
-                .zip(hist.par_iter_mut())
-                .zip(out.par_iter_mut())
-                .with_min_len(1024)
-                .for_each(|((&(s, w), h), o)| {
-                    match sphere_wall(&kin, materials, &walls[w as usize], s as usize, h, dt) {
-                        Some(c) => *o = c,
-                        // Not touching: write only if the slot still holds an old contact, so
-                        // far candidate pairs cost a read and no store.
-                        None if o.fn_mag != 0.0 => *o = Contribution::default(),
-                        None => {}
-                    }
-                });
-        }
-        // Bonds.
+        let walls = &self.walls;
+        let PairList { pairs, hist, out } = &mut self.wall_contacts;
+        pairs
+            .par_iter()
+            .zip(hist.par_iter_mut())
+            .zip(out.par_iter_mut())
+            .with_min_len(1024)
+            .for_each(|((&(s, w), h), o)| {
+                match sphere_wall(&kin, materials, &walls[w as usize], s as usize, h, dt) {
+                    Some(c) => *o = c,
+                    // Not touching: write only if the slot still holds an old contact, so
+                    // far candidate pairs cost a read and no store.
+                    None if o.fn_mag != 0.0 => *o = Contribution::default(),
+                    None => {}
+                }
+            });
+    }
+
+    /// Stage 4 of [`Self::compute_forces`]: fibre bonds; a bond that broke this step leaves an
+    /// ordinary contact behind.
+    pub fn bond_forces(&mut self) {
+        let dt = self.params.dt;
+        let kin = Kin::of(&self.state);
         {
             let Bonds {
                 params,
@@ -325,7 +347,6 @@ impl World {
                     };
                 });
         }
-        // A bond that broke this step leaves an ordinary contact behind.
         if self.bonds.params.tensile_strength.is_some() || self.bonds.params.cohesion.is_some() {
             for (p, b) in self.bonds.pairs.iter().zip(&self.bonds.state) {
                 if !b.intact {
@@ -335,6 +356,11 @@ impl World {
                 }
             }
         }
+    }
+
+    /// Stage 5 of [`Self::compute_forces`]: sums per sphere, per body and per wall, and the
+    /// walls' (servo) velocities.
+    pub fn sum_forces(&mut self) {
         self.accumulate();
         for w in &mut self.walls {
             w.update_velocity();

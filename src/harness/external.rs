@@ -49,6 +49,7 @@ pub const YADE_SCRIPTS: &[(&str, &str)] = &[
         include_str!("../../yade_scripts/clump_collision.py"),
     ),
     ("deposit.py", include_str!("../../yade_scripts/deposit.py")),
+    ("bench.py", include_str!("../../yade_scripts/bench.py")),
     (
         "clump_deposit.py",
         include_str!("../../yade_scripts/clump_deposit.py"),
@@ -80,6 +81,10 @@ pub const LIGGGHTS_INPUTS: &[(&str, &str)] = &[
     (
         "slide_roll.in",
         include_str!("../../yade_scripts/liggghts/slide_roll.in"),
+    ),
+    (
+        "bench.in",
+        include_str!("../../yade_scripts/liggghts/bench.in"),
     ),
 ];
 
@@ -345,6 +350,57 @@ pub fn run(
     })
 }
 
+/// Runs `program args…` in a scratch folder holding `files` (name, text) and the YADE scripts
+/// (so `bench.py` can import `sandrubber_yade.py`), with `env` set, killed after [`TIMEOUT`].
+/// Returns `(stdout, stderr)`, or an error carrying both when it failed.
+pub fn run_scratch(
+    code: Code,
+    program: &str,
+    args: &[&str],
+    files: &[(&str, &str)],
+    env: &[(&str, String)],
+) -> Result<(String, String), HarnessError> {
+    let scratch = Scratch::new("bench")?;
+    let dir = &scratch.0;
+    for (n, t) in YADE_SCRIPTS.iter().chain(files) {
+        write(&dir.join(n), t)?;
+    }
+    let mut cmd = Command::new(program);
+    cmd.args(args).current_dir(dir).env("OMP_NUM_THREADS", "1");
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    let out = run_with_timeout(&mut cmd, dir, code)?;
+    if out.timed_out || !out.status.success() {
+        let tail = |t: &str| {
+            t.lines()
+                .rev()
+                .take(12)
+                .collect::<Vec<_>>()
+                .into_iter()
+                .rev()
+                .collect::<Vec<_>>()
+                .join("\n")
+        };
+        return Err(HarnessError::External {
+            program: code.program().into(),
+            message: format!(
+                "`{program} {}` {}; stdout ends:\n{}\nstderr ends:\n{}",
+                args.join(" "),
+                if out.timed_out {
+                    "timed out".to_string()
+                } else {
+                    format!("failed ({})", out.status)
+                },
+                tail(&out.stdout),
+                tail(&out.stderr)
+            ),
+            log: None,
+        });
+    }
+    Ok((out.stdout, out.stderr))
+}
+
 /// Longest a reference run may take (the deposition takes ~25 s per seed).
 pub const TIMEOUT: std::time::Duration = std::time::Duration::from_secs(1200);
 
@@ -447,13 +503,149 @@ pub fn liggghts_start_velocities(world: &World) -> (Vec<Vec3>, Vec<Vec3>) {
     (v, om)
 }
 
+/// Atom types of a LIGGGHTS run of `world` and the `hooke/stiffness` tables per type pair.
+///
+/// Atom type 1 + k is our k-th material in order of first use, spheres first, then walls. `kn`,
+/// `kt`, `μ` per type pair are our laws resolved at the radii present, so every material must have
+/// a single radius (`hooke/stiffness` has one `kn` per type pair). Only free spheres and planes.
+#[derive(Debug, Clone)]
+pub struct LiggghtsTypes {
+    /// Our material of each atom type (type `k + 1`).
+    pub types: Vec<u16>,
+    pub kn: Vec<f64>,
+    pub kt: Vec<f64>,
+    pub mu: Vec<f64>,
+}
+
+impl LiggghtsTypes {
+    /// The atom type (from 1) of our material `m`.
+    pub fn of(&self, m: u16) -> usize {
+        self.types.iter().position(|&x| x == m).expect("listed") + 1
+    }
+
+    /// Builds the types and tables, or says why `world` cannot be expressed.
+    pub fn new(world: &World) -> Result<Self, String> {
+        let st = &world.state;
+        if st.bodies.len() != st.spheres.len() {
+            return Err("clumps are not mapped onto LIGGGHTS here".into());
+        }
+        let mut types: Vec<u16> = Vec::new();
+        for &m in st
+            .spheres
+            .material
+            .iter()
+            .chain(world.walls.iter().map(|w| &w.material))
+        {
+            if !types.contains(&m) {
+                types.push(m);
+            }
+        }
+        let radius_of = |m: u16| -> Result<Option<f64>, String> {
+            let mut rs = st
+                .spheres
+                .radius
+                .iter()
+                .zip(&st.spheres.material)
+                .filter(|(_, &mm)| mm == m)
+                .map(|(&r, _)| r);
+            match rs.next() {
+                None => Ok(None),
+                Some(r) if rs.all(|x| x == r) => Ok(Some(r)),
+                Some(_) => Err(format!(
+                    "material '{}' has several radii; hooke/stiffness needs one kn per type pair",
+                    world.materials.names[m as usize]
+                )),
+            }
+        };
+        let radii = types
+            .iter()
+            .map(|&m| radius_of(m))
+            .collect::<Result<Vec<_>, _>>()?;
+        let n = types.len();
+        let (mut kn, mut kt, mut mu) = (vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]);
+        for i in 0..n {
+            for j in 0..n {
+                let (a, b) = (types[i], types[j]);
+                let Some(law) = world.materials.law(a, b) else {
+                    continue;
+                };
+                let p = match (radii[i], radii[j]) {
+                    (Some(r1), Some(r2)) => law.birth(r1, Some(r2)),
+                    (Some(r), None) | (None, Some(r)) => law.birth(r, None),
+                    (None, None) => continue,
+                };
+                kn[i * n + j] = p.kn;
+                kt[i * n + j] = p.ks;
+                mu[i * n + j] = p.mu;
+            }
+        }
+        for w in &world.walls {
+            if !matches!(w.shape, WallShape::Plane { .. }) {
+                return Err(format!("wall '{}' is not a plane", w.name));
+            }
+        }
+        Ok(LiggghtsTypes { types, kn, kt, mu })
+    }
+}
+
+/// A LIGGGHTS data file (`read_data`) of `world`'s spheres: header line `title`, the box
+/// `lo`–`hi`, atoms (diameter, density, position) and per-body velocities `v`, `om`.
+pub fn liggghts_data(
+    world: &World,
+    types: &LiggghtsTypes,
+    title: &str,
+    (lo, hi): (Vec3, Vec3),
+    v: &[Vec3],
+    om: &[Vec3],
+) -> String {
+    use std::fmt::Write;
+    let sp = &world.state.spheres;
+    let mut data = format!(
+        "{title}\n\n{} atoms\n{} atom types\n\n",
+        sp.len(),
+        types.types.len()
+    );
+    for (k, ax) in ["x", "y", "z"].iter().enumerate() {
+        let _ = writeln!(data, "{:e} {:e} {ax}lo {ax}hi", lo[k], hi[k]);
+    }
+    data += "\nAtoms\n\n";
+    for s in 0..sp.len() {
+        let m = sp.material[s];
+        let p = sp.pos[s];
+        let _ = writeln!(
+            data,
+            "{} {} {:e} {:e} {:e} {:e} {:e}",
+            s + 1,
+            types.of(m),
+            2.0 * sp.radius[s],
+            world.materials.density[m as usize],
+            p.x,
+            p.y,
+            p.z
+        );
+    }
+    data += "\nVelocities\n\n";
+    for s in 0..sp.len() {
+        let b = sp.body[s] as usize;
+        let _ = writeln!(
+            data,
+            "{} {:e} {:e} {:e} {:e} {:e} {:e}",
+            s + 1,
+            v[b].x,
+            v[b].y,
+            v[b].z,
+            om[b].x,
+            om[b].y,
+            om[b].z
+        );
+    }
+    data
+}
+
 /// `init.data` and `params.in` for LIGGGHTS from `world` (before its first step).
 ///
-/// Atom `i + 1` is our sphere `i`; atom type 1 + k is our k-th material in order of first use,
-/// spheres first, then walls. `kn`, `kt`, `μ` per type pair are our laws resolved at the radii
-/// present, so every material must have a single radius (`hooke/stiffness` has one `kn` per type
-/// pair). Velocities are full-step values, see [`liggghts_start_velocities`]. Only free spheres,
-/// no damping.
+/// Atom `i + 1` is our sphere `i`; types and tables as [`LiggghtsTypes`]. Velocities are
+/// full-step values, see [`liggghts_start_velocities`]. Only free spheres, no damping.
 pub fn liggghts_inputs(
     world: &World,
     case: &Case,
@@ -466,68 +658,14 @@ pub fn liggghts_inputs(
         message: m,
     };
     let st = &world.state;
-    if st.bodies.len() != st.spheres.len() {
-        return Err(unmapped("clumps are not mapped onto LIGGGHTS here".into()));
-    }
-    // Types: sphere materials, then wall materials.
-    let mut types: Vec<u16> = Vec::new();
-    for &m in st
-        .spheres
-        .material
-        .iter()
-        .chain(world.walls.iter().map(|w| &w.material))
-    {
-        if !types.contains(&m) {
-            types.push(m);
-        }
-    }
-    let radius_of = |m: u16| -> Result<Option<f64>, HarnessError> {
-        let rs: Vec<f64> = st
-            .spheres
-            .radius
-            .iter()
-            .zip(&st.spheres.material)
-            .filter(|(_, &mm)| mm == m)
-            .map(|(&r, _)| r)
-            .collect();
-        match rs.first() {
-            None => Ok(None),
-            Some(&r) if rs.iter().all(|&x| x == r) => Ok(Some(r)),
-            Some(_) => Err(unmapped(format!(
-                "material '{}' has several radii; hooke/stiffness needs one kn per type pair",
-                world.materials.names[m as usize]
-            ))),
-        }
-    };
-    let n = types.len();
-    let (mut kn, mut kt, mut mu) = (vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]);
-    for i in 0..n {
-        for j in 0..n {
-            let (a, b) = (types[i], types[j]);
-            let (ra, rb) = (radius_of(a)?, radius_of(b)?);
-            let Some(law) = world.materials.law(a, b) else {
-                continue;
-            };
-            let p = match (ra, rb) {
-                (Some(r1), Some(r2)) => law.birth(r1, Some(r2)),
-                (Some(r), None) | (None, Some(r)) => law.birth(r, None),
-                (None, None) => continue,
-            };
-            kn[i * n + j] = p.kn;
-            kt[i * n + j] = p.ks;
-            mu[i * n + j] = p.mu;
-        }
-    }
-    for w in &world.walls {
-        if !matches!(w.shape, WallShape::Plane { .. }) {
-            return Err(unmapped(format!("wall '{}' is not a plane", w.name)));
-        }
-    }
+    let tables = LiggghtsTypes::new(world).map_err(unmapped)?;
     if world.params.damping != 0.0 {
         return Err(unmapped(
             "LIGGGHTS' nve/sphere has no local (Cundall) damping".into(),
         ));
     }
+    let n = tables.types.len();
+    let (kn, kt, mu) = (&tables.kn, &tables.kt, &tables.mu);
     let (v, om) = liggghts_start_velocities(world);
     let sp = &st.spheres;
     let (mut lo, mut hi) = (sp.pos[0], sp.pos[0]);
@@ -542,43 +680,17 @@ pub fn liggghts_inputs(
         }
     }
     let pad = 10.0 * (hi - lo).norm().max(1e-3);
-    let mut data = format!(
-        "LIGGGHTS data file written by sandrubber crosscheck (case {})\n\n{} atoms\n{n} atom types\n\n",
-        case.id,
-        sp.len()
+    let data = liggghts_data(
+        world,
+        &tables,
+        &format!(
+            "LIGGGHTS data file written by sandrubber crosscheck (case {})",
+            case.id
+        ),
+        (lo.add_scalar(-pad), hi.add_scalar(pad)),
+        &v,
+        &om,
     );
-    for (k, ax) in ["x", "y", "z"].iter().enumerate() {
-        data += &format!("{:e} {:e} {ax}lo {ax}hi\n", lo[k] - pad, hi[k] + pad);
-    }
-    data += "\nAtoms\n\n";
-    for s in 0..sp.len() {
-        let m = sp.material[s];
-        let t = types.iter().position(|&x| x == m).expect("listed") + 1;
-        let p = sp.pos[s];
-        data += &format!(
-            "{} {t} {:e} {:e} {:e} {:e} {:e}\n",
-            s + 1,
-            2.0 * sp.radius[s],
-            world.materials.density[m as usize],
-            p.x,
-            p.y,
-            p.z
-        );
-    }
-    data += "\nVelocities\n\n";
-    for s in 0..sp.len() {
-        let b = sp.body[s] as usize;
-        data += &format!(
-            "{} {:e} {:e} {:e} {:e} {:e} {:e}\n",
-            s + 1,
-            v[b].x,
-            v[b].y,
-            v[b].z,
-            om[b].x,
-            om[b].y,
-            om[b].z
-        );
-    }
     let list = |v: &[f64]| {
         v.iter()
             .map(|x| format!("{x:e}"))
@@ -593,9 +705,9 @@ pub fn liggghts_inputs(
         case.id,
         world.params.dt,
         steps.saturating_sub(1),
-        list(&kn),
-        list(&kt),
-        list(&mu),
+        list(kn),
+        list(kt),
+        list(mu),
         list(&vec![0.0; n * n]),
     );
     for s in 0..sp.len() {

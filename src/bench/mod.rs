@@ -1,0 +1,434 @@
+//! `sandrubber bench`: sphere-steps per second of our engine on 1 and 2 threads, side by side with
+//! LIGGGHTS (1 process and `mpirun -np 2`) and YADE (`-j1`, `-j2`) on the same initial states
+//! (exported by us), for the scenarios of [`scenarios`]; plus the floor (the bare sphere–sphere
+//! contact kernel over the prebuilt list, and the memory traffic per sphere-step estimated from
+//! the data layout against a measured copy bandwidth), where the rest of the step goes (stage
+//! timers), and the allocations per step in the steady state (counting allocator of [`alloc`]).
+//!
+//! A ratio is only ever formed between figures measured in the same command, on the same machine.
+
+pub mod alloc;
+pub mod external;
+pub mod scenarios;
+
+use crate::engine::contacts::Contribution;
+use crate::engine::world::World;
+use crate::physics::bond::parallel_bond::BondState;
+use crate::physics::contact::History;
+use scenarios::Scenario;
+use std::fmt::Write;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// What to run.
+#[derive(Debug, Clone)]
+pub struct Options {
+    /// Scenario letters, from `A`, `B`, `C`, `D`.
+    pub scenarios: Vec<char>,
+    /// Spheres of scenario A.
+    pub spheres: usize,
+    /// Timed steps of our engine and of LIGGGHTS.
+    pub steps: u64,
+    /// Timed steps of YADE (slower by an order of magnitude).
+    pub yade_steps: u64,
+    pub threads: Vec<usize>,
+    /// Run LIGGGHTS and YADE where installed and able to express the scenario.
+    pub external: bool,
+    /// Cache folder of the settled packing of scenario A (`None`: settle every time).
+    pub cache: Option<PathBuf>,
+    /// Folder the shipped presets and materials are read from (scenario D).
+    pub base: PathBuf,
+}
+
+/// Seconds per stage over a run of steps.
+#[derive(Debug, Clone, Copy, Default)]
+struct Stages {
+    lists: f64,
+    spheres: f64,
+    walls: f64,
+    bonds: f64,
+    sums: f64,
+    integrate: f64,
+}
+
+impl Stages {
+    fn total(&self) -> f64 {
+        self.lists + self.spheres + self.walls + self.bonds + self.sums + self.integrate
+    }
+}
+
+/// One thread count of our engine on one scenario.
+struct OurTiming {
+    threads: usize,
+    rate: f64,
+    kernel_rate: f64,
+    stages: Stages,
+    stage_steps: u64,
+    allocations: Option<(u64, u64)>,
+    rebuilds: u64,
+}
+
+fn time_ours(sc: &Scenario, steps: u64, threads: usize, count: bool) -> anyhow::Result<OurTiming> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?;
+    let mut w = sc.world.clone();
+    let mut servo = sc.new_servo();
+    Ok(pool.install(|| {
+        for _ in 0..20 {
+            sc.step(&mut w, &mut servo);
+        }
+        let r0 = w.stats.rebuilds;
+        let counter = count.then(alloc::Counter::start);
+        let t0 = Instant::now();
+        for _ in 0..steps {
+            sc.step(&mut w, &mut servo);
+        }
+        let full = t0.elapsed().as_secs_f64();
+        let allocations = counter.map(|c| c.stop());
+        let rebuilds = w.stats.rebuilds - r0;
+        // The same stages as World::step, each timed (a clock read costs ~25 ns, a step ms).
+        let stage_steps = (steps / 4).max(10);
+        let mut st = Stages::default();
+        for _ in 0..stage_steps {
+            let mut t = Instant::now();
+            let mut lap = |acc: &mut f64| {
+                let now = Instant::now();
+                *acc += (now - t).as_secs_f64();
+                t = now;
+            };
+            w.update_lists();
+            lap(&mut st.lists);
+            w.sphere_forces();
+            lap(&mut st.spheres);
+            w.wall_forces();
+            lap(&mut st.walls);
+            w.bond_forces();
+            lap(&mut st.bonds);
+            w.sum_forces();
+            if let (Some((top, _)), Some(s)) = (sc.servo, servo.as_mut()) {
+                s.apply(&mut w, top);
+            }
+            lap(&mut st.sums);
+            w.integrate();
+            lap(&mut st.integrate);
+        }
+        let kt = Instant::now();
+        for _ in 0..stage_steps {
+            w.contact_kernel_only();
+        }
+        let kern = kt.elapsed().as_secs_f64();
+        let n = w.state.spheres.len() as f64;
+        OurTiming {
+            threads,
+            rate: n * steps as f64 / full,
+            kernel_rate: n * stage_steps as f64 / kern,
+            stages: st,
+            stage_steps,
+            allocations,
+            rebuilds,
+        }
+    }))
+}
+
+/// Bytes read and written per step, from the data layout (each array element touched once per
+/// step where it is used; gathers of neighbour data assumed to hit the cache).
+fn traffic(w: &World) -> (f64, String) {
+    use std::mem::size_of;
+    let ns = w.state.spheres.len() as f64;
+    let nb = w.state.bodies.len() as f64;
+    let pairs = w.contacts.len() as f64;
+    let touching = w.contacts.active() as f64;
+    let wpairs = w.wall_contacts.len() as f64;
+    let bonds = w.bonds.pairs.len() as f64;
+    let (h, c, bs) = (
+        size_of::<History>() as f64,
+        size_of::<Contribution>() as f64,
+        size_of::<BondState>() as f64,
+    );
+    let v3 = 24.0;
+    // Contact kernel: per candidate pair the pair, its history (read; written back if touching)
+    // and the output's fn_mag (read), the output written if touching; per sphere the gathered
+    // position, velocity, radius, body, material and the body's ω.
+    let kernel =
+        pairs * (8.0 + h + 8.0) + touching * (h + c) + ns * (v3 + v3 + 8.0 + 4.0 + 2.0 + v3);
+    let walls = wpairs * (8.0 + h + 8.0);
+    let bond = bonds * (8.0 + 2.0 * bs + c);
+    // Sums: outputs read again (fn_mag and force of every pair, the rest if touching), sphere
+    // force and torque zeroed and written, body sums.
+    let sums = pairs * (8.0 + 32.0) + touching * (c - 32.0) + ns * 4.0 * v3 + nb * 2.0 * v3;
+    // Integration: per body pos, vel, ω, L, q read and written, mass, inertia, flags, F, T read,
+    // kinetic energy written; then every sphere placed (body pose read, local read, pos and vel
+    // written) and the rebuild check (pos and the build-time pos read).
+    let integ = nb * (2.0 * (4.0 * v3 + 32.0) + 8.0 + v3 + 2.0 + 2.0 * v3 + 16.0 + 8.0)
+        + ns * (4.0 + v3 + 2.0 * v3 + 2.0 * v3);
+    let total = kernel + walls + bond + sums + integ;
+    let text = format!(
+        "memory traffic per sphere-step (data layout): {:.0} B in all = kernel {:.0} + walls {:.0} + bonds {:.0} + sums {:.0} + integration {:.0} (History {h:.0} B, Contribution {c:.0} B per pair; {:.2} candidate and {:.2} touching pairs per sphere)",
+        total / ns,
+        kernel / ns,
+        walls / ns,
+        bond / ns,
+        sums / ns,
+        integ / ns,
+        pairs / ns,
+        touching / ns
+    );
+    (total / ns, text)
+}
+
+/// Copy bandwidth of this machine, bytes/s (read + write of a 128 MiB buffer, best of 3).
+fn copy_bandwidth() -> f64 {
+    let n = 16 << 20; // f64s
+    let a = vec![1.0f64; n];
+    let mut b = vec![0.0f64; n];
+    let mut best = f64::INFINITY;
+    for _ in 0..3 {
+        let t = Instant::now();
+        b.copy_from_slice(&a);
+        std::hint::black_box(&mut b);
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    2.0 * 8.0 * n as f64 / best
+}
+
+fn external_name(code: &str, threads: usize) -> String {
+    match code {
+        "liggghts" if threads > 1 => format!("LIGGGHTS (mpirun -np {threads})"),
+        "liggghts" => "LIGGGHTS".into(),
+        _ => format!("YADE (-j{threads})"),
+    }
+}
+
+/// Builds the scenario of letter `key`.
+fn build(key: char, opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<Scenario> {
+    Ok(match key {
+        'A' => {
+            let world = scenarios::packing(opts.spheres, opts.cache.as_deref(), log);
+            Scenario {
+                key,
+                title: format!(
+                    "A: settled packing, {} spheres r = 0.5 mm, kn = 1e4 N/m, μ = 0.5, damping 0.7, dt = 1e-6 s, skin 0.5 mm",
+                    world.state.spheres.len()
+                ),
+                world,
+                servo: None,
+            }
+        }
+        'B' => Scenario {
+            key,
+            title: "B: 1,000 clumps of 25 spheres settling (after 45 ms of fall), dt = 1e-6 s"
+                .into(),
+            world: scenarios::clumps(1000),
+            servo: None,
+        },
+        'C' => Scenario {
+            key,
+            title:
+                "C: 1,000 seven-sphere bonded fibres settling (after 45 ms of fall), dt = 1e-6 s"
+                    .into(),
+            world: scenarios::fibres(1000),
+            servo: None,
+        },
+        'D' => scenarios::shear_mini(&opts.base, log)?,
+        other => anyhow::bail!("unknown scenario '{other}': expected letters from A, B, C, D"),
+    })
+}
+
+/// Runs the benchmark and returns the report.
+pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String> {
+    if opts.spheres < 10 || opts.steps == 0 || opts.threads.is_empty() || opts.threads.contains(&0)
+    {
+        anyhow::bail!("bench needs --spheres ≥ 10, --steps ≥ 1 and thread counts ≥ 1");
+    }
+    let mut rep = String::new();
+    let counting = alloc::installed();
+    let have_l = opts.external && ext_available(crate::harness::cases::Code::Liggghts);
+    let have_y = opts.external && ext_available(crate::harness::cases::Code::Yade);
+    let have_mpi = have_l && external::mpirun_available();
+    if opts.external && !have_l {
+        writeln!(
+            rep,
+            "LIGGGHTS is not installed (no `liggghts` on the PATH): not timed"
+        )
+        .ok();
+    }
+    if opts.external && !have_y {
+        writeln!(
+            rep,
+            "YADE is not installed (no `yade` on the PATH): not timed"
+        )
+        .ok();
+    }
+    if have_l && !have_mpi {
+        writeln!(rep, "mpirun is not available: LIGGGHTS on 1 process only").ok();
+    }
+    let bw = copy_bandwidth();
+    writeln!(
+        rep,
+        "machine: copy bandwidth {:.1} GB/s; load average at start {}",
+        bw / 1e9,
+        load_average()
+    )
+    .ok();
+    for &key in &opts.scenarios {
+        let sc = build(key, opts, log)?;
+        let n = sc.world.state.spheres.len();
+        let mut probe = sc.world.clone();
+        probe.compute_forces();
+        let cand = probe.contacts.len() as f64 / n as f64;
+        let touch = probe.contact_count() as f64 / n as f64;
+        writeln!(rep, "\nscenario {}", sc.title).ok();
+        // External codes first, ours right after, so all figures share the same minute.
+        let mut ext: Vec<(String, usize, Result<external::ExternalTiming, String>)> = Vec::new();
+        if have_l {
+            for &t in &opts.threads {
+                if t > 1 && !have_mpi {
+                    continue;
+                }
+                log(format!("scenario {key}: LIGGGHTS on {t} process(es)"));
+                ext.push((
+                    "liggghts".into(),
+                    t,
+                    external::liggghts(&sc.world, opts.steps, 20, t),
+                ));
+                if matches!(ext.last(), Some((_, _, Err(_)))) {
+                    break;
+                }
+            }
+        }
+        if have_y {
+            for &t in &opts.threads {
+                log(format!("scenario {key}: YADE -j{t}"));
+                ext.push((
+                    "yade".into(),
+                    t,
+                    external::yade(&sc.world, key, opts.yade_steps, 20, t),
+                ));
+                if matches!(ext.last(), Some((_, _, Err(_)))) {
+                    break;
+                }
+            }
+        }
+        let mut ours = Vec::new();
+        for &t in &opts.threads {
+            log(format!("scenario {key}: ours on {t} thread(s)"));
+            ours.push(time_ours(&sc, opts.steps, t, counting)?);
+        }
+        let l1 = ext
+            .iter()
+            .find(|(c, t, r)| c == "liggghts" && *t == 1 && r.is_ok())
+            .map(|(_, _, r)| r.as_ref().expect("ok").rate());
+        let ratio = |x: f64| l1.map_or("—".to_string(), |l| format!("{:.2}", x / l));
+        writeln!(
+            rep,
+            "{:<26} {:>7} {:>15} {:>14} {:>12} {:>12}",
+            "code", "threads", "sphere-steps/s", "/ LIGGGHTS 1p", "pairs/sph", "contacts/sph"
+        )
+        .ok();
+        for o in &ours {
+            writeln!(
+                rep,
+                "{:<26} {:>7} {:>15.3e} {:>14} {:>12.2} {:>12.2}",
+                "sandrubber",
+                o.threads,
+                o.rate,
+                ratio(o.rate),
+                cand,
+                touch
+            )
+            .ok();
+        }
+        let opt = |x: Option<f64>| x.map_or("—".to_string(), |v| format!("{v:.2}"));
+        for (code, t, r) in &ext {
+            match r {
+                Ok(e) => writeln!(
+                    rep,
+                    "{:<26} {:>7} {:>15.3e} {:>14} {:>12} {:>12}",
+                    external_name(code, *t),
+                    t,
+                    e.rate(),
+                    ratio(e.rate()),
+                    opt(e.candidates_per_sphere),
+                    opt(e.contacts_per_sphere)
+                ),
+                Err(m) => {
+                    log(format!("{} -j/-np {t}: {m}", external_name(code, *t)));
+                    writeln!(
+                        rep,
+                        "{:<26} {:>7} not run: {}",
+                        external_name(code, *t),
+                        t,
+                        m.lines()
+                            .rev()
+                            .find(|l| l.contains("sandrubber_yade: error") || l.contains("rror"))
+                            .or(m.lines().next())
+                            .unwrap_or("")
+                    )
+                }
+            }
+            .ok();
+        }
+        if ours.len() > 1 {
+            writeln!(
+                rep,
+                "our {} threads / our {} thread: {:.2}",
+                ours[1].threads,
+                ours[0].threads,
+                ours[1].rate / ours[0].rate
+            )
+            .ok();
+        }
+        let (bytes, text) = traffic(&probe);
+        writeln!(rep, "{text}").ok();
+        for o in &ours {
+            let s = &o.stages;
+            let tot = s.total().max(1e-12);
+            let pct = |x: f64| 100.0 * x / tot;
+            writeln!(
+                rep,
+                "{} thread(s): kernel floor {:.3e} sphere-steps/s, full step / kernel = {:.2}; traffic floor at the copy bandwidth {:.3e}; stages over {} steps: lists {:.1} %, sphere contacts {:.1} %, walls {:.1} %, bonds {:.1} %, sums{} {:.1} %, integration {:.1} % (timed loop {:.3e} sphere-steps/s); {} list rebuilds in the {} timed steps; allocations: {}",
+                o.threads,
+                o.kernel_rate,
+                o.kernel_rate / o.rate,
+                bw / bytes,
+                o.stage_steps,
+                pct(s.lists),
+                pct(s.spheres),
+                pct(s.walls),
+                pct(s.bonds),
+                if sc.servo.is_some() { " + servo" } else { "" },
+                pct(s.sums),
+                pct(s.integrate),
+                n as f64 * o.stage_steps as f64 / tot,
+                o.rebuilds,
+                opts.steps,
+                match o.allocations {
+                    Some((a, b)) => format!(
+                        "{:.3} per step ({} in {} steps, {} bytes)",
+                        a as f64 / opts.steps as f64,
+                        a,
+                        opts.steps,
+                        b
+                    ),
+                    None => "not counted (counting allocator not installed)".into(),
+                }
+            )
+            .ok();
+        }
+    }
+    writeln!(rep, "\nload average at the end {}", load_average()).ok();
+    Ok(rep)
+}
+
+fn ext_available(code: crate::harness::cases::Code) -> bool {
+    crate::harness::external::available(code)
+}
+
+/// The 1-, 5- and 15-minute load averages (`/proc/loadavg`), or "unknown".
+pub fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .ok()
+        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+        .unwrap_or_else(|| "unknown".into())
+}
