@@ -64,3 +64,63 @@ impl PairList {
         self.hist.iter().filter(|h| h.active).count()
     }
 }
+
+/// For every sphere, the entries of the pair lists it takes part in, in list order: the
+/// per-sphere sums gather them (in parallel over spheres, each sum in the same order as a serial
+/// pass over the lists would add them). Rebuilt with the lists; workspace, not state.
+#[derive(Debug, Clone, Default)]
+pub struct SphereIndex {
+    /// Sphere–sphere entries of sphere `s`: `ss[ss_start[s]..ss_start[s + 1]]`, each
+    /// `2·k + role` (`k` the pair index, role 0 for the first sphere of the pair, 1 for the second).
+    pub ss_start: Vec<u32>,
+    pub ss: Vec<u32>,
+    /// Sphere–wall entries (`k` only, the sphere is always first).
+    pub sw_start: Vec<u32>,
+    pub sw: Vec<u32>,
+    /// Bond entries, `2·k + role` as for `ss`.
+    pub bd_start: Vec<u32>,
+    pub bd: Vec<u32>,
+}
+
+/// Counting sort of the pair entries by sphere, keeping list order within each sphere.
+fn index_of(n: usize, pairs: &[(u32, u32)], both: bool, start: &mut Vec<u32>, out: &mut Vec<u32>) {
+    start.clear();
+    start.resize(n + 1, 0);
+    for &(i, j) in pairs {
+        start[i as usize + 1] += 1;
+        if both {
+            start[j as usize + 1] += 1;
+        }
+    }
+    for s in 0..n {
+        start[s + 1] += start[s];
+    }
+    out.clear();
+    out.resize(start[n] as usize, 0);
+    let mut fill: Vec<u32> = start[..n].to_vec();
+    for (k, &(i, j)) in pairs.iter().enumerate() {
+        let k = k as u32;
+        let (i, j) = (i as usize, j as usize);
+        out[fill[i] as usize] = if both { 2 * k } else { k };
+        fill[i] += 1;
+        if both {
+            out[fill[j] as usize] = 2 * k + 1;
+            fill[j] += 1;
+        }
+    }
+}
+
+impl SphereIndex {
+    /// Rebuilds the index of `n` spheres over the three lists.
+    pub fn rebuild(
+        &mut self,
+        n: usize,
+        ss: &[(u32, u32)],
+        sw: &[(u32, u32)],
+        bonds: &[(u32, u32)],
+    ) {
+        index_of(n, ss, true, &mut self.ss_start, &mut self.ss);
+        index_of(n, sw, false, &mut self.sw_start, &mut self.sw);
+        index_of(n, bonds, true, &mut self.bd_start, &mut self.bd);
+    }
+}

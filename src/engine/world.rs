@@ -1,6 +1,6 @@
 //! The simulated world and its time step.
 
-use super::contacts::{Contribution, PairList};
+use super::contacts::{Contribution, PairList, SphereIndex};
 use super::integrate::{self, KineticEnergy};
 use super::state::State;
 use super::wall::Wall;
@@ -108,6 +108,8 @@ pub struct World {
     build_pos: Vec<Vec3>,
     build_wall_disp: Vec<Vec3>,
     built: bool,
+    /// Which list entries each sphere sums (rebuilt with the lists; workspace, not state).
+    index: SphereIndex,
 }
 
 /// Read-only view of what the contact kernels need.
@@ -142,11 +144,14 @@ fn sphere_contacts(kin: &Kin, materials: &MaterialTable, list: &mut PairList, dt
         .zip(out.par_iter_mut())
         .with_min_len(1024)
         .for_each(|((&(i, j), h), o)| {
+            let was_active = h.active;
             match sphere_sphere(kin, materials, i as usize, j as usize, h, dt) {
                 Some(c) => *o = c,
                 // Not touching: write only if the slot still holds an old contact, so far
-                // candidate pairs cost a read and no store.
-                None if o.fn_mag != 0.0 => *o = Contribution::default(),
+                // candidate pairs cost no store. A slot whose history was inactive already holds
+                // fn_mag = 0 (a contribution is only stored by a contact that became active, and
+                // deactivation clears it), so only a slot active until now needs the read.
+                None if was_active && o.fn_mag != 0.0 => *o = Contribution::default(),
                 None => {}
             }
         });
@@ -170,6 +175,7 @@ impl World {
             build_pos: Vec::new(),
             build_wall_disp: Vec::new(),
             built: false,
+            index: SphereIndex::default(),
         }
     }
 
@@ -260,6 +266,12 @@ impl World {
             }
         }
         self.wall_contacts.replace(wpairs);
+        self.index.rebuild(
+            sp.len(),
+            &self.contacts.pairs,
+            &self.wall_contacts.pairs,
+            &self.bonds.pairs,
+        );
         self.build_pos.clone_from(&sp.pos);
         self.build_wall_disp = self.walls.iter().map(|w| w.displacement).collect();
         self.built = true;
@@ -311,11 +323,12 @@ impl World {
             .zip(out.par_iter_mut())
             .with_min_len(1024)
             .for_each(|((&(s, w), h), o)| {
+                let was_active = h.active;
                 match sphere_wall(&kin, materials, &walls[w as usize], s as usize, h, dt) {
                     Some(c) => *o = c,
-                    // Not touching: write only if the slot still holds an old contact, so
-                    // far candidate pairs cost a read and no store.
-                    None if o.fn_mag != 0.0 => *o = Contribution::default(),
+                    // Not touching: as for sphere pairs, only a slot active until now can
+                    // hold an old contribution.
+                    None if was_active && o.fn_mag != 0.0 => *o = Contribution::default(),
                     None => {}
                 }
             });
@@ -391,44 +404,80 @@ impl World {
 
     /// Sums contact contributions per sphere, then per body, in a fixed order.
     fn accumulate(&mut self) {
+        let n = self.state.spheres.len();
+        let ix = &self.index;
+        if ix.ss_start.len() != n + 1
+            || ix.ss.len() != 2 * self.contacts.len()
+            || ix.sw.len() != self.wall_contacts.len()
+            || ix.bd.len() != 2 * self.bonds.pairs.len()
+        {
+            // Lists changed without a rebuild (set by hand): index them now.
+            self.index.rebuild(
+                n,
+                &self.contacts.pairs,
+                &self.wall_contacts.pairs,
+                &self.bonds.pairs,
+            );
+        }
         let sp = &mut self.state.spheres;
-        for f in sp.force.iter_mut() {
-            *f = Vec3::zeros();
-        }
-        for t in sp.torque.iter_mut() {
-            *t = Vec3::zeros();
-        }
-        for (&(i, j), o) in self.contacts.pairs.iter().zip(&self.contacts.out) {
-            if o.fn_mag == 0.0 && o.force == Vec3::zeros() {
-                continue;
-            }
-            let (i, j) = (i as usize, j as usize);
-            sp.force[i] += o.force;
-            sp.force[j] -= o.force;
-            sp.torque[i] += o.torque1;
-            sp.torque[j] += o.torque2;
-        }
+        let ix = &self.index;
+        let (cout, wout, bout) = (&self.contacts.out, &self.wall_contacts.out, &self.bonds.out);
+        // Per sphere, in list order: sphere pairs, then walls, then bonds (a serial pass over the
+        // three lists adds in this order too). A slot of a pair not touching is skipped.
+        let skip = |o: &Contribution| o.fn_mag == 0.0 && o.force == Vec3::zeros();
+        sp.force
+            .par_iter_mut()
+            .zip(sp.torque.par_iter_mut())
+            .enumerate()
+            .with_min_len(1024)
+            .for_each(|(s, (f, t))| {
+                let mut fs = Vec3::zeros();
+                let mut ts = Vec3::zeros();
+                for &e in &ix.ss[ix.ss_start[s] as usize..ix.ss_start[s + 1] as usize] {
+                    let o = &cout[(e >> 1) as usize];
+                    if skip(o) {
+                        continue;
+                    }
+                    if e & 1 == 0 {
+                        fs += o.force;
+                        ts += o.torque1;
+                    } else {
+                        fs -= o.force;
+                        ts += o.torque2;
+                    }
+                }
+                for &k in &ix.sw[ix.sw_start[s] as usize..ix.sw_start[s + 1] as usize] {
+                    let o = &wout[k as usize];
+                    if skip(o) {
+                        continue;
+                    }
+                    fs += o.force;
+                    ts += o.torque1;
+                }
+                for &e in &ix.bd[ix.bd_start[s] as usize..ix.bd_start[s + 1] as usize] {
+                    let o = &bout[(e >> 1) as usize];
+                    if e & 1 == 0 {
+                        fs += o.force;
+                        ts += o.torque1;
+                    } else {
+                        fs -= o.force;
+                        ts += o.torque2;
+                    }
+                }
+                *f = fs;
+                *t = ts;
+            });
         for w in &mut self.walls {
             w.force = Vec3::zeros();
             w.moment = Vec3::zeros();
         }
-        for (&(s, w), o) in self.wall_contacts.pairs.iter().zip(&self.wall_contacts.out) {
-            if o.fn_mag == 0.0 && o.force == Vec3::zeros() {
+        for (&(_, w), o) in self.wall_contacts.pairs.iter().zip(&self.wall_contacts.out) {
+            if skip(o) {
                 continue;
             }
-            let s = s as usize;
-            sp.force[s] += o.force;
-            sp.torque[s] += o.torque1;
             let wall = &mut self.walls[w as usize];
             wall.force -= o.force;
             wall.moment += o.torque2;
-        }
-        for (&(i, j), o) in self.bonds.pairs.iter().zip(&self.bonds.out) {
-            let (i, j) = (i as usize, j as usize);
-            sp.force[i] += o.force;
-            sp.force[j] -= o.force;
-            sp.torque[i] += o.torque1;
-            sp.torque[j] += o.torque2;
         }
         let bd = &mut self.state.bodies;
         let (spos, sforce, storque) = (&sp.pos, &sp.force, &sp.torque);
@@ -631,7 +680,9 @@ fn sphere_sphere(
         Some((r, part)) => part.contact_terms(r)?,
     };
     if !tension && dist_sq >= (sum - reference) * (sum - reference) {
-        h.active = false;
+        if h.active {
+            h.active = false;
+        }
         return None;
     }
     let dist = dist_sq.sqrt();
@@ -676,11 +727,15 @@ fn sphere_wall(
 ) -> Option<Contribution> {
     let (x, r) = (k.pos[s], k.radius[s]);
     let Some(geo) = wall.geometry(&x, r, 0.0) else {
-        h.active = false;
+        if h.active {
+            h.active = false;
+        }
         return None;
     };
     if geo.overlap <= 0.0 {
-        h.active = false;
+        if h.active {
+            h.active = false;
+        }
         return None;
     }
     let n = geo.normal;
