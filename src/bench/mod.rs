@@ -271,6 +271,7 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
         load_average()
     )
     .ok();
+    let mut paper_rates = None;
     for &key in &opts.scenarios {
         let sc = build(key, opts, log)?;
         let n = sc.world.state.spheres.len();
@@ -379,6 +380,14 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
             )
             .ok();
         }
+        let mem = memory_bytes(&probe) as f64 / n as f64;
+        writeln!(rep, "memory held by the world: {mem:.0} B per sphere").ok();
+        if key == 'D' {
+            paper_rates = Some((
+                ours.iter().map(|o| (o.threads, o.rate)).collect::<Vec<_>>(),
+                mem,
+            ));
+        }
         let (bytes, text) = traffic(&probe);
         writeln!(rep, "{text}").ok();
         for o in &ours {
@@ -417,8 +426,85 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
             .ok();
         }
     }
+    if let Some((rates, bytes)) = paper_rates {
+        log("paper preset: building its first layer for the step counts".into());
+        match paper_at(&opts.base, &rates, bytes) {
+            Ok(t) => writeln!(rep, "\n{t}").ok(),
+            Err(e) => writeln!(rep, "\npaper preset: not estimated: {e}").ok(),
+        };
+    }
     writeln!(rep, "\nload average at the end {}", load_average()).ok();
     Ok(rep)
+}
+
+/// Heap bytes held by `w` (array lengths × element sizes; capacity slack left out).
+pub fn memory_bytes(w: &World) -> usize {
+    use std::mem::size_of_val;
+    let sp = &w.state.spheres;
+    let bd = &w.state.bodies;
+    let spheres = size_of_val(&sp.pos[..])
+        + size_of_val(&sp.vel[..])
+        + size_of_val(&sp.radius[..])
+        + size_of_val(&sp.body[..])
+        + size_of_val(&sp.local[..])
+        + size_of_val(&sp.material[..])
+        + size_of_val(&sp.force[..])
+        + size_of_val(&sp.torque[..])
+        + size_of_val(&sp.pos[..]); // the positions at the last list build
+    let bodies = size_of_val(&bd.pos[..]) * 7
+        + size_of_val(&bd.ori[..])
+        + size_of_val(&bd.mass[..])
+        + size_of_val(&bd.aspherical[..])
+        + size_of_val(&bd.blocked[..])
+        + size_of_val(&bd.members[..])
+        + bd.len() * std::mem::size_of::<crate::engine::integrate::KineticEnergy>();
+    let lists = |l: &crate::engine::contacts::PairList| {
+        size_of_val(&l.pairs[..]) + size_of_val(&l.hist[..]) + size_of_val(&l.out[..])
+    };
+    // The per-sphere index: one u32 per entry (two per pair) plus the starts.
+    let index = 4 * (2 * w.contacts.len() + w.wall_contacts.len() + 2 * w.bonds.pairs.len())
+        + 3 * 4 * (sp.len() + 1);
+    let bonds = size_of_val(&w.bonds.pairs[..])
+        + size_of_val(&w.bonds.state[..])
+        + size_of_val(&w.bonds.out[..]);
+    spheres + bodies + lists(&w.contacts) + lists(&w.wall_contacts) + index + bonds
+}
+
+/// The paper preset's run time at a measured speed: sphere count and step counts from
+/// [`crate::scenario::shear::estimate`], speed `rate` (sphere-steps/s) from scenario D, the
+/// dense consolidated mini specimen (same materials, laws and grain sizes; its contacts per
+/// sphere are those of a dense specimen, unlike the loose first layer the estimate times).
+fn paper_at(
+    base: &std::path::Path,
+    rates: &[(usize, f64)],
+    bytes_per_sphere: f64,
+) -> anyhow::Result<String> {
+    use crate::scenario::shear::{self, config as sc};
+    let cfg = sc::from_str("preset = \"paper\"\n", "(preset paper)")?;
+    let materials = crate::io::config::materials("table1", base)?;
+    let shapes = shear::grain_shapes(&cfg, base).map_err(|e| anyhow::anyhow!(e))?;
+    let e = shear::estimate(&cfg, &shapes, &materials).map_err(|e| anyhow::anyhow!(e))?;
+    let steps = e.preparation_steps + e.consolidation_steps + e.shear_steps;
+    let mut out = format!(
+        "paper preset: {} spheres ({} grains, {} fibres); dt {:.3e} s, set by {}; steps: preparation ~{}, consolidation ≤ {}, shear {} ({} in all); memory at the mini specimen's density {:.0} B/sphere → {:.2} GB\n",
+        e.spheres, e.grains, e.fibres, e.dt, e.dt_set_by, e.preparation_steps, e.consolidation_steps,
+        e.shear_steps, steps, bytes_per_sphere, bytes_per_sphere * e.spheres as f64 / 1e9
+    );
+    for &(t, r) in rates {
+        let h = e.spheres as f64 * steps as f64 / r / 3600.0;
+        let hs = e.spheres as f64 * e.shear_steps as f64 / r / 3600.0;
+        let _ = writeln!(
+            out,
+            "paper preset at scenario D's {:.3e} sphere-steps/s on {t} thread(s): {:.0} h in all, of which the shear {:.0} h (target < 24 h on 2 cores: {})",
+            r, h, hs, if h < 24.0 { "met" } else { "not met" }
+        );
+    }
+    let _ = writeln!(
+        out,
+        "(the loose first layer the shear --estimate times runs at {:.3e} sphere-steps/s, an upper bound)",
+        e.sphere_steps_per_second
+    );
+    Ok(out)
 }
 
 fn ext_available(code: crate::harness::cases::Code) -> bool {
