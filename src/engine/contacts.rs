@@ -21,6 +21,14 @@ pub struct Contribution {
     pub energy: f64,
 }
 
+impl Contribution {
+    /// True for a slot that adds nothing to the sums (no normal force and no force).
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.fn_mag == 0.0 && self.force == Vec3::zeros()
+    }
+}
+
 /// Candidate pairs with their histories and this step's contributions, sorted by `(a, b)`.
 #[derive(Debug, Clone, Default)]
 pub struct PairList {
@@ -80,6 +88,10 @@ pub struct SphereIndex {
     /// Bond entries, `2·k + role` as for `ss`.
     pub bd_start: Vec<u32>,
     pub bd: Vec<u32>,
+    /// Per sphere–sphere and sphere–wall pair: `!Contribution::is_empty()` of its output slot,
+    /// kept equal by whoever writes the slot, so the sums skip empty slots without reading them.
+    pub ss_live: Vec<bool>,
+    pub sw_live: Vec<bool>,
 }
 
 /// Counting sort of the pair entries by sphere, keeping list order within each sphere.
@@ -122,5 +134,55 @@ impl SphereIndex {
         index_of(n, ss, true, &mut self.ss_start, &mut self.ss);
         index_of(n, sw, false, &mut self.sw_start, &mut self.sw);
         index_of(n, bonds, true, &mut self.bd_start, &mut self.bd);
+    }
+
+    /// Sets the live flags from the output slots.
+    pub fn refresh_live(&mut self, ss: &[Contribution], sw: &[Contribution]) {
+        self.ss_live.clear();
+        self.ss_live.extend(ss.iter().map(|o| !o.is_empty()));
+        self.sw_live.clear();
+        self.sw_live.extend(sw.iter().map(|o| !o.is_empty()));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The index lists, for every sphere, exactly the entries a serial pass over the lists
+    /// meets for it, in that order.
+    #[test]
+    fn index_matches_a_serial_pass() {
+        let ss = vec![(0, 1), (0, 3), (1, 2), (1, 3), (2, 3), (3, 4)];
+        let sw = vec![(0, 0), (3, 1), (3, 2)];
+        let bonds = vec![(1, 2), (2, 4)];
+        let n = 5;
+        let mut ix = SphereIndex::default();
+        ix.rebuild(n, &ss, &sw, &bonds);
+        for s in 0..n as u32 {
+            let serial = |pairs: &[(u32, u32)], both: bool| -> Vec<u32> {
+                let mut v = Vec::new();
+                for (k, &(i, j)) in pairs.iter().enumerate() {
+                    let k = k as u32;
+                    if i == s {
+                        v.push(if both { 2 * k } else { k });
+                    }
+                    if both && j == s {
+                        v.push(2 * k + 1);
+                    }
+                }
+                v
+            };
+            let got = |start: &[u32], e: &[u32]| {
+                e[start[s as usize] as usize..start[s as usize + 1] as usize].to_vec()
+            };
+            assert_eq!(got(&ix.ss_start, &ix.ss), serial(&ss, true), "sphere {s}");
+            assert_eq!(got(&ix.sw_start, &ix.sw), serial(&sw, false), "sphere {s}");
+            assert_eq!(
+                got(&ix.bd_start, &ix.bd),
+                serial(&bonds, true),
+                "sphere {s}"
+            );
+        }
     }
 }

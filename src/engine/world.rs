@@ -136,22 +136,35 @@ impl<'a> Kin<'a> {
 }
 
 /// All sphere–sphere contacts of `list`, in parallel; each task writes only its own entry.
-fn sphere_contacts(kin: &Kin, materials: &MaterialTable, list: &mut PairList, dt: f64) {
+fn sphere_contacts(
+    kin: &Kin,
+    materials: &MaterialTable,
+    list: &mut PairList,
+    live: &mut [bool],
+    dt: f64,
+) {
     let PairList { pairs, hist, out } = list;
     pairs
         .par_iter()
         .zip(hist.par_iter_mut())
         .zip(out.par_iter_mut())
+        .zip(live.par_iter_mut())
         .with_min_len(1024)
-        .for_each(|((&(i, j), h), o)| {
+        .for_each(|(((&(i, j), h), o), l)| {
             let was_active = h.active;
             match sphere_sphere(kin, materials, i as usize, j as usize, h, dt) {
-                Some(c) => *o = c,
+                Some(c) => {
+                    *o = c;
+                    *l = !c.is_empty();
+                }
                 // Not touching: write only if the slot still holds an old contact, so far
                 // candidate pairs cost no store. A slot whose history was inactive already holds
                 // fn_mag = 0 (a contribution is only stored by a contact that became active, and
                 // deactivation clears it), so only a slot active until now needs the read.
-                None if was_active && o.fn_mag != 0.0 => *o = Contribution::default(),
+                None if was_active && o.fn_mag != 0.0 => {
+                    *o = Contribution::default();
+                    *l = false;
+                }
                 None => {}
             }
         });
@@ -272,6 +285,8 @@ impl World {
             &self.wall_contacts.pairs,
             &self.bonds.pairs,
         );
+        self.index
+            .refresh_live(&self.contacts.out, &self.wall_contacts.out);
         self.build_pos.clone_from(&sp.pos);
         self.build_wall_disp = self.walls.iter().map(|w| w.displacement).collect();
         self.built = true;
@@ -306,12 +321,21 @@ impl World {
     /// Stage 2 of [`Self::compute_forces`]: sphere–sphere contacts, in parallel; each writes
     /// only its own entry.
     pub fn sphere_forces(&mut self) {
+        self.check_index();
         let kin = Kin::of(&self.state);
-        sphere_contacts(&kin, &self.materials, &mut self.contacts, self.params.dt);
+        let live = &mut self.index.ss_live;
+        sphere_contacts(
+            &kin,
+            &self.materials,
+            &mut self.contacts,
+            live,
+            self.params.dt,
+        );
     }
 
     /// Stage 3 of [`Self::compute_forces`]: sphere–wall contacts.
     pub fn wall_forces(&mut self) {
+        self.check_index();
         let dt = self.params.dt;
         let kin = Kin::of(&self.state);
         let materials = &self.materials;
@@ -321,14 +345,21 @@ impl World {
             .par_iter()
             .zip(hist.par_iter_mut())
             .zip(out.par_iter_mut())
+            .zip(self.index.sw_live.par_iter_mut())
             .with_min_len(1024)
-            .for_each(|((&(s, w), h), o)| {
+            .for_each(|(((&(s, w), h), o), l)| {
                 let was_active = h.active;
                 match sphere_wall(&kin, materials, &walls[w as usize], s as usize, h, dt) {
-                    Some(c) => *o = c,
+                    Some(c) => {
+                        *o = c;
+                        *l = !c.is_empty();
+                    }
                     // Not touching: as for sphere pairs, only a slot active until now can
                     // hold an old contribution.
-                    None if was_active && o.fn_mag != 0.0 => *o = Contribution::default(),
+                    None if was_active && o.fn_mag != 0.0 => {
+                        *o = Contribution::default();
+                        *l = false;
+                    }
                     None => {}
                 }
             });
@@ -397,34 +428,45 @@ impl World {
     /// integration): the floor against which a full step is measured.
     pub fn contact_kernel_only(&mut self) {
         let dt = self.params.dt;
+        self.check_index();
         let kin = Kin::of(&self.state);
         let materials = &self.materials;
-        sphere_contacts(&kin, materials, &mut self.contacts, dt);
+        let live = &mut self.index.ss_live;
+        sphere_contacts(&kin, materials, &mut self.contacts, live, dt);
     }
 
-    /// Sums contact contributions per sphere, then per body, in a fixed order.
-    fn accumulate(&mut self) {
+    /// Re-indexes the lists if they were changed without a rebuild (set by hand), so the index
+    /// and the live flags always describe the current lists and output slots.
+    fn check_index(&mut self) {
         let n = self.state.spheres.len();
         let ix = &self.index;
         if ix.ss_start.len() != n + 1
             || ix.ss.len() != 2 * self.contacts.len()
             || ix.sw.len() != self.wall_contacts.len()
             || ix.bd.len() != 2 * self.bonds.pairs.len()
+            || ix.ss_live.len() != self.contacts.len()
+            || ix.sw_live.len() != self.wall_contacts.len()
         {
-            // Lists changed without a rebuild (set by hand): index them now.
             self.index.rebuild(
                 n,
                 &self.contacts.pairs,
                 &self.wall_contacts.pairs,
                 &self.bonds.pairs,
             );
+            self.index
+                .refresh_live(&self.contacts.out, &self.wall_contacts.out);
         }
+    }
+
+    /// Sums contact contributions per sphere, then per body, in a fixed order.
+    fn accumulate(&mut self) {
+        self.check_index();
         let sp = &mut self.state.spheres;
         let ix = &self.index;
         let (cout, wout, bout) = (&self.contacts.out, &self.wall_contacts.out, &self.bonds.out);
         // Per sphere, in list order: sphere pairs, then walls, then bonds (a serial pass over the
         // three lists adds in this order too). A slot of a pair not touching is skipped.
-        let skip = |o: &Contribution| o.fn_mag == 0.0 && o.force == Vec3::zeros();
+        // A slot is skipped when empty (its live flag says so without reading it).
         sp.force
             .par_iter_mut()
             .zip(sp.torque.par_iter_mut())
@@ -434,10 +476,10 @@ impl World {
                 let mut fs = Vec3::zeros();
                 let mut ts = Vec3::zeros();
                 for &e in &ix.ss[ix.ss_start[s] as usize..ix.ss_start[s + 1] as usize] {
-                    let o = &cout[(e >> 1) as usize];
-                    if skip(o) {
+                    if !ix.ss_live[(e >> 1) as usize] {
                         continue;
                     }
+                    let o = &cout[(e >> 1) as usize];
                     if e & 1 == 0 {
                         fs += o.force;
                         ts += o.torque1;
@@ -447,10 +489,10 @@ impl World {
                     }
                 }
                 for &k in &ix.sw[ix.sw_start[s] as usize..ix.sw_start[s + 1] as usize] {
-                    let o = &wout[k as usize];
-                    if skip(o) {
+                    if !ix.sw_live[k as usize] {
                         continue;
                     }
+                    let o = &wout[k as usize];
                     fs += o.force;
                     ts += o.torque1;
                 }
@@ -472,7 +514,7 @@ impl World {
             w.moment = Vec3::zeros();
         }
         for (&(_, w), o) in self.wall_contacts.pairs.iter().zip(&self.wall_contacts.out) {
-            if skip(o) {
+            if o.is_empty() {
                 continue;
             }
             let wall = &mut self.walls[w as usize];
