@@ -154,9 +154,14 @@ fn traffic(w: &World) -> (f64, String) {
         pairs * (8.0 + h + 8.0) + touching * (h + c) + ns * (v3 + v3 + 8.0 + 4.0 + 2.0 + v3);
     let walls = wpairs * (8.0 + h + 8.0);
     let bond = bonds * (8.0 + 2.0 * bs + c);
-    // Sums: outputs read again (fn_mag and force of every pair, the rest if touching), sphere
-    // force and torque zeroed and written, body sums.
-    let sums = pairs * (8.0 + 32.0) + touching * (c - 32.0) + ns * 4.0 * v3 + nb * 2.0 * v3;
+    // Sums: per sphere its index entries (4 B, two per pair) and their live flags (1 B), the
+    // outputs of touching pairs (read by both spheres), wall entries, the index starts; sphere
+    // force and torque written, body sums.
+    let sums = pairs * 2.0 * (4.0 + 1.0)
+        + touching * 2.0 * c
+        + wpairs * (4.0 + 1.0)
+        + ns * (2.0 * v3 + 3.0 * 4.0)
+        + nb * 2.0 * v3;
     // Integration: per body pos, vel, ω, L, q read and written, mass, inertia, flags, F, T read,
     // kinetic energy written; then every sphere placed (body pose read, local read, pos and vel
     // written) and the rebuild check (pos and the build-time pos read).
