@@ -1,6 +1,6 @@
 //! The simulated world and its time step.
 
-use super::contacts::{Contribution, PairList};
+use super::contacts::{Contribution, PairList, SphereIndex};
 use super::integrate::{self, KineticEnergy};
 use super::state::State;
 use super::wall::Wall;
@@ -108,6 +108,8 @@ pub struct World {
     build_pos: Vec<Vec3>,
     build_wall_disp: Vec<Vec3>,
     built: bool,
+    /// Which list entries each sphere sums (rebuilt with the lists; workspace, not state).
+    index: SphereIndex,
 }
 
 /// Read-only view of what the contact kernels need.
@@ -136,19 +138,35 @@ impl<'a> Kin<'a> {
 }
 
 /// All sphere–sphere contacts of `list`, in parallel; each task writes only its own entry.
-fn sphere_contacts(kin: &Kin, materials: &MaterialTable, list: &mut PairList, dt: f64) {
+fn sphere_contacts(
+    kin: &Kin,
+    materials: &MaterialTable,
+    list: &mut PairList,
+    live: &mut [bool],
+    dt: f64,
+) {
     let PairList { pairs, hist, out } = list;
     pairs
         .par_iter()
         .zip(hist.par_iter_mut())
         .zip(out.par_iter_mut())
+        .zip(live.par_iter_mut())
         .with_min_len(1024)
-        .for_each(|((&(i, j), h), o)| {
+        .for_each(|(((&(i, j), h), o), l)| {
+            let was_active = h.active;
             match sphere_sphere(kin, materials, i as usize, j as usize, h, dt) {
-                Some(c) => *o = c,
+                Some(c) => {
+                    *o = c;
+                    *l = !c.is_empty();
+                }
                 // Not touching: write only if the slot still holds an old contact, so far
-                // candidate pairs cost a read and no store.
-                None if o.fn_mag != 0.0 => *o = Contribution::default(),
+                // candidate pairs cost no store. A slot whose history was inactive already holds
+                // fn_mag = 0 (a contribution is only stored by a contact that became active, and
+                // deactivation clears it), so only a slot active until now needs the read.
+                None if was_active && o.fn_mag != 0.0 => {
+                    *o = Contribution::default();
+                    *l = false;
+                }
                 None => {}
             }
         });
@@ -172,6 +190,7 @@ impl World {
             build_pos: Vec::new(),
             build_wall_disp: Vec::new(),
             built: false,
+            index: SphereIndex::default(),
         }
     }
 
@@ -262,6 +281,14 @@ impl World {
             }
         }
         self.wall_contacts.replace(wpairs);
+        self.index.rebuild(
+            sp.len(),
+            &self.contacts.pairs,
+            &self.wall_contacts.pairs,
+            &self.bonds.pairs,
+        );
+        self.index
+            .refresh_live(&self.contacts.out, &self.wall_contacts.out);
         self.build_pos.clone_from(&sp.pos);
         self.build_wall_disp = self.walls.iter().map(|w| w.displacement).collect();
         self.built = true;
@@ -278,34 +305,73 @@ impl World {
     /// per body and per wall, and the servo velocities. Observables read between this and
     /// [`Self::integrate`] all refer to the same instant `time`.
     pub fn compute_forces(&mut self) {
+        self.update_lists();
+        self.sphere_forces();
+        self.wall_forces();
+        self.bond_forces();
+        self.sum_forces();
+    }
+
+    /// Stage 1 of [`Self::compute_forces`]: rebuilds the Verlet lists if some sphere or wall has
+    /// moved more than half the skin since the last build.
+    pub fn update_lists(&mut self) {
         if self.needs_rebuild() {
             self.rebuild_lists();
         }
+    }
+
+    /// Stage 2 of [`Self::compute_forces`]: sphere–sphere contacts, in parallel; each writes
+    /// only its own entry.
+    pub fn sphere_forces(&mut self) {
+        self.check_index();
+        let kin = Kin::of(&self.state);
+        let live = &mut self.index.ss_live;
+        sphere_contacts(
+            &kin,
+            &self.materials,
+            &mut self.contacts,
+            live,
+            self.params.dt,
+        );
+    }
+
+    /// Stage 3 of [`Self::compute_forces`]: sphere–wall contacts.
+    pub fn wall_forces(&mut self) {
+        self.check_index();
         let dt = self.params.dt;
         let kin = Kin::of(&self.state);
         let materials = &self.materials;
-        // Sphere–sphere contacts, in parallel; each writes only its own entry.
-        sphere_contacts(&kin, materials, &mut self.contacts, dt);
-        // Sphere–wall contacts.
-        {
-            let walls = &self.walls;
-            let PairList { pairs, hist, out } = &mut self.wall_contacts;
-            pairs
-                .par_iter()
-                .zip(hist.par_iter_mut())
-                .zip(out.par_iter_mut())
-                .with_min_len(1024)
-                .for_each(|((&(s, w), h), o)| {
-                    match sphere_wall(&kin, materials, &walls[w as usize], s as usize, h, dt) {
-                        Some(c) => *o = c,
-                        // Not touching: write only if the slot still holds an old contact, so
-                        // far candidate pairs cost a read and no store.
-                        None if o.fn_mag != 0.0 => *o = Contribution::default(),
-                        None => {}
+        let walls = &self.walls;
+        let PairList { pairs, hist, out } = &mut self.wall_contacts;
+        pairs
+            .par_iter()
+            .zip(hist.par_iter_mut())
+            .zip(out.par_iter_mut())
+            .zip(self.index.sw_live.par_iter_mut())
+            .with_min_len(1024)
+            .for_each(|(((&(s, w), h), o), l)| {
+                let was_active = h.active;
+                match sphere_wall(&kin, materials, &walls[w as usize], s as usize, h, dt) {
+                    Some(c) => {
+                        *o = c;
+                        *l = !c.is_empty();
                     }
-                });
-        }
-        // Bonds.
+                    // Not touching: as for sphere pairs, only a slot active until now can
+                    // hold an old contribution.
+                    None if was_active && o.fn_mag != 0.0 => {
+                        *o = Contribution::default();
+                        *l = false;
+                    }
+                    None => {}
+                }
+            });
+    }
+
+    /// Stage 4 of [`Self::compute_forces`]: fibre bonds; a bond that broke this step leaves an
+    /// ordinary contact behind.
+    pub fn bond_forces(&mut self) {
+        let dt = self.params.dt;
+        let kin = Kin::of(&self.state);
         {
             let Bonds {
                 params,
@@ -327,7 +393,6 @@ impl World {
                     };
                 });
         }
-        // A bond that broke this step leaves an ordinary contact behind.
         if self.bonds.params.tensile_strength.is_some() || self.bonds.params.cohesion.is_some() {
             for (p, b) in self.bonds.pairs.iter().zip(&self.bonds.state) {
                 if !b.intact {
@@ -337,6 +402,11 @@ impl World {
                 }
             }
         }
+    }
+
+    /// Stage 5 of [`Self::compute_forces`]: sums per sphere, per body and per wall, and the
+    /// walls' (servo) velocities.
+    pub fn sum_forces(&mut self) {
         self.accumulate();
         for w in &mut self.walls {
             w.update_velocity();
@@ -360,51 +430,98 @@ impl World {
     /// integration): the floor against which a full step is measured.
     pub fn contact_kernel_only(&mut self) {
         let dt = self.params.dt;
+        self.check_index();
         let kin = Kin::of(&self.state);
         let materials = &self.materials;
-        sphere_contacts(&kin, materials, &mut self.contacts, dt);
+        let live = &mut self.index.ss_live;
+        sphere_contacts(&kin, materials, &mut self.contacts, live, dt);
+    }
+
+    /// Re-indexes the lists if they were changed without a rebuild (set by hand), so the index
+    /// and the live flags always describe the current lists and output slots.
+    fn check_index(&mut self) {
+        let n = self.state.spheres.len();
+        let ix = &self.index;
+        if ix.ss_start.len() != n + 1
+            || ix.ss.len() != 2 * self.contacts.len()
+            || ix.sw.len() != self.wall_contacts.len()
+            || ix.bd.len() != 2 * self.bonds.pairs.len()
+            || ix.ss_live.len() != self.contacts.len()
+            || ix.sw_live.len() != self.wall_contacts.len()
+        {
+            self.index.rebuild(
+                n,
+                &self.contacts.pairs,
+                &self.wall_contacts.pairs,
+                &self.bonds.pairs,
+            );
+            self.index
+                .refresh_live(&self.contacts.out, &self.wall_contacts.out);
+        }
     }
 
     /// Sums contact contributions per sphere, then per body, in a fixed order.
     fn accumulate(&mut self) {
+        self.check_index();
         let sp = &mut self.state.spheres;
-        for f in sp.force.iter_mut() {
-            *f = Vec3::zeros();
-        }
-        for t in sp.torque.iter_mut() {
-            *t = Vec3::zeros();
-        }
-        for (&(i, j), o) in self.contacts.pairs.iter().zip(&self.contacts.out) {
-            if o.fn_mag == 0.0 && o.force == Vec3::zeros() {
-                continue;
-            }
-            let (i, j) = (i as usize, j as usize);
-            sp.force[i] += o.force;
-            sp.force[j] -= o.force;
-            sp.torque[i] += o.torque1;
-            sp.torque[j] += o.torque2;
-        }
+        let ix = &self.index;
+        let (cout, wout, bout) = (&self.contacts.out, &self.wall_contacts.out, &self.bonds.out);
+        // Per sphere, in list order: sphere pairs, then walls, then bonds (a serial pass over the
+        // three lists adds in this order too). A slot of a pair not touching is skipped.
+        // A slot is skipped when empty (its live flag says so without reading it).
+        sp.force
+            .par_iter_mut()
+            .zip(sp.torque.par_iter_mut())
+            .enumerate()
+            .with_min_len(1024)
+            .for_each(|(s, (f, t))| {
+                let mut fs = Vec3::zeros();
+                let mut ts = Vec3::zeros();
+                for &e in &ix.ss[ix.ss_start[s] as usize..ix.ss_start[s + 1] as usize] {
+                    if !ix.ss_live[(e >> 1) as usize] {
+                        continue;
+                    }
+                    let o = &cout[(e >> 1) as usize];
+                    if e & 1 == 0 {
+                        fs += o.force;
+                        ts += o.torque1;
+                    } else {
+                        fs -= o.force;
+                        ts += o.torque2;
+                    }
+                }
+                for &k in &ix.sw[ix.sw_start[s] as usize..ix.sw_start[s + 1] as usize] {
+                    if !ix.sw_live[k as usize] {
+                        continue;
+                    }
+                    let o = &wout[k as usize];
+                    fs += o.force;
+                    ts += o.torque1;
+                }
+                for &e in &ix.bd[ix.bd_start[s] as usize..ix.bd_start[s + 1] as usize] {
+                    let o = &bout[(e >> 1) as usize];
+                    if e & 1 == 0 {
+                        fs += o.force;
+                        ts += o.torque1;
+                    } else {
+                        fs -= o.force;
+                        ts += o.torque2;
+                    }
+                }
+                *f = fs;
+                *t = ts;
+            });
         for w in &mut self.walls {
             w.force = Vec3::zeros();
             w.moment = Vec3::zeros();
         }
-        for (&(s, w), o) in self.wall_contacts.pairs.iter().zip(&self.wall_contacts.out) {
-            if o.fn_mag == 0.0 && o.force == Vec3::zeros() {
+        for (&(_, w), o) in self.wall_contacts.pairs.iter().zip(&self.wall_contacts.out) {
+            if o.is_empty() {
                 continue;
             }
-            let s = s as usize;
-            sp.force[s] += o.force;
-            sp.torque[s] += o.torque1;
             let wall = &mut self.walls[w as usize];
             wall.force -= o.force;
             wall.moment += o.torque2;
-        }
-        for (&(i, j), o) in self.bonds.pairs.iter().zip(&self.bonds.out) {
-            let (i, j) = (i as usize, j as usize);
-            sp.force[i] += o.force;
-            sp.force[j] -= o.force;
-            sp.torque[i] += o.torque1;
-            sp.torque[j] += o.torque2;
         }
         let bd = &mut self.state.bodies;
         let (spos, sforce, storque) = (&sp.pos, &sp.force, &sp.torque);
@@ -607,7 +724,9 @@ fn sphere_sphere(
         Some((r, part)) => part.contact_terms(r)?,
     };
     if !tension && dist_sq >= (sum - reference) * (sum - reference) {
-        h.active = false;
+        if h.active {
+            h.active = false;
+        }
         return None;
     }
     let dist = dist_sq.sqrt();
@@ -658,11 +777,15 @@ fn sphere_wall(
 ) -> Option<Contribution> {
     let (x, r) = (k.pos[s], k.radius[s]);
     let Some(geo) = wall.geometry(&x, r, 0.0) else {
-        h.active = false;
+        if h.active {
+            h.active = false;
+        }
         return None;
     };
     if geo.overlap <= 0.0 {
-        h.active = false;
+        if h.active {
+            h.active = false;
+        }
         return None;
     }
     let n = geo.normal;
