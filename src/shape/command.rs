@@ -53,16 +53,17 @@ pub struct Report {
 
 /// Builds the templates and writes the files of the module docs.
 pub fn run(o: &Options) -> Result<Report, ShapeError> {
+    let t0 = Instant::now();
+    let templates = library(&o.source, o.ratio, o.distance, o.cache_dir.as_deref())?;
+    let library_seconds = t0.elapsed().as_secs_f64();
+    let shapes = meshes(&o.source)?;
+    // The folder only once the inputs are known to be good: a refused run leaves nothing.
     std::fs::create_dir_all(&o.out).map_err(|source| {
         ShapeError::Write(crate::io::atomic::IoError::Create {
             path: o.out.clone(),
             source,
         })
     })?;
-    let t0 = Instant::now();
-    let templates = library(&o.source, o.ratio, o.distance, o.cache_dir.as_deref())?;
-    let library_seconds = t0.elapsed().as_secs_f64();
-    let shapes = meshes(&o.source)?;
 
     let header = [
         "name",
