@@ -43,18 +43,13 @@ fn scratch(name: &str) -> PathBuf {
     d
 }
 
-/// Every output file of a finished run that must match bit for bit, with its bytes.
-fn outputs(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut files = vec![
-        (
-            "shear.csv".to_string(),
-            std::fs::read(dir.join("shear.csv")).unwrap(),
-        ),
-        (
-            "series.pvd".to_string(),
-            std::fs::read(dir.join("series.pvd")).unwrap(),
-        ),
-    ];
+/// The output files of a finished run that must match bit for bit (`top` in the run folder,
+/// and every VTK frame), with their bytes.
+fn outputs(dir: &Path, top: &[&str]) -> Vec<(String, Vec<u8>)> {
+    let mut files: Vec<(String, Vec<u8>)> = top
+        .iter()
+        .map(|n| (n.to_string(), std::fs::read(dir.join(n)).unwrap()))
+        .collect();
     let mut vtk: Vec<_> = std::fs::read_dir(dir.join("vtk"))
         .unwrap()
         .flatten()
@@ -95,7 +90,7 @@ fn killed_runs_resume_bit_identical_to_an_uninterrupted_run() {
     let t_full = t.elapsed().as_secs_f64();
     assert!(!a.join("checkpoint.bin").exists());
 
-    // The interrupted run: killed twice at random moments, resumed each time.
+    // The interrupted run: killed up to twice at random moments, resumed each time.
     let seed: u64 = std::env::var("SANDRUBBER_KILL_SEED")
         .ok()
         .and_then(|s| s.parse().ok())
@@ -139,7 +134,7 @@ fn killed_runs_resume_bit_identical_to_an_uninterrupted_run() {
             // A fresh run is killed after its first checkpoint appeared plus a random delay, a
             // resumed one after a random delay: in the preparation, the consolidation, the
             // shear, or while a checkpoint is being written.
-            let delay = rng.gen_range(0.05..0.5) * t_full;
+            let delay = rng.gen_range(0.05..0.4) * t_full;
             let mut t0 = Instant::now();
             let mut waiting = !resume;
             let mut finished = None;
@@ -170,8 +165,10 @@ fn killed_runs_resume_bit_identical_to_an_uninterrupted_run() {
         );
         break;
     }
-    assert_eq!(kills, 2, "the run was not interrupted twice");
-    assert!(resumes >= 2, "the run was resumed {resumes} time(s)");
+    // A resumed run may finish before its random kill moment (a late first kill leaves little
+    // to do), so the second kill is not guaranteed; one kill and its resume always are.
+    assert!(kills >= 1, "the run was never interrupted");
+    assert!(resumes >= kills, "{kills} kill(s) but {resumes} resume(s)");
     assert!(
         b.join("shear.csv").exists(),
         "the interrupted run never finished"
@@ -181,7 +178,8 @@ fn killed_runs_resume_bit_identical_to_an_uninterrupted_run() {
         "a finished run keeps no checkpoint"
     );
     eprintln!("{kills} kills, {resumes} resumes from a checkpoint");
-    let (oa, ob) = (outputs(&a), outputs(&b));
+    let top = ["shear.csv", "series.pvd"];
+    let (oa, ob) = (outputs(&a, &top), outputs(&b, &top));
     let names_a: Vec<_> = oa.iter().map(|f| &f.0).collect();
     let names_b: Vec<_> = ob.iter().map(|f| &f.0).collect();
     assert_eq!(names_a, names_b, "different sets of output files");
@@ -351,32 +349,8 @@ fn a_killed_scenario_run_resumes_bit_identical() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(!b.join("checkpoint.bin").exists());
-    let files = |d: &Path| {
-        let mut v = vec![
-            (
-                "history.csv".to_string(),
-                std::fs::read(d.join("history.csv")).unwrap(),
-            ),
-            (
-                "series.pvd".to_string(),
-                std::fs::read(d.join("series.pvd")).unwrap(),
-            ),
-        ];
-        let mut vtk: Vec<_> = std::fs::read_dir(d.join("vtk"))
-            .unwrap()
-            .flatten()
-            .map(|e| e.path())
-            .collect();
-        vtk.sort();
-        for p in vtk {
-            v.push((
-                p.file_name().unwrap().to_string_lossy().to_string(),
-                std::fs::read(&p).unwrap(),
-            ));
-        }
-        v
-    };
-    let (fa, fb) = (files(&a), files(&b));
+    let top = ["history.csv", "series.pvd"];
+    let (fa, fb) = (outputs(&a, &top), outputs(&b, &top));
     assert_eq!(
         fa.iter().map(|x| &x.0).collect::<Vec<_>>(),
         fb.iter().map(|x| &x.0).collect::<Vec<_>>()
