@@ -139,19 +139,6 @@ fn model_config(
     Ok((cfg, path.parent().map(PathBuf::from).unwrap_or_default()))
 }
 
-/// A progress callback printing one line per stage on stderr.
-fn line_printer() -> impl FnMut(&str, f64) {
-    let t0 = std::time::Instant::now();
-    let mut last = String::new();
-    move |stage: &str, _f: f64| {
-        let head: String = stage.split(':').next().unwrap_or("").to_string();
-        if head != last {
-            eprintln!("[{:7.1} s] {stage}", t0.elapsed().as_secs_f64());
-            last = head;
-        }
-    }
-}
-
 fn try_main(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Check { scenario } => {
@@ -299,12 +286,13 @@ fn try_main(cli: Cli) -> Result<()> {
             driver::prepare_dir(&out, force)?;
             let _ = std::fs::remove_dir(out.join("vtk"));
             let (pool, _) = pool(threads)?;
-            let mut cb = line_printer();
+            let (bar, mut cb) = stage_printer();
             let res = pool.install(|| {
                 sandrubber::scenario::shear::lab::synth(
                     &cfg, reg, hidden, noise, seed, &base, None, &out, &mut cb,
                 )
             });
+            bar.finish_and_clear();
             match res {
                 Ok(p) => {
                     println!(
@@ -347,7 +335,7 @@ fn try_main(cli: Cli) -> Result<()> {
             let _ = std::fs::remove_dir(out.join("vtk"));
             let (pool, _) = pool(threads)?;
             let cache = (!no_cache).then_some(cache.as_path());
-            let mut cb = line_printer();
+            let (bar, mut cb) = stage_printer();
             let mut peaks = Vec::new();
             for (k, m) in ms.iter().enumerate() {
                 let dir = if ms.len() == 1 {
@@ -361,9 +349,11 @@ fn try_main(cli: Cli) -> Result<()> {
                     .install(|| lab::compare(m, &cfg, &seeds, &base, cache, &mut cb))
                     .map_err(|e| anyhow::anyhow!(e))?;
                 let text = lab::write_report(&dir, m, &r).map_err(|e| anyhow::anyhow!(e))?;
-                print!("{text}");
+                // The table is printed with the bar out of the way.
+                bar.suspend(|| print!("{text}"));
                 peaks.push((r.config.loading.normal_stress.0, r));
             }
+            bar.finish_and_clear();
             if peaks.len() >= 3 {
                 let text = lab::write_envelopes(&out, &peaks).map_err(|e| anyhow::anyhow!(e))?;
                 print!("{text}");

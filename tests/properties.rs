@@ -41,17 +41,13 @@ fn body(centre: Vec3) -> impl Strategy<Value = Vec<(Vec3, f64)>> {
         .prop_map(move |m| m.into_iter().map(|(o, r)| (centre + o, r)).collect())
 }
 
-struct Case {
-    world: World,
-}
-
 fn world(
     a: Vec<(Vec3, f64)>,
     b: Vec<(Vec3, f64)>,
     vels: [Vec3; 4],
     law: PairLaw,
     wall: bool,
-) -> Case {
+) -> World {
     let materials = MaterialTable {
         names: vec!["grain".into()],
         density: vec![2650.0],
@@ -89,9 +85,7 @@ fn world(
         skin: 0.1e-3,
         rotation: Default::default(),
     };
-    Case {
-        world: World::new(state, walls, materials, params),
-    }
+    World::new(state, walls, materials, params)
 }
 
 proptest! {
@@ -110,8 +104,7 @@ proptest! {
         law in law(),
         wall in any::<bool>(),
     ) {
-        let mut c = world(a, b, [v0, w0, v1, w1], law, wall);
-        let w = &mut c.world;
+        let w = &mut world(a, b, [v0, w0, v1, w1], law, wall);
         let mu = match law.tangential { Tangential::Coulomb { mu, .. } => mu };
         for _ in 0..20 {
             w.compute_forces();

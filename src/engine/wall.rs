@@ -211,3 +211,16 @@ impl Wall {
         };
     }
 }
+
+/// Two unit vectors that with the unit `n` form a right-handed orthonormal basis `(t1, t2, n)`
+/// (exact axes for an axis-aligned normal; the walls' drawing and their facet mapping use it).
+pub fn tangent_basis(n: &Vec3) -> (Vec3, Vec3) {
+    let helper = if n.x.abs() < 0.9 {
+        Vec3::x()
+    } else {
+        Vec3::y()
+    };
+    let t1 = n.cross(&helper).normalize();
+    let t2 = n.cross(&t1);
+    (t1, t2)
+}

@@ -232,17 +232,7 @@ fn radius_range(world: &World) -> Vec<Option<(f64, f64)>> {
     out
 }
 
-/// Unit vectors spanning the plane with normal `n`: exact axes for an axis-aligned normal.
-pub fn plane_basis(n: &Vec3) -> (Vec3, Vec3) {
-    let helper = if n.x.abs() < 0.9 {
-        Vec3::x()
-    } else {
-        Vec3::y()
-    };
-    let t1 = n.cross(&helper).normalize();
-    let t2 = n.cross(&t1);
-    (t1, t2)
-}
+pub use crate::engine::wall::tangent_basis as plane_basis;
 
 impl YadeMapping {
     /// Maps `world` (its materials, sphere radii and walls) onto YADE, or explains why not.

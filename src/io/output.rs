@@ -429,14 +429,7 @@ pub fn write_frame(
             match &w.shape {
                 WallShape::Plane { point, normal } => {
                     let size = (hi - lo).norm().max(1e-6);
-                    let t1 = normal
-                        .cross(&if normal.x.abs() < 0.9 {
-                            Vec3::x()
-                        } else {
-                            Vec3::y()
-                        })
-                        .normalize();
-                    let t2 = normal.cross(&t1);
+                    let (t1, t2) = crate::engine::wall::tangent_basis(normal);
                     // Centre the drawn patch on the projection of the particle bounds' centre.
                     let mid = 0.5 * (lo + hi);
                     let c = mid - normal * (mid - point).dot(normal);
@@ -453,14 +446,7 @@ pub fn write_frame(
                     radius,
                     height,
                 } => {
-                    let t1 = axis
-                        .cross(&if axis.x.abs() < 0.9 {
-                            Vec3::x()
-                        } else {
-                            Vec3::y()
-                        })
-                        .normalize();
-                    let t2 = axis.cross(&t1);
+                    let (t1, t2) = crate::engine::wall::tangent_basis(axis);
                     let nseg = 48u32;
                     for s in 0..nseg {
                         let a = std::f64::consts::TAU * s as f64 / nseg as f64;
@@ -482,14 +468,7 @@ pub fn write_frame(
                     inner,
                     outer,
                 } => {
-                    let t1 = normal
-                        .cross(&if normal.x.abs() < 0.9 {
-                            Vec3::x()
-                        } else {
-                            Vec3::y()
-                        })
-                        .normalize();
-                    let t2 = normal.cross(&t1);
+                    let (t1, t2) = crate::engine::wall::tangent_basis(normal);
                     let nseg = 48u32;
                     for s in 0..nseg {
                         let a = std::f64::consts::TAU * s as f64 / nseg as f64;

@@ -582,7 +582,7 @@ pub fn run_resumable(
     let v = cfg.loading.shear_velocity.0;
     let dt = st.specimen.world.params.dt;
     let total = (cfg.loading.max_shear_strain * d / v / dt).ceil() as u64;
-    let every = ((cfg.run.record_every_strain * d / v / dt).round() as u64).max(1);
+    let every = row_every(cfg, dt);
     let nframes = cfg.run.vtk_frames.max(1) as u64;
     let frame_every = (total / nframes).max(1);
     let k_resume = st.k;
@@ -664,6 +664,12 @@ pub fn run_resumable(
     })
 }
 
+/// Shear steps between two rows of `shear.csv` (also the servo statistics' window).
+fn row_every(cfg: &ShearConfig, dt: f64) -> u64 {
+    let (d, v) = (cfg.box_.diameter.0, cfg.loading.shear_velocity.0);
+    ((cfg.run.record_every_strain * d / v / dt).round() as u64).max(1)
+}
+
 /// Consolidation, the preparation report, and the shear stage set up at step 0.
 fn start_shear(
     cfg: &ShearConfig,
@@ -713,7 +719,7 @@ fn start_shear(
     }
     let target = cfg.loading.normal_stress.0 * area;
     let dt = w.params.dt;
-    let every = ((cfg.run.record_every_strain * d / v / dt).round() as u64).max(1);
+    let every = row_every(cfg, dt);
     let probe = measure::Probe::new(
         &sp.walls,
         area,
