@@ -11,7 +11,10 @@ pub enum WallShape {
     /// (large) overlap `r − (x − point)·normal` and is pushed back out.
     Plane { point: Vec3, normal: Vec3 },
     /// Inner surface of a finite cylinder: axis through `base` along unit `axis`, `radius`,
-    /// extent `0 ≤ (x − base)·axis ≤ height`. A sphere interacts while its centre lies in the extent.
+    /// extent `0 ≤ (x − base)·axis ≤ height`. A sphere whose centre lies in the extent touches
+    /// the surface; one beyond an end, inside the radius, touches the end circle (the edge),
+    /// which a sphere straddling the split plane of a shear box would otherwise pass through
+    /// until its centre crossed the plane and met a sudden overlap of up to its radius.
     Cylinder {
         base: Vec3,
         axis: Vec3,
@@ -132,24 +135,35 @@ impl Wall {
             } => {
                 let q = x - base;
                 let h = q.dot(axis);
-                if h < -margin || h > height + margin {
+                if h < -(r + margin) || h > height + r + margin {
                     return None;
                 }
                 let rho = q - axis * h;
                 let rd = rho.norm();
-                let overlap = r - (radius - rd);
-                if overlap <= -margin || rd <= 0.0 {
+                if rd <= 0.0 {
                     return None;
                 }
-                if h < 0.0 || h > *height {
-                    // Only a candidate for the Verlet list: outside the extent it exerts nothing.
-                    return Some(WallGeom {
-                        normal: rho / rd,
-                        overlap: -margin,
+                let radial = rho / rd;
+                if (0.0..=*height).contains(&h) {
+                    let overlap = r - (radius - rd);
+                    return (overlap > -margin).then_some(WallGeom {
+                        normal: radial,
+                        overlap,
                     });
                 }
-                Some(WallGeom {
-                    normal: rho / rd,
+                if rd >= *radius {
+                    // Beyond an end and outside the shell: a rim face (annulus) or nothing.
+                    return None;
+                }
+                // Beyond an end, inside: the nearest point of the shell is on its end circle.
+                // This edge contact equals the surface contact at the end plane (h = 0 or
+                // height) and the contact of a rim annulus of inner radius `radius` at the
+                // circle (rd = radius), so the force is continuous across both.
+                let to_edge = axis * (h.clamp(0.0, *height) - h) + radial * (radius - rd);
+                let d = to_edge.norm();
+                let overlap = r - d;
+                (overlap > -margin && d > 0.0).then(|| WallGeom {
+                    normal: to_edge / d,
                     overlap,
                 })
             }
