@@ -125,10 +125,11 @@ fn more_rubber_lowers_the_peak_and_the_dilation() {
 }
 
 /// The paper (§4.4) finds that spheres underestimate strength and overestimate dilation. The
-/// first is asserted. The second is not reproduced at this scale (a 10 × 5 mm box, ~8-sphere
-/// grains): the sphere specimen dilates less than the clump one (printed); see the issue note.
+/// first is asserted (one seed: clumps 207 kPa against spheres 90 kPa, a factor far outside the
+/// packing spread of ±15–30 % seen at these sizes). The second is not reproduced at this scale
+/// (a 10 × 5 mm box, ~8-sphere grains): the sphere specimen dilates less than the clump one
+/// (+2.9 % against +8.9 %, printed); see the issue note.
 #[test]
-#[ignore = "the spheres variant of this box blows up during the shear (a sphere driven 0.31 of its radius into a neighbour at γ ≈ 6 %, caught by the blow-up check); run with --ignored"]
 fn spheres_give_less_strength_than_clumps() {
     let clumps = &runs()[0];
     let spheres = run(0.0, "spheres", 1);
