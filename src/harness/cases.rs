@@ -1610,14 +1610,12 @@ pub fn all() -> Vec<Case> {
 
 /// Why the mini-shear tolerances are what they are (reference/README.md, case 9).
 const SHEAR_SPREAD: &str = "chaotic: curve of bin means, tolerance = max(floor, spread over seeds)";
-const SHEAR_TAU: &str = "chaotic, tolerance = max(faceting error, spread); known difference: \
-                         YADE's facet rings have edges at the split plane that our walls lack \
-                         (contacts there carry 4–16 % of τ in YADE), YADE's τ is higher on every seed";
-const SHEAR_RISE: &str =
-    "KNOWN MODEL DIFFERENCE (floor 0.25, not a spread): the ring edges at the \
-                          split plane that YADE's facets have and our walls lack make YADE dilate \
-                          16–21 % more on every seed (with such edges added to ours, 1.7e-2: \
-                          reference/README.md)";
+const SHEAR_TAU: &str = "chaotic, tolerance = max(faceting error, spread over seeds); both codes' \
+                         rings have edges at the split plane (YADE's facets; our cylinders' end \
+                         circles), which carry 4–16 % of τ";
+const SHEAR_RISE: &str = "chaotic: curve of bin means, tolerance = max(floor, spread over seeds); \
+                          it was 0.16 before our rings had edges (YADE dilated 16–21 % more on \
+                          every seed), 1.5e-2 with them";
 
 /// Case 9: the shear stage of a mini direct shear ([`super::shear_case`]).
 fn mini_shear() -> Case {
@@ -1701,9 +1699,11 @@ fn mini_shear() -> Case {
                 },
                 Check {
                     column: "plate_rise_m",
-                    // Floor: the known model difference below (YADE dilates 16–21 % more on every
-                    // seed); a stated bound, not a spread.
-                    tolerance: 0.25,
+                    // Floor under the seed spread (measured 0.18 with 3 seeds, which is what
+                    // applies); 0.05 keeps the check meaningful should a reference's seeds
+                    // happen to agree closely. Without ring edges ours was 0.16 off: the check
+                    // fails for that model difference whenever the spread is smaller.
+                    tolerance: 0.05,
                     note: SHEAR_RISE,
                 },
                 Check {
