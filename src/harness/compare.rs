@@ -42,22 +42,10 @@ pub struct Row {
     pub note: String,
 }
 
-/// `max rel` and `RMS rel` of `ours` against `reference` for `column` (module docs), over the
-/// steps both have; `Err` names what is missing.
-pub fn metric(
-    ours: &History,
-    reference: &History,
-    column: &str,
-) -> Result<(f64, f64, usize), String> {
-    let ci_o = ours
-        .index(column)
-        .ok_or_else(|| format!("our history has no column '{column}'"))?;
-    let ci_r = reference
-        .index(column)
-        .ok_or_else(|| format!("the reference has no column '{column}'"))?;
-    // The reference must reach our last recorded step, or stop less than one of its own
-    // recording intervals before it (LIGGGHTS prints only every k-th step, we also record the
-    // last): a truncated run is not compared over its prefix.
+/// The reference must reach our last recorded step, or stop less than one of its own recording
+/// intervals before it (LIGGGHTS prints only every k-th step, we also record the last): a
+/// truncated run is not compared over its prefix.
+pub fn covers(ours: &History, reference: &History) -> Result<(), String> {
     let (r_last, o_last) = (
         reference.steps.last().copied().unwrap_or(0),
         ours.steps.last().copied().unwrap_or(0),
@@ -71,6 +59,23 @@ pub fn metric(
             "the reference ends at step {r_last}, ours at step {o_last}: truncated or from another run length"
         ));
     }
+    Ok(())
+}
+
+/// `max rel` and `RMS rel` of `ours` against `reference` for `column` (module docs), over the
+/// steps both have; `Err` names what is missing.
+pub fn metric(
+    ours: &History,
+    reference: &History,
+    column: &str,
+) -> Result<(f64, f64, usize), String> {
+    let ci_o = ours
+        .index(column)
+        .ok_or_else(|| format!("our history has no column '{column}'"))?;
+    let ci_r = reference
+        .index(column)
+        .ok_or_else(|| format!("the reference has no column '{column}'"))?;
+    covers(ours, reference)?;
     let mut pairs = Vec::with_capacity(reference.len());
     for (k, step) in reference.steps.iter().enumerate() {
         if let Ok(j) = ours.steps.binary_search(step) {

@@ -145,8 +145,34 @@ impl History {
                     format!("field 'step': expected a whole number ≥ 0, got {}", &rec[0]),
                 ));
             }
+            if let Some(&prev) = h.steps.last() {
+                if step as u64 <= prev {
+                    return Err(bad(
+                        line,
+                        format!(
+                            "field 'step': expected steps in increasing order, got {} after {prev}",
+                            &rec[0]
+                        ),
+                    ));
+                }
+            }
             let t = num(1)?;
             let vals = (2..header.len()).map(num).collect::<Result<Vec<_>, _>>()?;
+            // A NaN or an infinity in a reference is a run that went wrong, not a value to
+            // compare against (a NaN would only turn the comparison into a failing NaN row).
+            if let Some(i) = std::iter::once(t)
+                .chain(vals.iter().copied())
+                .position(|v| !v.is_finite())
+            {
+                return Err(bad(
+                    line,
+                    format!(
+                        "field '{}': expected a finite number, got \"{}\"",
+                        header[i + 1],
+                        &rec[i + 1]
+                    ),
+                ));
+            }
             h.push(step as u64, t, vals);
         }
         if h.is_empty() {

@@ -31,7 +31,7 @@ use crate::engine::world::World;
 use crate::io::config::{self, ConfigError};
 use crate::io::output::{self, OutputError};
 use crate::io::vtk::PvdSeries;
-use cases::{Case, Code, Kind};
+use cases::{Case, Check, Code, Kind};
 use compare::Row;
 use external::Provenance;
 use history::History;
@@ -77,6 +77,8 @@ pub enum HarnessError {
     },
     #[error("'{}': {message}", path.display())]
     BadJson { path: PathBuf, message: String },
+    #[error("'{}': {message}", path.display())]
+    BadFile { path: PathBuf, message: String },
     #[error("{program}: {message}{}", log.as_ref().map(|l| format!(" (log: {})", l.display())).unwrap_or_default())]
     External {
         program: String,
@@ -289,6 +291,46 @@ pub fn read_provenance(case: &Case, dir: &Path) -> Result<ProvenanceFile, Harnes
         }),
         Err(source) => Err(HarnessError::Read { path: p, source }),
     }
+}
+
+/// A committed reference must hold every column its checks compare and cover our run
+/// ([`compare::covers`]): otherwise it was made by another script version or run length, and
+/// the error names its file instead of failing every row of the table.
+fn check_reference(
+    case: &Case,
+    dir: &Path,
+    code: Code,
+    checks: &[Check],
+    ours: &[History],
+    reference: &[History],
+) -> Result<(), HarnessError> {
+    for ((o, h), seed) in ours.iter().zip(reference).zip(case.seeds()) {
+        let path = history_path(case, dir, code, seed);
+        let bad = |message: String| HarnessError::BadFile {
+            path: path.clone(),
+            message,
+        };
+        let missing: Vec<&str> = checks
+            .iter()
+            .map(|c| c.column)
+            .filter(|c| h.index(c).is_none())
+            .collect();
+        if !missing.is_empty() {
+            return Err(bad(format!(
+                "no column {} (the case compares {}); regenerate it with `sandrubber crosscheck {} --live --write-reference`",
+                missing.iter().map(|c| format!("'{c}'")).collect::<Vec<_>>().join(", "),
+                checks.iter().map(|c| c.column).collect::<Vec<_>>().join(", "),
+                case.id
+            )));
+        }
+        compare::covers(o, h).map_err(|e| {
+            bad(format!(
+                "{e}; regenerate it with `sandrubber crosscheck {} --live --write-reference`",
+                case.id
+            ))
+        })?;
+    }
+    Ok(())
 }
 
 /// Writes a live result as the committed reference of `code`, `seed`.
@@ -517,15 +559,17 @@ pub fn run_case(
         ours.push(run);
     }
     let our_h: Vec<History> = ours.iter().map(|r| r.history.clone()).collect();
-    let prov = match read_provenance(case, &opts.reference_dir) {
-        Ok(p) => p,
+    // References whose provenance cannot be read are of unknown origin (and cannot be checked
+    // for staleness): the case is not compared with them.
+    let (prov, references) = match read_provenance(case, &opts.reference_dir) {
+        Ok(p) => (p, &case.references[..]),
         Err(e) => {
-            rep.notes.push(e.to_string());
-            ProvenanceFile::default()
+            rep.errors.push(e.to_string());
+            (ProvenanceFile::default(), &[][..])
         }
     };
     let mut refs: Vec<(Code, Vec<History>)> = Vec::new();
-    for r in &case.references {
+    for r in references {
         let code = r.code;
         let committed = load_reference(case, &opts.reference_dir, code);
         let entry = |seed: u64| {
@@ -630,7 +674,10 @@ pub fn run_case(
             }
             live
         } else {
-            match committed {
+            match committed.and_then(|c| {
+                check_reference(case, &opts.reference_dir, code, &r.checks, &our_h, &c)?;
+                Ok(c)
+            }) {
                 Ok(c) => {
                     let e = entry(seeds[0]);
                     rep.sources.push(Source {
