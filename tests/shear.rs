@@ -291,3 +291,41 @@ fn same_seed_gives_bit_identical_shear_rows_on_one_and_two_threads() {
     assert!(!a.is_empty());
     assert_eq!(a, b, "1 and 2 threads differ");
 }
+
+#[test]
+fn mass_scaling_lengthens_the_step_by_its_square_root_and_says_so() {
+    // Densities × 4: the critical step (√(m/k)) and the time step × 2, the inertial number
+    // (∝ √ρ/h0) × 2·h0(1)/h0(4) — the heavier grains consolidate to another height —, the mass
+    // fraction unchanged (every density scales alike, the same grains are placed); the summary
+    // names it.
+    let small = |f: f64| {
+        let mut cfg = test_config(0.2, "clumps", 3);
+        cfg.box_.diameter = sandrubber::units::Length(6e-3);
+        cfg.box_.height = sandrubber::units::Length(3e-3);
+        cfg.loading.max_shear_strain = 0.002;
+        cfg.run.record_every_strain = 0.001;
+        cfg.run.mass_scaling = f;
+        let dir =
+            std::env::temp_dir().join(format!("sandrubber-shear-mass-{}-{f}", std::process::id()));
+        sandrubber::io::output::prepare_dir(&dir, true).unwrap();
+        let mut cb = |_: &str, _: f64| {};
+        let (text, outcome) =
+            shear::execute(&cfg, Path::new("."), &dir, &mut cb).unwrap_or_else(|e| panic!("{e}"));
+        let _ = std::fs::remove_dir_all(&dir);
+        (text, shear::report::summary(&cfg, &outcome).preparation)
+    };
+    let (t1, a) = small(1.0);
+    let (t4, b) = small(4.0);
+    // Same specimen recipe and seed; only float order differs in the step-size arithmetic.
+    assert!((b.dt_critical_s / a.dt_critical_s - 2.0).abs() < 1e-12);
+    assert!((b.dt_s / a.dt_s - 2.0).abs() < 1e-12);
+    let expected = 2.0 * a.height_m / b.height_m;
+    assert!((b.inertial_number / a.inertial_number - expected).abs() < 1e-12);
+    assert!((b.rubber_mass_fraction - a.rubber_mass_fraction).abs() < 1e-12);
+    assert!(!t1.contains("MASS SCALING"));
+    assert!(t4.contains("MASS SCALING ×4"), "{t4}");
+    eprintln!(
+        "dt {:.3e} → {:.3e} s; mass fraction {:.4} → {:.4}",
+        a.dt_s, b.dt_s, a.rubber_mass_fraction, b.rubber_mass_fraction
+    );
+}

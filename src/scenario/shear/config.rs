@@ -153,6 +153,15 @@ pub struct RunDef {
     /// layer and at the start of the shear. 0: no checkpoints.
     #[serde(default)]
     pub checkpoint_every: u64,
+    /// Mass scaling for quasi-static runs: densities × f (gravity ÷ f, weights unchanged), so
+    /// the time step grows by √f and the run is √f times shorter, at the price of an inertial
+    /// number √f times larger. 1 (the default): real masses.
+    #[serde(default = "unit")]
+    pub mass_scaling: f64,
+}
+
+fn unit() -> f64 {
+    1.0
 }
 
 /// A direct-shear run.
@@ -523,6 +532,16 @@ pub fn validate(c: &ShearConfig, file: &str) -> Result<(), ShearConfigError> {
         "Pa",
     )?;
     let r = &c.run;
+    if !(r.mass_scaling >= 1.0 && r.mass_scaling <= 1e4) {
+        return Err(err(
+            file,
+            "run.mass_scaling",
+            format!(
+                "expected a density factor in [1, 1e4] (1: real masses; 100 makes the time step 10 times longer), got {}",
+                r.mass_scaling
+            ),
+        ));
+    }
     if !(r.dt_safety > 0.0 && r.dt_safety <= 1.0) {
         return Err(err(
             file,

@@ -130,6 +130,13 @@ pub fn with_effects(
             wall,
         },
     );
+    // Mass scaling (`run.mass_scaling`, a numerical option for quasi-static runs, never a
+    // default): every density times f, so the critical step and the time step grow by √f;
+    // [`consolidate`] divides gravity by f so the weights are unchanged. The inertial number
+    // grows by √f too, and the summary reports it.
+    for rho in &mut m.density {
+        *rho *= cfg.run.mass_scaling;
+    }
     (m, bond)
 }
 
@@ -372,11 +379,14 @@ pub fn consolidate(
     let area = PI * 0.25 * d * d;
     let target = cfg.loading.normal_stress.0 * area;
     let w = &mut sp.world;
-    w.params.gravity = Vec3::new(0.0, 0.0, -9.81);
+    // Under mass scaling the weights stay those of the real densities.
+    let f = cfg.run.mass_scaling;
+    w.params.gravity = Vec3::new(0.0, 0.0, -9.81 / f);
     w.set_materials(sp.final_materials.clone());
     let mut servo = servo::Servo::new(target, 1.0);
     let dt = w.params.dt;
-    let max_steps = (0.03 / dt) as u64; // at most 30 ms of simulated time
+    // At most 30 ms of simulated time (× √f: heavier grains settle more slowly by that factor).
+    let max_steps = (0.03 * f.sqrt() / dt) as u64;
     let mut steps = 0u64;
     let mut window = Vec::new();
     let mut last = (f64::NAN, f64::NAN);
@@ -682,7 +692,7 @@ fn start_shear(
     let (solid, mass_fraction, porosity, h0, pebble_porosity) = composition(&sp);
     let d = cfg.box_.diameter.0;
     let area = PI * 0.25 * d * d;
-    let rho_s = materials.density[sp.sand_material as usize];
+    let rho_s = materials.density[sp.sand_material as usize] * cfg.run.mass_scaling;
     let prep = report::Preparation {
         layers: sp.layers.clone(),
         grains: sp.bodies.iter().filter(|b| !b.rubber).count(),
@@ -704,6 +714,7 @@ fn start_shear(
         dt_critical_s: sp.dt_critical,
         dt_set_by: sp.dt_what.clone(),
         inertial_number: inertial_number(cfg, h0, rho_s),
+        mass_scaling: cfg.run.mass_scaling,
         fibre_sphere_density: sp.fibre_density,
     };
     // Shear: the split plane goes to mid-height of the consolidated specimen.
@@ -940,7 +951,9 @@ pub fn estimate(
     one.specimen.layers = 1;
     one.box_.height = crate::units::Length(cfg.box_.height.0 / cfg.specimen.layers as f64);
     let (sand, rubber, wall) = material_indices(materials)?;
-    let bond = crate::physics::bond::parallel_bond::BondParams::default();
+    // The laws and densities the run will use (effects, mass scaling).
+    let (effect_materials, bond) = with_effects(cfg, materials, sand, wall);
+    let materials = &effect_materials;
     let mut builder = specimen::Builder::new(&one, shapes, materials.density[rubber as usize]);
     let s = &cfg.specimen;
     let (dt_c, what) = timestep(

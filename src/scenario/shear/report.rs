@@ -36,6 +36,9 @@ pub struct Preparation {
     pub dt_s: f64,
     pub dt_critical_s: f64,
     pub dt_set_by: String,
+    /// `run.mass_scaling` (1: real masses; the inertial number is that of the scaled densities).
+    #[serde(default = "one")]
+    pub mass_scaling: f64,
     pub inertial_number: f64,
     pub fibre_sphere_density: f64,
 }
@@ -110,6 +113,10 @@ pub fn summary(cfg: &ShearConfig, o: &Outcome) -> Summary {
     }
 }
 
+fn one() -> f64 {
+    1.0
+}
+
 /// The human-readable summary.
 pub fn summary_text(s: &Summary) -> String {
     let p = &s.preparation;
@@ -166,6 +173,14 @@ pub fn summary_text(s: &Summary) -> String {
         p.dt_set_by,
         p.inertial_number
     );
+    if p.mass_scaling != 1.0 {
+        let _ = writeln!(
+            t,
+            "MASS SCALING ×{}: densities ×{0}, gravity ÷{0} (weights unchanged); time step and inertial number ×{:.3} against real masses",
+            p.mass_scaling,
+            p.mass_scaling.sqrt()
+        );
+    }
     let _ = writeln!(
         t,
         "peak τ = {:.2} kPa at γ = {:.2} % (φ_peak = {:.2}°); residual τ = {:.2} kPa (φ_res = {:.2}°)",
