@@ -115,6 +115,23 @@ pub enum Command {
         #[arg(long)]
         reference: Option<PathBuf>,
     },
+    /// A lab measurement made by YADE: cross-check case 9's shear stage (the mini direct shear of
+    /// scenarios/shear_case9.toml) run by YADE from our exported specimens with rolling resistance
+    /// (PFC rrlinear, μr) on every sand contact, and again with μr = 0; writes measurement.toml +
+    /// seed CSVs, without_rolling/, the raw histories and provenance.json into DIR
+    /// (reference/mini_shear_rolling to regenerate the committed one). YADE on the PATH; ~1.5 min
+    /// of YADE per seed and μr.
+    YadeMeasurement {
+        /// Rolling friction μr of the measurement.
+        #[arg(long, default_value_t = 0.3)]
+        mu_r: f64,
+        /// Packing seeds of case 9 (the replicates).
+        #[arg(long, value_delimiter = ',', default_values_t = [1, 2, 3])]
+        seeds: Vec<u64>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Direct shear of a sand–rubber mixture in the split cylindrical box: 4-layer compaction,
     /// servo-held normal stress, lower ring moved sideways. Default: the mini preset. Writes
     /// shear.csv, summary.txt/json, plots and a VTK series into the run folder.

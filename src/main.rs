@@ -397,7 +397,7 @@ fn try_main(cli: Cli) -> Result<()> {
             )?;
             let (pool, n) = pool(threads)?;
             if estimate || cfg.preset.as_deref() == Some("paper") {
-                let materials = config::materials("table1", &base)?;
+                let materials = config::materials(&cfg.materials, &base)?;
                 let shapes = shear::grain_shapes(&cfg, &base).map_err(|e| anyhow::anyhow!(e))?;
                 let e = pool
                     .install(|| shear::estimate(&cfg, &shapes, &materials))
@@ -601,6 +601,18 @@ fn try_main(cli: Cli) -> Result<()> {
                 "wrote {} (profile.csv, collapse.png, summary.txt, series.pvd)",
                 dir.display()
             );
+            Ok(())
+        }
+        Command::YadeMeasurement { mu_r, seeds, out } => {
+            use sandrubber::harness::yade_measurement;
+            let opts = yade_measurement::Options {
+                out: out.clone(),
+                mu_r,
+                seeds,
+            };
+            let text = yade_measurement::make(&opts, &mut |l| eprintln!("{l}"))?;
+            print!("{text}");
+            println!("wrote {}", out.display());
             Ok(())
         }
         Command::Crosscheck {

@@ -20,6 +20,7 @@ import json
 import math
 import os
 import sys
+import time
 
 from yade import *  # noqa: F401,F403  (O, the engines and functors, FrictMat, MatchMaker)
 from yade import utils
@@ -194,8 +195,13 @@ class PlateServo:
 class Case:
     """The YADE scene of one state.json, and the recorder of its probes."""
 
-    def __init__(self, st):
+    def __init__(self, st, rolling=None):
         self.st = st
+        # Rolling resistance (PFC rrlinear) on the sphere contacts involving `rolling["materials"]`:
+        # None for the plain frictional laws (see build).
+        self.rolling = rolling
+        self.rolling_stats = None
+        self.rolling_done = set()  # (id1, id2, iterMadeReal) of the contacts already given our constants
         self.sphere_id = {}  # our sphere id -> YADE body id
         self.body_id = {}  # our body id -> YADE body id (sphere or clump)
         self.body_of = {}  # YADE id of a sphere -> our body id
@@ -224,8 +230,13 @@ class Case:
         O.reset()
         mat_ids = []
         self.bonded = bool(st.get("bonds"))
+        own_angle = self.own_friction_angles(ym) if self.rolling is not None else None
         for k, m in enumerate(ym["materials"]):
-            if self.bonded:
+            if self.rolling is not None:
+                if self.bonded:
+                    fail("rolling resistance and bonds together are not mapped")
+                mat_ids.append(O.materials.append(self.rolling_material(m, own_angle[k])))
+            elif self.bonded:
                 # Fibres (YADE.md section 4): CohFrictMat with the moment law; the cohesion is only
                 # set on the bonds (make_bonds), so other contacts stay frictional. One friction
                 # angle per material (Ip2_CohFrictMat takes the smaller of the two).
@@ -288,7 +299,19 @@ class Case:
         self.q0 = {b: Quaternion(O.bodies[y].state.ori) for b, y in self.body_id.items()}
 
         O.dt = st["dt"]
-        if self.bonded:
+        if self.rolling is not None:
+            # Rolling resistance: the moment law of CohFrictPhys on non-cohesive contacts. Its
+            # normal and shear law is the plain frictional one (Fn = kn·un, incremental shear
+            # spring rotated with the contact, |Fs| <= tan(phi)·Fn, the contact erased in tension),
+            # kn and ks from the same moduli formula as FrictPhys, the friction angle the smaller
+            # of the two materials' (checked against every pair in own_friction_angles).
+            loop = InteractionLoop(
+                [Ig2_Sphere_Sphere_ScGeom6D(avoidGranularRatcheting=False), Ig2_Facet_Sphere_ScGeom6D()],
+                [Ip2_CohFrictMat_CohFrictMat_CohFrictPhys(label="ip2roll")],
+                [Law2_ScGeom6D_CohFrictPhys_CohesionMoment(useIncrementalForm=True, always_use_moment_law=True,
+                                                           label="law2roll")],
+            )
+        elif self.bonded:
             loop = InteractionLoop(
                 [Ig2_Sphere_Sphere_ScGeom6D(avoidGranularRatcheting=False), Ig2_Facet_Sphere_ScGeom6D()],
                 [Ip2_CohFrictMat_CohFrictMat_CohFrictPhys(setCohesionNow=True, label="ip2coh")],
@@ -314,6 +337,97 @@ class Case:
             yid = self.body_id[ld["body"]]
             O.forces.setPermF(yid, v3(ld["force"]))
             O.forces.setPermT(yid, v3(ld["moment"]))
+
+    def own_friction_angles(self, ym):
+        """One friction angle per material such that min(own_i, own_j) is every pair's angle
+        (Ip2_CohFrictMat takes the smaller of the two materials' angles); refuses otherwise."""
+        n = len(ym["materials"])
+        own = [None] * n
+        for (i, j, a) in ym["friction_angles"]:
+            if i == j:
+                own[i] = a
+        for k in range(n):
+            if own[k] is None:
+                pairs = [a for (i, j, a) in ym["friction_angles"] if k in (i, j)]
+                own[k] = min(pairs) if pairs else 0.0
+        for (i, j, a) in ym["friction_angles"]:
+            if abs(min(own[i], own[j]) - a) > 1e-15 * max(a, 1.0):
+                fail("friction angle %g of materials %s-%s is not the smaller of the two materials' own "
+                     "angles (%g, %g): CohFrictMat cannot express it" % (a, ym["materials"][i]["name"],
+                                                                      ym["materials"][j]["name"], own[i], own[j]))
+        return own
+
+    def rolling_material(self, m, angle):
+        """CohFrictMat of a mapped material with the moment law on and no cohesion. Material-level
+        rolling parameters are the equal-radius mapping (alphaKr = 1/4: kr = R1·R2·ks/4 = ks·Rbar^2
+        for R1 = R2; etaRoll = mu_r/2: min(etaRoll·R) = mu_r·Rbar for R1 = R2); they act only until
+        fix_rolling sets each contact's exact kr and limit (at most `fix_every` steps). Facets get
+        no rolling parameters of their own (alphaKr = 0 gives kr = 0 at birth), fixed the same way."""
+        rl = self.rolling
+        sphere = not str(m["name"]).startswith("wall:")
+        return CohFrictMat(
+            young=m["young"], poisson=m["poisson"], density=m["density"], frictionAngle=angle,
+            isCohesive=False, momentRotationLaw=True, fragile=True,
+            alphaKr=0.25 if sphere else 0.0, alphaKtw=0.0,
+            etaRoll=0.5 * rl["mu_r"] if sphere else 1e3, etaTwist=-1.0, label=str(m["name"]))
+
+    def rolling_radius(self, i):
+        """Rbar of interaction `i` when rolling resistance acts on it (our rrlinear: r1·r2/(r1 + r2)
+        between spheres, r against a wall), else None."""
+        mats = self.rolling["materials"]
+        ra, rb = self.radius.get(i.id1), self.radius.get(i.id2)
+        if ra is not None and rb is not None:
+            if self.material[i.id1] in mats or self.material[i.id2] in mats:
+                return ra * rb / (ra + rb)
+            return None
+        sph = i.id1 if ra is not None else i.id2
+        if self.material.get(sph) in mats:
+            return self.radius[sph]
+        return None
+
+    def fix_rolling(self):
+        """Sets our exact rrlinear constants on every contact Ip2 made since the last call:
+        kr = ks·Rbar^2 (ks as YADE gave it, equal to ours) and the moment limit mu_r·Rbar·|Fn|
+        (maxRollPl = mu_r·Rbar); a contact without rolling gets kr = 0 and limit 0. Records the
+        ratios of the material-level values to these (sphere pairs): the mapping error a run with
+        only material-level alphaKr and etaRoll would have, (R1 + R2)^2/(4·R1·R2) >= 1 for kr and
+        min(R1, R2)·(R1 + R2)/(2·R1·R2) <= 1 for the limit."""
+        mu_r = self.rolling["mu_r"]
+        stt = self.rolling_stats
+        if stt is None:
+            stt = self.rolling_stats = {"fixed_contacts": 0, "sphere_kr_ratio": [1e300, -1e300, 0.0],
+                                        "sphere_limit_ratio": [1e300, -1e300, 0.0], "sphere_contacts": 0,
+                                        "wall_contacts": 0, "passes": 0, "checks": []}
+        stt["passes"] += 1
+        t0 = time.time()
+        done, now = self.rolling_done, set()
+        for i in O.interactions:
+            if not i.isReal:
+                continue
+            # An interaction is new when its (ids, step made real) was not seen by the last pass.
+            key = (i.id1, i.id2, i.iterMadeReal)
+            now.add(key)
+            if key in done:
+                continue
+            rbar = self.rolling_radius(i)
+            ph = i.phys
+            kr, lim = (ph.ks * rbar * rbar, mu_r * rbar) if rbar is not None else (0.0, 0.0)
+            if rbar is not None and i.id1 in self.radius and i.id2 in self.radius:
+                if kr > 0.0 and lim > 0.0:
+                    for key, r in (("sphere_kr_ratio", ph.kr / kr), ("sphere_limit_ratio", ph.maxRollPl / lim)):
+                        a = stt[key]
+                        a[0], a[1], a[2] = min(a[0], r), max(a[1], r), a[2] + r
+                stt["sphere_contacts"] += 1
+            elif rbar is not None:
+                stt["wall_contacts"] += 1
+            ph.kr = kr
+            ph.maxRollPl = lim
+            stt["fixed_contacts"] += 1
+            if len(stt["checks"]) < 20:
+                stt["checks"].append({"ids": [i.id1, i.id2], "rbar": rbar, "ks": ph.ks, "kr": ph.kr,
+                                      "maxRollPl": ph.maxRollPl, "iter": O.iter})
+        self.rolling_done = now
+        stt["seconds"] = stt.get("seconds", 0.0) + time.time() - t0
 
     def make_bonds(self):
         """Creates the bond interactions before the first step (utils.createInteraction runs Ig2 and
@@ -609,6 +723,8 @@ class Case:
             made = self.check_bonds()
             if made:
                 print("sandrubber_yade: step %d: %d non-bond interactions made cohesionless" % (n, made))
+        if self.rolling is not None and n % self.rolling["fix_every"] == 0:
+            self.fix_rolling()
         if self.servo is not None:
             self.servo.apply()
         if n % st["record_every"] == 0 or n == last:
@@ -711,17 +827,28 @@ class Case:
         checks = dict(getattr(self, "checks", {}))
         if self.facet_stats:
             checks["facet_contacts"] = self.facet_stats
+        if self.rolling_stats is not None:
+            r = dict(self.rolling_stats)
+            for key in ("sphere_kr_ratio", "sphere_limit_ratio"):
+                a = r[key]
+                r[key] = {"min": a[0], "max": a[1], "mean": a[2] / max(r["sphere_contacts"], 1)}
+            checks["rolling"] = dict(r, mu_r=self.rolling["mu_r"], fix_every=self.rolling["fix_every"])
         with open("yade_checks.json", "w") as f:
             json.dump(checks, f, indent=1)
 
 
-def main(expect_case):
-    """Runs the state.json named on the command line (default ./state.json) for case `expect_case`."""
+def main(expect_case, rolling=None):
+    """Runs the state.json named on the command line (default ./state.json) for case `expect_case`;
+    `rolling` (dict: mu_r, materials, fix_every) switches rolling resistance on (Case.build)."""
     path = sys.argv[1] if len(sys.argv) > 1 else "state.json"
     st = load_state(path)
     if st["case"] != expect_case:
         fail("%s is for case %r, this script is for %r" % (path, st["case"], expect_case))
-    case = Case(st)
+    case = Case(st, rolling)
+    if rolling is not None:
+        print("sandrubber_yade: rolling resistance mu_r = %.17g on contacts of %s (kr = ks*Rbar^2, "
+              "|M| <= mu_r*Rbar*|Fn|, set on each new contact within %d steps)"
+              % (rolling["mu_r"], ", ".join(rolling["materials"]), rolling["fix_every"]))
     import __main__
     __main__._sandrubber_step = case.step
     print("sandrubber_yade: case %s, %d spheres, %d clumps, %d facets, dt = %.17g s, %d steps"
@@ -740,6 +867,15 @@ def main(expect_case):
                  acc["edge_or_corner_force_sum_N"][2] / m,
                  acc["centre_outside_extent_force_sum_N"][0] / m, acc["centre_outside_extent_force_sum_N"][1] / m,
                  acc["centre_outside_extent_force_sum_N"][2] / m))
+    if case.rolling_stats is not None:
+        r = case.rolling_stats
+        m = max(r["sphere_contacts"], 1)
+        print("sandrubber_yade: rolling: %d contacts given our kr and limit (%d sphere pairs, %d sphere-wall); "
+              "material-level values over ours on the sphere pairs: kr %.4f-%.4f (mean %.4f), limit %.4f-%.4f "
+              "(mean %.4f); %.1f s in %d passes" % (r["fixed_contacts"], r["sphere_contacts"], r["wall_contacts"],
+                               r["sphere_kr_ratio"][0], r["sphere_kr_ratio"][1], r["sphere_kr_ratio"][2] / m,
+                               r["sphere_limit_ratio"][0], r["sphere_limit_ratio"][1],
+                               r["sphere_limit_ratio"][2] / m, r.get("seconds", 0.0), r["passes"]))
     chk = getattr(case, "checks", {})
     print("sandrubber_yade: wrote yade_history.csv (%d rows), series.pvd (%d frames); stiffness check: "
           "%d contacts, max relative mismatch %.3g" % (len(case.rows), len(case.frames),

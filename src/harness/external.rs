@@ -70,6 +70,10 @@ pub const YADE_SCRIPTS: &[(&str, &str)] = &[
         "mini_shear.py",
         include_str!("../../yade_scripts/mini_shear.py"),
     ),
+    (
+        "mini_shear_rolling.py",
+        include_str!("../../yade_scripts/mini_shear_rolling.py"),
+    ),
 ];
 
 /// The LIGGGHTS inputs, by file name.
@@ -260,11 +264,39 @@ pub fn run(
         message: format!("case '{}' has no {} reference", case.id, code.name()),
         log: None,
     })?;
+    run_script(
+        code,
+        case,
+        reference.script,
+        &[],
+        seed,
+        world,
+        state_json,
+        steps,
+        every,
+        keep,
+    )
+}
+
+/// [`run`] with another compiled-in `script` of the case's code, given `args` after `state.json`
+/// on its command line (YADE only; e.g. `mini_shear_rolling.py state.json 0.3`).
+#[allow(clippy::too_many_arguments)]
+pub fn run_script(
+    code: Code,
+    case: &Case,
+    script: &str,
+    args: &[String],
+    seed: u64,
+    world: &World,
+    state_json: &str,
+    steps: u64,
+    every: u64,
+    keep: &Path,
+) -> Result<LiveRun, HarnessError> {
     let program = version(code)?;
     let scratch = Scratch::new(case.id)?;
     let dir = &scratch.0;
     write(&dir.join("state.json"), state_json)?;
-    let script = reference.script;
     let text = script_text(code, script)?;
     let (mut cmd, command) = match code {
         Code::Yade => {
@@ -272,8 +304,9 @@ pub fn run(
                 write(&dir.join(n), t)?;
             }
             let mut c = Command::new("yade");
-            c.args(["-n", "-x", script, "state.json"]);
-            (c, format!("yade -n -x {script} state.json"))
+            c.args(["-n", "-x", script, "state.json"]).args(args);
+            let tail: String = args.iter().map(|a| format!(" {a}")).collect();
+            (c, format!("yade -n -x {script} state.json{tail}"))
         }
         Code::Liggghts => {
             write(&dir.join(script), text)?;

@@ -24,6 +24,7 @@ pub mod probe;
 pub mod report;
 pub mod sha256;
 pub mod shear_case;
+pub mod yade_measurement;
 pub mod state;
 pub mod yade_map;
 
@@ -158,36 +159,52 @@ fn start(case: &Case, seed: u64) -> Result<Start, HarnessError> {
     })
 }
 
+/// The start of `case` for `seed` and its `state.json` text.
+fn exported(case: &Case, seed: u64) -> Result<(Start, String), HarnessError> {
+    let s = start(case, seed)?;
+    let mut st = state::export(
+        &s.world,
+        case.id,
+        case.title,
+        seed,
+        s.steps,
+        s.every,
+        case.vtk_every,
+        &case.columns,
+    );
+    st.servo = s.servo.clone();
+    let json = st.to_json();
+    Ok((s, json))
+}
+
+/// The initial world of `case` for `seed`, its `state.json` text, the number of steps and the
+/// recording interval, without running it (what another code is started from).
+pub fn export_state(case: &Case, seed: u64) -> Result<(World, String, u64, u64), HarnessError> {
+    let (s, json) = exported(case, seed)?;
+    Ok((s.world, json, s.steps, s.every))
+}
+
 /// Runs `case` for `seed` in our engine, recording its probes at steps `0, k, 2k, …` and the
 /// last (`k = output.history_every` of the scenario, or the prepared case's interval); writes a
 /// VTK series (physical time) into `vtk_dir` when given. A servo-held plate (case 9) gets its
 /// velocity after the forces of each step, before the probes are read.
 pub fn run_ours(case: &Case, seed: u64, vtk_dir: Option<&Path>) -> Result<OurRun, HarnessError> {
-    let Start {
-        mut world,
-        steps,
-        every,
-        servo: servo_export,
-    } = start(case, seed)?;
+    let (
+        Start {
+            mut world,
+            steps,
+            every,
+            servo: servo_export,
+        },
+        state_json,
+    ) = exported(case, seed)?;
     let initial = world.clone();
-    let mut st = state::export(
-        &world,
-        case.id,
-        case.title,
-        seed,
-        steps,
-        every,
-        case.vtk_every,
-        &case.columns,
-    );
-    st.servo = servo_export.clone();
     let mut servo = servo_export.as_ref().map(|s| {
         (
             s.wall,
             crate::scenario::shear::servo::Servo::new(s.target, s.v_max),
         )
     });
-    let state_json = st.to_json();
     let rec = Recorder::new(&world, &case.columns);
     let mut h = History::new(case.columns.iter().map(|c| c.name.clone()).collect());
     let mut pvd = vtk_dir.map(|d| PvdSeries::new(&d.join("series.pvd")));

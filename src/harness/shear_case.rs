@@ -17,73 +17,17 @@ use crate::scenario::shear::{self, config::ShearConfig, servo, specimen::BoxWall
 use serde::Serialize;
 use std::f64::consts::PI;
 
-/// The shear run of case 9 (our `shear` run-file format over the `mini` preset). Scaled down from
-/// the mini preset so that three seeds in YADE stay within a few minutes: an 8 × 4 mm box, two
-/// layers, pure sand, grains of 0.8–1.2 mm as spheres of the grains' volume (variant `spheres`;
-/// the four procedural shapes only set the volumes), 8 % shear strain. Clumps were tried first:
-/// bubble-packed at distance 60 the grains came out at 4–6 spheres down to r = 0.14 mm, which made
-/// 2182 spheres and dt = 2.1e-7 s, 1.3e8 sphere-steps (~200 s of YADE) per seed at 4 % strain;
-/// the spheres variant is 487 spheres at dt = 6.5e-7 s (clumps are cross-checked by cases 4, 5
-/// and 7). Kept: σn = 100 kPa by the same servo, 25 mm/s (inertial number ~1e-3), local damping
-/// 0.7, Table 1 sand (see [`MATERIALS`]).
-pub const RUN: &str = r#"preset = "mini"
-name = "crosscheck-mini-shear"
-[box]
-diameter = "8 mm"
-height = "4 mm"
-[specimen]
-rubber_fraction = 0.0
-layers = 2
-grain_size_min = "0.8 mm"
-grain_size_max = "1.2 mm"
-variant = "spheres"
-[shapes]
-procedural = 4
-seed = 1
-distance = 60
-[loading]
-max_shear_strain = 0.08
-[run]
-seed = 1
-vtk_frames = 4
-"#;
+/// The shear run of case 9 (our `shear` run-file format over the `mini` preset):
+/// `scenarios/shear_case9.toml`, which says what is scaled and what is kept. The same file is the
+/// model config `sandrubber compare` uses against the case's YADE measurements
+/// (`reference/mini_shear_rolling/`), so both build the same specimen from the same recipe. Its
+/// `materials` entry (a path for `compare`) is not read here: the case uses [`MATERIALS`].
+pub const RUN: &str = include_str!("../../scenarios/shear_case9.toml");
 
-/// Table 1 sand (E* = 300 MPa, κ = 1.125, μ = 0.55; walls: the sand's stiffness, frictionless)
-/// with the stiffness rule `"yade"` (`kn = 2·E*·r1·r2/(r1 + r2)`, wall `kn = E*·r`), which YADE's
-/// Ip2 reproduces from material parameters (`yade_map`); the rubber entries are there because the
-/// specimen builder needs the material, but no rubber is placed. Why no fibres: YADE's Ip2 makes
-/// the sand–rubber stiffness from the two materials' moduli (harmonic mean of E·R), so it cannot
-/// give Table 1's sand–rubber E* = 2.19 MPa next to sand's 300 MPa and rubber's 1.1 MPa.
-pub const MATERIALS: &str = r#"[[material]]
-name = "sand"
-density = 2650.0
-[[material]]
-name = "rubber"
-density = 1700.0
-[[material]]
-name = "wall"
-density = 7850.0
-[[pair]]
-materials = ["sand", "sand"]
-normal = { model = "linear", e_star = 300e6, rule = "yade" }
-tangential = { model = "coulomb", kappa = 1.125, mu = 0.55 }
-[[pair]]
-materials = ["sand", "wall"]
-normal = { model = "linear", e_star = 300e6, rule = "yade" }
-tangential = { model = "coulomb", kappa = 1.125, mu = 0.0 }
-[[pair]]
-materials = ["rubber", "rubber"]
-normal = { model = "linear", e_star = 300e6, rule = "yade" }
-tangential = { model = "coulomb", kappa = 1.125, mu = 0.55 }
-[[pair]]
-materials = ["sand", "rubber"]
-normal = { model = "linear", e_star = 300e6, rule = "yade" }
-tangential = { model = "coulomb", kappa = 1.125, mu = 0.55 }
-[[pair]]
-materials = ["rubber", "wall"]
-normal = { model = "linear", e_star = 300e6, rule = "yade" }
-tangential = { model = "coulomb", kappa = 1.125, mu = 0.0 }
-"#;
+/// The laws of case 9: `materials/case9_yade.toml` (Table 1 sand with the stiffness rule
+/// `"yade"`, `kn = 2·E*·r1·r2/(r1 + r2)`, wall `kn = E*·r`, which YADE's Ip2 reproduces from
+/// material parameters, `yade_map`; frictionless walls of the sand's stiffness).
+pub const MATERIALS: &str = include_str!("../../materials/case9_yade.toml");
 
 /// Rows recorded per run (the shear is `γ_max·D/(v·dt)` steps): the probes are instants, and a
 /// single instant can catch one grain's impact on a ring (a spike of the size of τ itself), so the

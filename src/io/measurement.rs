@@ -672,6 +672,28 @@ pub fn overlap_area(d: f64, u: f64) -> f64 {
     2.0 * r * r * (u / (2.0 * r)).acos() - 0.5 * u * (4.0 * r * r - u * u).sqrt()
 }
 
+/// The CSV text of a direct-shear curve as `synth` writes it: `dh_mm,tau_kPa,dv_mm,sigma_n_kPa`
+/// (µm, 10 Pa, µm, 10 Pa resolution; dilation positive, τ on the nominal area); σn is
+/// `normal_stress` where the curve has none.
+pub fn shear_csv(curve: &ShearCurve, normal_stress: f64) -> String {
+    let mut csv = String::from("dh_mm,tau_kPa,dv_mm,sigma_n_kPa\n");
+    for k in 0..curve.dh.len() {
+        let sn = curve
+            .sigma_n
+            .as_ref()
+            .map(|s| s[k])
+            .unwrap_or(normal_stress);
+        csv.push_str(&format!(
+            "{:.6},{:.5},{:.6},{:.5}\n",
+            curve.dh[k] * 1e3,
+            curve.tau[k] * 1e-3,
+            curve.dv[k] * 1e3,
+            sn * 1e-3
+        ));
+    }
+    csv
+}
+
 /// Writes a direct-shear measurement as a lab would: `test.csv` in mm and kPa (nominal area,
 /// dilation positive) and `measurement.toml`, both atomically. Returns the manifest's path.
 pub fn write_shear(
@@ -681,21 +703,7 @@ pub fn write_shear(
     noise: Noise,
     comment: &str,
 ) -> Result<PathBuf, String> {
-    let mut csv = String::from("dh_mm,tau_kPa,dv_mm,sigma_n_kPa\n");
-    for k in 0..curve.dh.len() {
-        let sn = curve
-            .sigma_n
-            .as_ref()
-            .map(|s| s[k])
-            .unwrap_or(conditions.normal_stress);
-        csv.push_str(&format!(
-            "{:.6},{:.5},{:.6},{:.5}\n",
-            curve.dh[k] * 1e3,
-            curve.tau[k] * 1e-3,
-            curve.dv[k] * 1e3,
-            sn * 1e-3
-        ));
-    }
+    let csv = shear_csv(curve, conditions.normal_stress);
     let c = conditions;
     // Nine significant digits: the value read back is the one a lab would type (no 1-ulp tails).
     let g = |x: f64| format!("{}", format!("{x:.9e}").parse::<f64>().unwrap_or(x));

@@ -104,6 +104,10 @@ pub struct ShapesDef {
     pub distance: f64,
 }
 
+fn table1() -> String {
+    "table1".into()
+}
+
 fn milli() -> f64 {
     1e-3
 }
@@ -163,6 +167,10 @@ pub struct ShearConfig {
     pub preset: Option<String>,
     /// A name for the run (folder names, plot titles).
     pub name: String,
+    /// The material laws: `"table1"` (the built-in Table 1, the default) or a material file
+    /// relative to the run file (e.g. `materials/case9_yade.toml`, the laws of cross-check case 9).
+    #[serde(default = "table1")]
+    pub materials: String,
     #[serde(rename = "box")]
     pub box_: BoxDef,
     pub specimen: SpecimenDef,

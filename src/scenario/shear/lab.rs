@@ -67,15 +67,16 @@ impl SimCurve {
     }
 }
 
-/// The cache key of a run: SHA-256 of the run's description (with the effect values), the seed
-/// and the program version.
-pub fn cache_key(cfg: &ShearConfig) -> String {
+/// The cache key of a run: SHA-256 of the run's description (with the effect values), the seed,
+/// the material laws it resolves to (a material file named by path may change) and the program
+/// version.
+pub fn cache_key(cfg: &ShearConfig, materials: &crate::engine::world::MaterialTable) -> String {
     let mut c = cfg.clone();
     // The resolved effects hold function pointers (addresses differ between processes); the
     // `effects` table has the same content as names and values.
     c.active.clear();
     let text = format!(
-        "{c:?}\nversion {} cache {CACHE_VERSION}",
+        "{c:?}\n{materials:?}\nversion {} cache {CACHE_VERSION}",
         env!("CARGO_PKG_VERSION")
     );
     crate::harness::sha256::hex_digest(text.as_bytes())
@@ -89,7 +90,9 @@ pub fn simulate(
     cache: Option<&Path>,
     progress: super::Progress,
 ) -> Result<SimCurve, String> {
-    let key = cache_key(cfg);
+    let materials =
+        crate::io::config::materials(&cfg.materials, base).map_err(|e| e.to_string())?;
+    let key = cache_key(cfg, &materials);
     let file = cache.map(|d| d.join(format!("shear-{key}.json")));
     if let Some(f) = &file {
         if let Ok(text) = std::fs::read_to_string(f) {
@@ -100,7 +103,6 @@ pub fn simulate(
         }
     }
     let cfg = &cfg.with_grain_effects();
-    let materials = crate::io::config::materials("table1", base).map_err(|e| e.to_string())?;
     let shapes = super::grain_shapes(cfg, base)?;
     let out = super::run(cfg, &shapes, &materials, progress, &mut |_, _| Ok(()))?;
     let s = SimCurve {
