@@ -24,9 +24,9 @@ pub mod probe;
 pub mod report;
 pub mod sha256;
 pub mod shear_case;
-pub mod yade_measurement;
 pub mod state;
 pub mod yade_map;
+pub mod yade_measurement;
 
 use crate::engine::world::World;
 use crate::io::config::{self, ConfigError};

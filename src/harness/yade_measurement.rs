@@ -75,7 +75,11 @@ fn write(path: &Path, text: &str) -> Result<(), HarnessError> {
 
 /// A YADE history of case 9 as a lab record: a row every `m` recorded rows (`m` the lab interval
 /// in steps over the recording interval, rounded), τ and σn averaged over the row's interval.
-pub fn lab_record(h: &History, lab_every_steps: u64, record_every: u64) -> Result<ShearCurve, String> {
+pub fn lab_record(
+    h: &History,
+    lab_every_steps: u64,
+    record_every: u64,
+) -> Result<ShearCurve, String> {
     let col = |name: &str| {
         h.column(name)
             .ok_or_else(|| format!("the history has no column '{name}'"))
@@ -140,10 +144,13 @@ fn manifest(
 fn porosity(w: &crate::engine::world::World, diameter: f64) -> Option<f64> {
     use crate::engine::wall::WallShape;
     let z = |name: &str| {
-        w.walls.iter().find(|x| x.name == name).and_then(|x| match &x.shape {
-            WallShape::Plane { point, .. } => Some(point.z + x.displacement.z),
-            _ => None,
-        })
+        w.walls
+            .iter()
+            .find(|x| x.name == name)
+            .and_then(|x| match &x.shape {
+                WallShape::Plane { point, .. } => Some(point.z + x.displacement.z),
+                _ => None,
+            })
     };
     let h = z("top")? - z("bottom")?;
     let vs: f64 = w
@@ -171,7 +178,8 @@ pub fn make(opts: &Options, log: &mut dyn FnMut(&str)) -> Result<String, Harness
                 .into(),
         ));
     }
-    let case = cases::find("mini_shear").ok_or_else(|| err("case 'mini_shear' is missing".into()))?;
+    let case =
+        cases::find("mini_shear").ok_or_else(|| err("case 'mini_shear' is missing".into()))?;
     let out = &opts.out;
     let mkdir = |p: &Path| {
         std::fs::create_dir_all(p).map_err(|source| HarnessError::Write {
@@ -184,14 +192,18 @@ pub fn make(opts: &Options, log: &mut dyn FnMut(&str)) -> Result<String, Harness
     let mut runs = Vec::new();
     let mut figures = Vec::new();
     let mut porosities = Vec::new();
-    let variants = [(opts.mu_r, PathBuf::new()), (0.0, PathBuf::from("without_rolling"))];
+    let variants = [
+        (opts.mu_r, PathBuf::new()),
+        (0.0, PathBuf::from("without_rolling")),
+    ];
     let mut files: Vec<Vec<String>> = vec![Vec::new(), Vec::new()];
     let mut curves: Vec<Vec<(u64, ShearCurve)>> = vec![Vec::new(), Vec::new()];
     for &seed in &opts.seeds {
         let (world, state_json, steps, every) = super::export_state(&case, seed)?;
         let lab_every = {
             let c = super::shear_case::config(seed);
-            (c.run.record_every_strain * c.box_.diameter.0 / c.loading.shear_velocity.0
+            (c.run.record_every_strain * c.box_.diameter.0
+                / c.loading.shear_velocity.0
                 / world.params.dt)
                 .round() as u64
         };
@@ -318,7 +330,7 @@ pub fn make(opts: &Options, log: &mut dyn FnMut(&str)) -> Result<String, Harness
             opts.mu_r,
             seeds.join(",")
         ),
-        mapping: "YADE Law2_ScGeom6D_CohFrictPhys_CohesionMoment(useIncrementalForm, always_use_moment_law) on CohFrictMat(isCohesive=False, momentRotationLaw=True, alphaKtw=0); normal and shear law as FrictPhys (kn, ks from the same moduli, checked in yade_checks.json), friction angle the smaller of the two materials'. Material-level rolling constants: the equal-radius mapping alphaKr = 1/4 (kr = R1·R2·ks/4) and etaRoll = μr/2 (limit min(etaRoll·R)·|Fn|), which give PFC rrlinear kr = ks·R̄², μr·R̄·|Fn| (R̄ = R1R2/(R1+R2)) only for equal radii: over the contacts of these specimens (r = 0.32–0.51 mm) kr would be up to +4.7 % too stiff and the limit up to −17.5 % too low (the `rolling` ratios per run). So every 20 steps the script sets each new contact's exact kr = ks·R̄² and maxRollPl = μr·R̄ (sphere–facet contacts: R̄ = r, as our rrlinear against a wall); a contact runs at most 20 steps with the material-level values".into(),
+        mapping: "YADE Law2_ScGeom6D_CohFrictPhys_CohesionMoment(useIncrementalForm, always_use_moment_law) on CohFrictMat(isCohesive=False, momentRotationLaw=True, alphaKtw=0); normal and shear law as FrictPhys (kn, ks from the same moduli, checked in yade_checks.json), friction angle the smaller of the two materials'. Material-level rolling constants: the equal-radius mapping alphaKr = 1/4 (kr = R1·R2·ks/4) and etaRoll = μr/2 (limit min(etaRoll·R)·|Fn|), which give PFC rrlinear kr = ks·R̄², μr·R̄·|Fn| (R̄ = R1R2/(R1+R2)) only for equal radii: over the contacts of these specimens (r = 0.32–0.51 mm) kr would be up to +4.9 % too stiff and the limit up to −17.8 % too low (the `rolling` ratios per run). So every 20 steps the script sets each new contact's exact kr = ks·R̄² and maxRollPl = μr·R̄ (sphere–facet contacts: R̄ = r, as our rrlinear against a wall); a contact runs at most 20 steps with the material-level values".into(),
         conversion: "lab rows every run.record_every_strain (0.25 % strain) rounded to whole recorded rows (32 × 39 steps): τ (x force on the upper ring and rim / πD²/4) and σn the means of the recorded instants of the interval, dh and the plate rise (dilation > 0) at the row's instant; the row before shearing dropped".into(),
         runs,
         figures,

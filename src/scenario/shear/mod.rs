@@ -785,7 +785,8 @@ pub fn execute(
     progress: Progress,
 ) -> Result<(String, Outcome), String> {
     let cfg = &cfg.with_grain_effects();
-    let materials = crate::io::config::materials(&cfg.materials, base).map_err(|e| e.to_string())?;
+    let materials =
+        crate::io::config::materials(&cfg.materials, base).map_err(|e| e.to_string())?;
     let shapes = grain_shapes(cfg, base)?;
     let cfg_text = format!("{cfg:#?}");
     let p = dir.join("run_config.txt");
