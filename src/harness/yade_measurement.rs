@@ -123,21 +123,7 @@ fn manifest(
     c: &crate::io::measurement::ShearConditions,
     files: &[String],
 ) -> String {
-    let g = |x: f64| format!("{}", format!("{x:.9e}").parse::<f64>().unwrap_or(x));
-    let reps: Vec<String> = files[1..].iter().map(|f| format!("\"{f}\"")).collect();
-    format!(
-        "{comment}test = \"direct_shear\"\ndata = \"{}\"\nreplicates = [{}]\n\n[conditions]\nnormal_stress = \"{} kPa\"\nrubber_fraction = {}\nporosity = {}\nbox_diameter = \"{} mm\"\nbox_height = \"{} mm\"\ngrain_size_min = \"{} mm\"\ngrain_size_max = \"{} mm\"\nshear_rate = \"{} mm/s\"\n\n[columns]\nhorizontal_displacement = {{ column = \"dh_mm\", unit = \"mm\" }}\nshear = {{ column = \"tau_kPa\", unit = \"kPa\" }}\nvertical_displacement = {{ column = \"dv_mm\", unit = \"mm\" }}\nnormal_stress = {{ column = \"sigma_n_kPa\", unit = \"kPa\" }}\narea_corrected = false\nvertical_positive = \"dilation\"\n",
-        files[0],
-        reps.join(", "),
-        g(c.normal_stress * 1e-3),
-        g(c.rubber_fraction),
-        g(c.porosity),
-        g(c.box_diameter * 1e3),
-        g(c.box_height * 1e3),
-        g(c.grain_size_min * 1e3),
-        g(c.grain_size_max * 1e3),
-        g(c.shear_rate * 1e3),
-    )
+    crate::io::measurement::manifest_text(comment, c, files, None)
 }
 
 /// Porosity of the consolidated specimen (spheres between the bottom and top plates of the box).

@@ -694,6 +694,45 @@ pub fn shear_csv(curve: &ShearCurve, normal_stress: f64) -> String {
     csv
 }
 
+/// The manifest of a direct-shear measurement written by us (`shear_csv` columns): `comment`
+/// (whole `#` lines) first, `files[0]` the data, the rest replicates, and the noise if given.
+pub fn manifest_text(
+    comment: &str,
+    c: &ShearConditions,
+    files: &[String],
+    noise: Option<&Noise>,
+) -> String {
+    // Nine significant digits: the value read back is the one a lab would type (no 1-ulp tails).
+    let g = |x: f64| format!("{}", format!("{x:.9e}").parse::<f64>().unwrap_or(x));
+    let reps: Vec<String> = files[1..].iter().map(|f| format!("\"{f}\"")).collect();
+    let mut t = format!(
+        "{comment}test = \"direct_shear\"\ndata = \"{}\"\n",
+        files[0]
+    );
+    if !reps.is_empty() {
+        t += &format!("replicates = [{}]\n", reps.join(", "));
+    }
+    t += &format!(
+        "\n[conditions]\nnormal_stress = \"{} kPa\"\nrubber_fraction = {}\nporosity = {}\nbox_diameter = \"{} mm\"\nbox_height = \"{} mm\"\ngrain_size_min = \"{} mm\"\ngrain_size_max = \"{} mm\"\nshear_rate = \"{} mm/s\"\n\n[columns]\nhorizontal_displacement = {{ column = \"dh_mm\", unit = \"mm\" }}\nshear = {{ column = \"tau_kPa\", unit = \"kPa\" }}\nvertical_displacement = {{ column = \"dv_mm\", unit = \"mm\" }}\nnormal_stress = {{ column = \"sigma_n_kPa\", unit = \"kPa\" }}\narea_corrected = false\nvertical_positive = \"dilation\"\n",
+        g(c.normal_stress * 1e-3),
+        g(c.rubber_fraction),
+        g(c.porosity),
+        g(c.box_diameter * 1e3),
+        g(c.box_height * 1e3),
+        g(c.grain_size_min * 1e3),
+        g(c.grain_size_max * 1e3),
+        g(c.shear_rate * 1e3),
+    );
+    if let Some(n) = noise {
+        t += &format!(
+            "\n[noise]\nshear_stress = \"{} kPa\"\nvertical_displacement = \"{} mm\"\n",
+            g(n.shear_stress * 1e-3),
+            g(n.vertical_displacement * 1e3),
+        );
+    }
+    t
+}
+
 /// Writes a direct-shear measurement as a lab would: `test.csv` in mm and kPa (nominal area,
 /// dilation positive) and `measurement.toml`, both atomically. Returns the manifest's path.
 pub fn write_shear(
@@ -704,21 +743,11 @@ pub fn write_shear(
     comment: &str,
 ) -> Result<PathBuf, String> {
     let csv = shear_csv(curve, conditions.normal_stress);
-    let c = conditions;
-    // Nine significant digits: the value read back is the one a lab would type (no 1-ulp tails).
-    let g = |x: f64| format!("{}", format!("{x:.9e}").parse::<f64>().unwrap_or(x));
-    let manifest = format!(
-        "# {comment}\ntest = \"direct_shear\"\ndata = \"test.csv\"\n\n[conditions]\nnormal_stress = \"{} kPa\"\nrubber_fraction = {}\nporosity = {}\nbox_diameter = \"{} mm\"\nbox_height = \"{} mm\"\ngrain_size_min = \"{} mm\"\ngrain_size_max = \"{} mm\"\nshear_rate = \"{} mm/s\"\n\n[columns]\nhorizontal_displacement = {{ column = \"dh_mm\", unit = \"mm\" }}\nshear = {{ column = \"tau_kPa\", unit = \"kPa\" }}\nvertical_displacement = {{ column = \"dv_mm\", unit = \"mm\" }}\nnormal_stress = {{ column = \"sigma_n_kPa\", unit = \"kPa\" }}\narea_corrected = false\nvertical_positive = \"dilation\"\n\n[noise]\nshear_stress = \"{} kPa\"\nvertical_displacement = \"{} mm\"\n",
-        g(c.normal_stress * 1e-3),
-        g(c.rubber_fraction),
-        g(c.porosity),
-        g(c.box_diameter * 1e3),
-        g(c.box_height * 1e3),
-        g(c.grain_size_min * 1e3),
-        g(c.grain_size_max * 1e3),
-        g(c.shear_rate * 1e3),
-        g(noise.shear_stress * 1e-3),
-        g(noise.vertical_displacement * 1e3),
+    let manifest = manifest_text(
+        &format!("# {comment}\n"),
+        conditions,
+        &["test.csv".to_string()],
+        Some(&noise),
     );
     let io = |e: crate::io::atomic::IoError| e.to_string();
     crate::io::atomic::write_atomic(&dir.join("test.csv"), csv.as_bytes()).map_err(io)?;
