@@ -238,3 +238,54 @@ pub fn tangent_basis(n: &Vec3) -> (Vec3, Vec3) {
     let t2 = n.cross(&t1);
     (t1, t2)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ring() -> Wall {
+        Wall::new(
+            "ring",
+            WallShape::Cylinder {
+                base: Vec3::zeros(),
+                axis: Vec3::z(),
+                radius: 1.0,
+                height: 2.0,
+            },
+            WallMotion::Fixed,
+            0,
+        )
+    }
+
+    #[test]
+    fn a_sphere_beyond_the_end_touches_the_end_circle() {
+        // Centre 0.1 inside the radius and 0.2 above the top: the nearest point of the shell is
+        // (1, 0, 2) at distance √(0.1² + 0.2²), so a sphere of r = 0.3 overlaps by 0.3 − √0.05.
+        let w = ring();
+        let g = w.geometry(&Vec3::new(0.9, 0.0, 2.2), 0.3, 0.0).unwrap();
+        let d = (0.1f64 * 0.1 + 0.2 * 0.2).sqrt();
+        assert!((g.overlap - (0.3 - d)).abs() < 1e-15);
+        let n = Vec3::new(0.1, 0.0, -0.2) / d;
+        assert!((g.normal - n).norm() < 1e-15, "{:?}", g.normal);
+        // Below the base the same, mirrored.
+        let g = w.geometry(&Vec3::new(0.0, -0.9, -0.2), 0.3, 0.0).unwrap();
+        assert!((g.overlap - (0.3 - d)).abs() < 1e-15);
+        // Out of reach of the circle: nothing (and a Verlet candidate within the margin).
+        assert!(w.geometry(&Vec3::new(0.9, 0.0, 2.4), 0.3, 0.0).is_none());
+        assert!(w.geometry(&Vec3::new(0.9, 0.0, 2.4), 0.3, 0.2).is_some());
+        // Outside the shell beyond its end: a rim face's business, not the cylinder's.
+        assert!(w.geometry(&Vec3::new(1.05, 0.0, 2.1), 0.3, 0.0).is_none());
+    }
+
+    #[test]
+    fn the_edge_contact_continues_the_surface_contact_at_the_end_plane() {
+        let w = ring();
+        let (r, x) = (0.3, 0.85);
+        let at = |z: f64| w.geometry(&Vec3::new(x, 0.0, z), r, 0.0).unwrap();
+        let (inside, beyond) = (at(2.0), at(2.0 + 1e-9));
+        // Overlap and normal change by O(1e-9) across h = height (float order: 1e-12).
+        assert!((inside.overlap - beyond.overlap).abs() < 1e-12);
+        assert!((inside.normal - beyond.normal).norm() < 1e-8);
+        assert!((inside.overlap - (r - (1.0 - x))).abs() < 1e-15);
+    }
+}
