@@ -289,6 +289,77 @@ pub enum Command {
         #[arg(long, value_parser = clap::value_parser!(u16).range(1..=512))]
         threads: Option<u16>,
     },
+    /// What is missing from the model: splits the residual between the measurement(s) and the
+    /// model into the part re-tuning the model's parameters absorbs and the model-form rest, and
+    /// ranks candidate effects by the share of the rest each explains (finite differences on the
+    /// same packings), with uncertainties, twins and a "nothing missing" verdict; writes
+    /// diagnose.txt/csv/json and the VTK of the baseline and the top candidate side by side.
+    Diagnose {
+        /// The measurement manifest(s), used jointly (e.g. three normal stresses).
+        #[arg(required = true)]
+        measurement: Vec<PathBuf>,
+        /// The model's run file.
+        #[arg(long)]
+        config: PathBuf,
+        /// Candidate effects (default: every effect of the catalog not already in the model).
+        #[arg(long, value_delimiter = ',')]
+        candidates: Vec<String>,
+        /// Probe values EFFECT=VALUE (default: the middle of the effect's range on its scale).
+        #[arg(long, value_delimiter = ',')]
+        probe: Vec<String>,
+        /// Model parameters that re-tuning may change.
+        #[arg(long, value_delimiter = ',', default_value = "sand_friction,stiffness_scale")]
+        tune: Vec<String>,
+        /// Packing seeds (the same for every run: common random numbers).
+        #[arg(long, value_delimiter = ',', default_value = "1,2,3")]
+        seeds: Vec<u64>,
+        /// Do not write the VTK evidence runs.
+        #[arg(long)]
+        no_vtk: bool,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long)]
+        force: bool,
+        #[arg(long, default_value = ".sandrubber-cache")]
+        cache: PathBuf,
+        #[arg(long)]
+        no_cache: bool,
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..=512))]
+        threads: Option<u16>,
+    },
+    /// Fits an added effect's parameter (and named model parameters) to the measurement(s) with
+    /// argmin (Brent for one parameter, Nelder–Mead for several); writes calibrate_history.csv/png,
+    /// calibrate_overlay.png (before/after) and calibrated.toml.
+    Calibrate {
+        #[arg(required = true)]
+        measurement: Vec<PathBuf>,
+        #[arg(long)]
+        config: PathBuf,
+        /// The effect to add.
+        #[arg(long)]
+        add: String,
+        /// Model parameters fitted with it.
+        #[arg(long, value_delimiter = ',')]
+        tune: Vec<String>,
+        /// Search intervals NAME=LO:HI (default: the effect's range).
+        #[arg(long, value_delimiter = ',')]
+        bracket: Vec<String>,
+        #[arg(long, value_delimiter = ',', default_value = "1,2,3")]
+        seeds: Vec<u64>,
+        /// Largest number of minimiser iterations.
+        #[arg(long, default_value_t = 12)]
+        max_iters: u64,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long)]
+        force: bool,
+        #[arg(long, default_value = ".sandrubber-cache")]
+        cache: PathBuf,
+        #[arg(long)]
+        no_cache: bool,
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..=512))]
+        threads: Option<u16>,
+    },
     /// Benchmark: sphere-steps per second of our engine on 1 and 2 threads, side by side with
     /// LIGGGHTS and YADE on the same states, for the scenarios A (settled packing), B (clumps),
     /// C (fibres), D (mini direct shear); the kernel floor, stage breakdown and allocations.

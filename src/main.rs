@@ -95,6 +95,50 @@ fn shear_config(
     Ok((cfg, base))
 }
 
+/// An effect of `reg` by name, or an error listing the known ones.
+fn find_effect(
+    reg: &[&'static sandrubber::physics::effects::Effect],
+    name: &str,
+    flag: &str,
+) -> Result<&'static sandrubber::physics::effects::Effect> {
+    let name = name.trim();
+    reg.iter().copied().find(|e| e.name == name).ok_or_else(|| {
+        let names: Vec<&str> = reg.iter().map(|e| e.name).collect();
+        anyhow::anyhow!(
+            "{flag}: unknown name '{name}'; expected one of: {}",
+            names.join(", ")
+        )
+    })
+}
+
+/// `EFFECT=VALUE` with the value checked against the effect's range.
+fn effect_value(
+    reg: &[&'static sandrubber::physics::effects::Effect],
+    text: &str,
+    flag: &str,
+) -> Result<(&'static sandrubber::physics::effects::Effect, f64)> {
+    let (name, value) = text
+        .split_once('=')
+        .ok_or_else(|| anyhow::anyhow!("{flag}: expected EFFECT=VALUE, got '{text}'"))?;
+    let e = find_effect(reg, name, flag)?;
+    let v = e
+        .parse(value.trim().trim_matches('"'))
+        .map_err(|m| anyhow::anyhow!("{flag} {}: {m}", e.name))?;
+    Ok((e, v))
+}
+
+/// Reads direct-shear measurements (all before any output is made).
+fn read_measurements(paths: &[PathBuf]) -> Result<Vec<sandrubber::io::measurement::Measurement>> {
+    let ms: Vec<_> = paths
+        .iter()
+        .map(|p| sandrubber::io::measurement::load(p))
+        .collect::<Result<_, _>>()?;
+    for m in &ms {
+        sandrubber::scenario::shear::lab::measured_curves(m).map_err(|e| anyhow::anyhow!(e))?;
+    }
+    Ok(ms)
+}
+
 /// Progress of a shear run: a bar on a terminal, and one line per stage (also in logs of
 /// non-interactive runs, where the bar is hidden).
 fn stage_printer() -> (ProgressBar, impl FnMut(&str, f64)) {
@@ -358,6 +402,164 @@ fn try_main(cli: Cli) -> Result<()> {
                 let text = lab::write_envelopes(&out, &peaks).map_err(|e| anyhow::anyhow!(e))?;
                 print!("{text}");
             }
+            println!("wrote {}", out.display());
+            Ok(())
+        }
+        Command::Diagnose {
+            measurement,
+            config: cfg_path,
+            candidates,
+            probe,
+            tune,
+            seeds,
+            no_vtk,
+            out,
+            force,
+            cache,
+            no_cache,
+            threads,
+        } => {
+            use sandrubber::scenario::shear::diagnose as dgn;
+            let reg = sandrubber::physics::effects::builtin();
+            let ms = read_measurements(&measurement)?;
+            let (cfg, base) = model_config(&cfg_path)?;
+            let cands: Vec<&'static sandrubber::physics::effects::Effect> = if candidates.is_empty() {
+                reg.iter()
+                    .copied()
+                    .filter(|e| !cfg.active.iter().any(|a| a.effect.name == e.name))
+                    .collect()
+            } else {
+                candidates
+                    .iter()
+                    .map(|n| find_effect(reg, n, "--candidates"))
+                    .collect::<Result<_>>()?
+            };
+            let mut probes: Vec<(&'static sandrubber::physics::effects::Effect, f64)> =
+                cands.iter().map(|e| (*e, dgn::default_probe(e))).collect();
+            for p in &probe {
+                let (e, v) = effect_value(reg, p, "--probe")?;
+                match probes.iter_mut().find(|(c, _)| c.name == e.name) {
+                    Some(slot) => slot.1 = v,
+                    None => anyhow::bail!("--probe {}: not among the candidates", e.name),
+                }
+            }
+            let tune = tune
+                .iter()
+                .filter(|t| !t.trim().is_empty())
+                .map(|n| find_effect(sandrubber::physics::effects::parameters::PARAMETERS, n, "--tune"))
+                .collect::<Result<Vec<_>>>()?;
+            if seeds.len() < 2 {
+                anyhow::bail!("--seeds: expected at least two packing seeds, got {seeds:?}");
+            }
+            driver::prepare_dir(&out, force)?;
+            let _ = std::fs::remove_dir(out.join("vtk"));
+            let (pool, _) = pool(threads)?;
+            let cache = (!no_cache).then_some(cache.as_path());
+            let log = |s: &str| eprintln!("{s}");
+            let plan = dgn::Plan {
+                model: &cfg,
+                registry: reg,
+                candidates: probes,
+                tune,
+                seeds: seeds.clone(),
+                base: &base,
+                cache,
+                log: &log,
+            };
+            let res = pool
+                .install(|| dgn::diagnose(&ms, &plan))
+                .map_err(|e| anyhow::anyhow!(e))?;
+            let mut evidence = Vec::new();
+            if !no_vtk {
+                let top = res.diagnosis.candidates.first().map(|c| c.name.clone());
+                let first = &res.configs[0];
+                eprintln!("VTK evidence runs (seed {}) into {}", seeds[0], out.display());
+                let mut c0 = first.clone();
+                c0.run.seed = seeds[0];
+                evidence.push(pool.install(|| {
+                    dgn::evidence_run(&c0, &[], reg, &base, &out.join("vtk_baseline"), "baseline")
+                }).map_err(|e| anyhow::anyhow!(e))?);
+                if let Some(t) = top {
+                    let v = plan.candidates.iter().find(|(e, _)| e.name == t).map(|p| p.1).unwrap_or(0.0);
+                    evidence.push(pool.install(|| {
+                        dgn::evidence_run(&c0, &[(t.as_str(), v)], reg, &base, &out.join(format!("vtk_{t}")), &format!("+{t} = {v:.3e}"))
+                    }).map_err(|e| anyhow::anyhow!(e))?);
+                }
+            }
+            let text = dgn::write_report(&out, &ms, &plan, &res, &evidence)
+                .map_err(|e| anyhow::anyhow!(e))?;
+            print!("{text}");
+            println!("wrote {}", out.display());
+            Ok(())
+        }
+        Command::Calibrate {
+            measurement,
+            config: cfg_path,
+            add,
+            tune,
+            bracket,
+            seeds,
+            max_iters,
+            out,
+            force,
+            cache,
+            no_cache,
+            threads,
+        } => {
+            use sandrubber::physics::effects::parameters::PARAMETERS;
+            use sandrubber::scenario::shear::calibrate as cal;
+            let reg = sandrubber::physics::effects::builtin();
+            let ms = read_measurements(&measurement)?;
+            let (cfg, base) = model_config(&cfg_path)?;
+            let model_text = std::fs::read_to_string(&cfg_path)
+                .with_context(|| format!("{}: cannot read", cfg_path.display()))?;
+            let e = find_effect(reg, &add, "--add")?;
+            let mut params = vec![(e, e.range)];
+            for t in tune.iter().filter(|t| !t.trim().is_empty()) {
+                let p = find_effect(PARAMETERS, t, "--tune")?;
+                params.push((p, p.range));
+            }
+            for b in &bracket {
+                let (name, r) = b.split_once('=').ok_or_else(|| {
+                    anyhow::anyhow!("--bracket: expected NAME=LO:HI, got '{b}'")
+                })?;
+                let (lo, hi) = r.split_once(':').ok_or_else(|| {
+                    anyhow::anyhow!("--bracket {name}: expected LO:HI, got '{r}'")
+                })?;
+                let slot = params.iter_mut().find(|(p, _)| p.name == name.trim()).ok_or_else(|| {
+                    anyhow::anyhow!("--bracket {name}: not among the fitted parameters")
+                })?;
+                let lo = slot.0.parse(lo.trim()).map_err(|m| anyhow::anyhow!("--bracket {name}: {m}"))?;
+                let hi = slot.0.parse(hi.trim()).map_err(|m| anyhow::anyhow!("--bracket {name}: {m}"))?;
+                if lo >= hi {
+                    anyhow::bail!("--bracket {name}: expected LO < HI, got {lo} and {hi}");
+                }
+                slot.1 = (lo, hi);
+            }
+            if seeds.len() < 2 {
+                anyhow::bail!("--seeds: expected at least two packing seeds, got {seeds:?}");
+            }
+            driver::prepare_dir(&out, force)?;
+            let _ = std::fs::remove_dir(out.join("vtk"));
+            let (pool, _) = pool(threads)?;
+            let cache = (!no_cache).then_some(cache.as_path());
+            let log = |s: &str| eprintln!("{s}");
+            let plan = cal::CalPlan {
+                model: &cfg,
+                registry: reg,
+                params,
+                seeds,
+                base: &base,
+                cache,
+                max_iters,
+                log: &log,
+            };
+            let res = pool
+                .install(|| cal::calibrate(&ms, &plan))
+                .map_err(|e| anyhow::anyhow!(e))?;
+            let text = cal::write_outputs(&out, &model_text, &cfg.name, &res)
+                .map_err(|e| anyhow::anyhow!(e))?;
+            print!("{text}");
             println!("wrote {}", out.display());
             Ok(())
         }

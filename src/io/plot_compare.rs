@@ -4,37 +4,58 @@
 //! [`crate::io::plot`]: embedded font, atomic PNG, an error instead of a panic.
 
 use super::plot::{palette, write_rendered, PlotError, HEIGHT, WIDTH};
-use crate::analysis::lab::Comparison;
+use crate::analysis::lab::{Band, Comparison};
 use plotters::prelude::*;
 use std::path::Path;
 
 /// Writes the overlay of `cmp` to `path` (mm and kPa on the axes).
 pub fn write_overlay(path: &Path, title: &str, cmp: &Comparison) -> Result<(), PlotError> {
-    let x: Vec<f64> = cmp.grid.iter().map(|v| v * 1e3).collect();
-    let panels = [
-        (
-            "τ (kPa)",
-            1e-3,
-            &cmp.measured.mean.tau,
-            &cmp.measured.sd_tau,
-            &cmp.simulated.mean.tau,
-            &cmp.simulated.sd_tau,
-        ),
-        (
-            "vertical displacement (mm, dilation +)",
-            1e3,
-            &cmp.measured.mean.dv,
-            &cmp.measured.sd_dv,
-            &cmp.simulated.mean.dv,
-            &cmp.simulated.sd_dv,
-        ),
-    ];
     let failing: Vec<(f64, f64)> = cmp
         .phases
         .iter()
         .filter(|p| p.fails)
         .map(|p| (p.from * 1e3, p.to * 1e3))
         .collect();
+    write_bands(
+        path,
+        title,
+        &cmp.grid,
+        &[("measured", &cmp.measured), ("model", &cmp.simulated)],
+        &failing,
+    )
+}
+
+/// Writes several bands (name, band on `grid`) over each other: τ and the vertical displacement,
+/// mean ± 2σ each, the horizontal-displacement ranges `failing` (mm) shaded.
+pub fn write_bands(
+    path: &Path,
+    title: &str,
+    grid: &[f64],
+    bands: &[(&str, &Band)],
+    failing: &[(f64, f64)],
+) -> Result<(), PlotError> {
+    let x: Vec<f64> = grid.iter().map(|v| v * 1e3).collect();
+    type Panel<'a> = (&'static str, f64, Vec<(&'a [f64], &'a [f64])>);
+    let panels: [Panel; 2] = [
+        (
+            "τ (kPa)",
+            1e-3,
+            bands
+                .iter()
+                .map(|(_, b)| (b.mean.tau.as_slice(), b.sd_tau.as_slice()))
+                .collect(),
+        ),
+        (
+            "vertical displacement (mm, dilation +)",
+            1e3,
+            bands
+                .iter()
+                .map(|(_, b)| (b.mean.dv.as_slice(), b.sd_dv.as_slice()))
+                .collect(),
+        ),
+    ];
+    let failing = failing.to_vec();
+    let names: Vec<String> = bands.iter().map(|b| b.0.to_string()).collect();
     let title = title.to_string();
     write_rendered(path, |buf| {
         let root = BitMapBackend::with_buffer(buf, (WIDTH, HEIGHT)).into_drawing_area();
@@ -43,7 +64,7 @@ pub fn write_overlay(path: &Path, title: &str, cmp: &Comparison) -> Result<(), P
             .titled(&title, ("sans-serif", 18))
             .map_err(|e| e.to_string())?;
         let areas = root.split_evenly((2, 1));
-        for (area, (label, scale, mm, ms, sm, ss)) in areas.iter().zip(panels) {
+        for (area, (label, scale, curves)) in areas.iter().zip(panels) {
             let lo = |m: &[f64], s: &[f64]| -> Vec<f64> {
                 m.iter()
                     .zip(s)
@@ -56,12 +77,11 @@ pub fn write_overlay(path: &Path, title: &str, cmp: &Comparison) -> Result<(), P
                     .map(|(a, b)| (a + 2.0 * b) * scale)
                     .collect()
             };
-            let (ml, mh, sl, sh) = (lo(mm, ms), hi(mm, ms), lo(sm, ss), hi(sm, ss));
-            let all = ml
+            let lims: Vec<(Vec<f64>, Vec<f64>)> =
+                curves.iter().map(|(m, s)| (lo(m, s), hi(m, s))).collect();
+            let all = lims
                 .iter()
-                .chain(&mh)
-                .chain(&sl)
-                .chain(&sh)
+                .flat_map(|(l, h)| l.iter().chain(h))
                 .filter(|v| v.is_finite());
             let (mut y0, mut y1) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
                 (a.min(v), b.max(v))
@@ -93,10 +113,8 @@ pub fn write_overlay(path: &Path, title: &str, cmp: &Comparison) -> Result<(), P
                     )))
                     .map_err(|e| e.to_string())?;
             }
-            for (k, (l, h, m, name)) in [(&ml, &mh, mm, "measured"), (&sl, &sh, sm, "model")]
-                .into_iter()
-                .enumerate()
-            {
+            for (k, ((l, h), name)) in lims.iter().zip(&names).enumerate() {
+                let m = curves[k].0;
                 let c = palette(k);
                 let poly: Vec<(f64, f64)> = x
                     .iter()

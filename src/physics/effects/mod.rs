@@ -22,6 +22,7 @@ pub mod bond_breakage;
 pub mod cohesion;
 pub mod fibre_bending;
 pub mod hertz_mindlin;
+pub mod parameters;
 pub mod rolling_resistance;
 pub mod sand_angularity;
 pub mod viscous_damping;

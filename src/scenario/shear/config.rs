@@ -174,7 +174,11 @@ pub struct ShearConfig {
     /// [`crate::physics::effects`]. Resolved into [`ShearConfig::active`] when read.
     #[serde(default)]
     pub effects: toml::Table,
-    /// The effects of `effects` with their values, SI, in registry order.
+    /// The model's own re-tunable parameters ([`crate::physics::effects::parameters`]), e.g.
+    /// `sand_friction = 0.6`; applied before the effects.
+    #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
+    pub parameters: toml::Table,
+    /// The values of `parameters`, then the effects of `effects`, SI, in registry order.
     #[serde(skip)]
     pub active: Vec<crate::physics::effects::Active>,
 }
@@ -273,29 +277,53 @@ pub fn from_str_with(
         err(file, &field, e.message().trim().replace('\n', "; "))
     })?;
     let mut cfg = cfg;
-    cfg.active = crate::physics::effects::resolve(&cfg.effects, registry)
-        .map_err(|(field, m)| err(file, &field, m))?;
+    cfg.resolve(registry).map_err(|(field, m)| err(file, &field, m))?;
     validate(&cfg, file)?;
     Ok(cfg)
 }
 
 impl ShearConfig {
+    /// Resolves `parameters` and `effects` into [`ShearConfig::active`] (parameters first):
+    /// `Err((field, message))` for an unknown name or a bad value.
+    pub fn resolve(
+        &mut self,
+        registry: &[&'static crate::physics::effects::Effect],
+    ) -> Result<(), (String, String)> {
+        use crate::physics::effects::{parameters::PARAMETERS, resolve};
+        let mut active = resolve(&self.parameters, PARAMETERS)
+            .map_err(|(f, m)| (f.replacen("effects.", "parameters.", 1), m))?;
+        active.extend(resolve(&self.effects, registry)?);
+        self.active = active;
+        Ok(())
+    }
+
     /// Switches effect `name` on with `value` (SI), replacing an earlier value of it; keeps
-    /// registry order.
+    /// registry order. A name of [`crate::physics::effects::parameters::PARAMETERS`] sets that
+    /// model parameter instead.
     pub fn set_effect(
         &mut self,
         registry: &[&'static crate::physics::effects::Effect],
         name: &str,
         value: f64,
     ) -> Result<(), String> {
-        let e = registry
-            .iter()
-            .find(|e| e.name == name)
-            .ok_or_else(|| format!("unknown effect '{name}'"))?;
-        e.parse(&value.to_string())?;
-        self.effects.insert(name.into(), toml::Value::Float(value));
-        self.active = crate::physics::effects::resolve(&self.effects, registry)
-            .map_err(|(f, m)| format!("{f}: {m}"))?;
+        use crate::physics::effects::parameters::PARAMETERS;
+        let (e, table) = match PARAMETERS.iter().find(|e| e.name == name) {
+            Some(e) => (e, &mut self.parameters),
+            None => (
+                registry.iter().find(|e| e.name == name).ok_or_else(|| {
+                    let names: Vec<&str> = registry.iter().map(|e| e.name).collect();
+                    format!(
+                        "unknown effect '{name}'; expected one of: {}",
+                        names.join(", ")
+                    )
+                })?,
+                &mut self.effects,
+            ),
+        };
+        e.parse(&value.to_string())
+            .map_err(|m| format!("{name}: {m}"))?;
+        table.insert(name.into(), toml::Value::Float(value));
+        self.resolve(registry).map_err(|(f, m)| format!("{f}: {m}"))?;
         Ok(())
     }
 

@@ -13,7 +13,9 @@
 //! circles); volumetric strain `εv = Δh/h₀`, `Δh` the rise of the top plate since the start of
 //! shearing and `h₀` the specimen height then: **dilation positive**.
 
+pub mod calibrate;
 pub mod config;
+pub mod diagnose;
 pub mod lab;
 pub mod measure;
 pub mod report;
@@ -817,7 +819,7 @@ pub fn resume(
         )
     })?;
     // The effects are stored as written (`[effects]`); resolve them again, as reading does.
-    cfg.active = crate::physics::effects::resolve(&cfg.effects, crate::physics::effects::builtin())
+    cfg.resolve(crate::physics::effects::builtin())
         .map_err(|(field, m)| format!("{}: stored configuration: {field}: {m}", path.display()))?;
     config::validate(&cfg, &format!("{} (stored configuration)", path.display()))
         .map_err(|e| e.to_string())?;

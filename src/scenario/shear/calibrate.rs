@@ -1,0 +1,457 @@
+//! `calibrate`: fits an added effect's parameter (and named model parameters) to one or several
+//! measurements with argmin — Brent for one parameter, Nelder–Mead for several.
+//!
+//! Objective (the *curve error*): the mean over the comparison grid of the squared whitened
+//! misfit of τ and of the vertical displacement, `½·mean[(τ̄ − τm)²/στ² + (v̄ − vm)²/σv²]`,
+//! averaged over the measurements; `τ̄`, `v̄` the model's mean over the seeds, `σ` the combined
+//! noise of the *uncalibrated* model's comparison (measured noise and packing spread), held
+//! fixed so that the objective does not move its own yardstick.
+//!
+//! Uncertainty of the recovered values: the spread of linearised per-seed fits. At the optimum
+//! the Jacobian `J` of the whitened mean curve is taken by finite differences (seed by seed, same
+//! packings); each seed's deviation from the seed mean, `r_s`, stands for how one more specimen
+//! (the measured one) differs from the mean, and moves the fit by `δp_s = (JᵀJ)⁻¹Jᵀ r_s`. The
+//! standard deviation of `δp_s` over the seeds, widened by `√(1 + 1/n)`, is σ of the recovered
+//! value; the stated uncertainty is the 95 % interval `± t(n−1)·σ` (Student, as in `compare`).
+
+use super::config::ShearConfig;
+use super::diagnose::{run_batch, Log};
+use super::lab;
+use crate::analysis::lab::{Band, Comparison, Curve};
+use crate::io::measurement::Measurement;
+use crate::physics::effects::Effect;
+use std::cell::RefCell;
+use std::path::Path;
+
+/// What to fit.
+pub struct CalPlan<'a> {
+    pub model: &'a ShearConfig,
+    pub registry: &'a [&'static Effect],
+    /// The parameters: the added effect first, then model parameters; each with its search
+    /// interval (SI).
+    pub params: Vec<(&'static Effect, (f64, f64))>,
+    pub seeds: Vec<u64>,
+    pub base: &'a Path,
+    pub cache: Option<&'a Path>,
+    /// Largest number of minimiser iterations.
+    pub max_iters: u64,
+    pub log: Log<'a>,
+}
+
+/// One objective evaluation.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Eval {
+    pub values: Vec<f64>,
+    pub error: f64,
+}
+
+/// The result.
+pub struct Calibration {
+    pub names: Vec<&'static str>,
+    pub values: Vec<f64>,
+    /// σ of each value (linearised per-seed fits).
+    pub sd: Vec<f64>,
+    /// Half-width of the 95 % interval, `t(n−1)·σ`.
+    pub ci95: Vec<f64>,
+    pub history: Vec<Eval>,
+    pub error_before: f64,
+    pub error_after: f64,
+    pub before: Vec<Comparison>,
+    /// The calibrated model's band on the grid of `before`.
+    pub after: Vec<Band>,
+    /// The model with the fitted values switched on.
+    pub config: ShearConfig,
+}
+
+struct Problem<'a> {
+    plan: &'a CalPlan<'a>,
+    targets: Vec<Target>,
+    history: RefCell<Vec<Eval>>,
+}
+
+/// One measurement: its configuration, grid, measured mean curve and the fixed yardstick.
+struct Target {
+    cfg: ShearConfig,
+    area_corrected: bool,
+    measured: Band,
+    grid: Vec<f64>,
+    sd_tau: Vec<f64>,
+    sd_dv: Vec<f64>,
+}
+
+impl Problem<'_> {
+    /// Per target: the model curves per seed at `values`.
+    fn curves(&self, values: &[f64]) -> Result<Vec<Vec<Curve>>, String> {
+        let eff: Vec<(String, f64)> = self
+            .plan
+            .params
+            .iter()
+            .zip(values)
+            .map(|((e, _), v)| (e.name.to_string(), *v))
+            .collect();
+        let jobs: Vec<_> = self
+            .targets
+            .iter()
+            .flat_map(|t| {
+                self.plan
+                    .seeds
+                    .iter()
+                    .map(|&s| (t.cfg.clone(), eff.clone(), s))
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        let sims = run_batch(
+            &jobs,
+            self.plan.registry,
+            self.plan.base,
+            self.plan.cache,
+            self.plan.log,
+        )?;
+        let n = self.plan.seeds.len();
+        Ok(self
+            .targets
+            .iter()
+            .enumerate()
+            .map(|(k, t)| {
+                (0..n)
+                    .map(|s| {
+                        crate::analysis::lab::resample(&sims[k * n + s].curve(t.area_corrected), &t.grid)
+                    })
+                    .collect()
+            })
+            .collect())
+    }
+
+    /// The whitened residual of the seed-mean curves (or of `one` seed's curve), stacked.
+    fn residual(&self, curves: &[Vec<Curve>], one: Option<usize>) -> Vec<f64> {
+        let mut r = Vec::new();
+        for (t, cs) in self.targets.iter().zip(curves) {
+            let pick: Vec<&Curve> = match one {
+                Some(s) => vec![&cs[s]],
+                None => cs.iter().collect(),
+            };
+            let m = pick.len() as f64;
+            for k in 0..t.grid.len() {
+                let tau = pick.iter().map(|c| c.tau[k]).sum::<f64>() / m;
+                r.push((tau - t.measured.mean.tau[k]) / t.sd_tau[k]);
+            }
+            for k in 0..t.grid.len() {
+                let dv = pick.iter().map(|c| c.dv[k]).sum::<f64>() / m;
+                r.push((dv - t.measured.mean.dv[k]) / t.sd_dv[k]);
+            }
+        }
+        r
+    }
+
+    fn error_of(r: &[f64]) -> f64 {
+        r.iter().map(|x| x * x).sum::<f64>() / r.len().max(1) as f64
+    }
+
+    fn clamp(&self, values: &[f64]) -> Vec<f64> {
+        self.plan
+            .params
+            .iter()
+            .zip(values)
+            .map(|((e, (lo, hi)), v)| v.clamp(lo.max(e.range.0), hi.min(e.range.1)))
+            .collect()
+    }
+
+    fn evaluate(&self, values: &[f64]) -> Result<f64, String> {
+        let v = self.clamp(values);
+        let c = self.curves(&v)?;
+        let e = Self::error_of(&self.residual(&c, None));
+        let mut h = self.history.borrow_mut();
+        (self.plan.log)(&format!(
+            "evaluation {}: {:?} → curve error {e:.4}",
+            h.len() + 1,
+            v
+        ));
+        h.push(Eval {
+            values: v,
+            error: e,
+        });
+        Ok(e)
+    }
+}
+
+/// The several-parameter problem for Nelder–Mead.
+struct Multi<'a>(&'a Problem<'a>);
+
+impl argmin::core::CostFunction for Multi<'_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+    fn cost(&self, p: &Vec<f64>) -> Result<f64, argmin::core::Error> {
+        self.0.evaluate(p).map_err(argmin::core::Error::msg)
+    }
+}
+
+/// The one-parameter problem for Brent.
+struct Scalar<'a>(&'a Problem<'a>);
+
+impl argmin::core::CostFunction for Scalar<'_> {
+    type Param = f64;
+    type Output = f64;
+    fn cost(&self, p: &f64) -> Result<f64, argmin::core::Error> {
+        self.0.evaluate(&[*p]).map_err(argmin::core::Error::msg)
+    }
+}
+
+/// Fits the plan's parameters to the measurements.
+pub fn calibrate(ms: &[Measurement], plan: &CalPlan) -> Result<Calibration, String> {
+    use argmin::core::{Executor, State};
+    let n = plan.seeds.len();
+    if n < 2 {
+        return Err("--seeds: calibration needs at least two packing seeds (its uncertainty is their spread)".into());
+    }
+    // The uncalibrated model: the yardstick and the "before".
+    let mut targets = Vec::new();
+    let mut before = Vec::new();
+    for m in ms {
+        let (curves, cond) = lab::measured_curves(m)?;
+        let cfg = lab::config_for(cond, plan.model);
+        let jobs: Vec<_> = plan.seeds.iter().map(|&s| (cfg.clone(), vec![], s)).collect();
+        let sims = run_batch(&jobs, plan.registry, plan.base, plan.cache, plan.log)?;
+        let sc: Vec<Curve> = sims.iter().map(|s| s.curve(m.area_corrected)).collect();
+        let cmp = crate::analysis::lab::compare(
+            &curves,
+            (m.noise.shear_stress, m.noise.vertical_displacement),
+            &sc,
+        );
+        let comb = |a: &[f64], b: &[f64]| -> Vec<f64> {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| (x * x + y * y).sqrt().max(1e-300))
+                .collect()
+        };
+        targets.push(Target {
+            cfg,
+            area_corrected: m.area_corrected,
+            sd_tau: comb(&cmp.measured.sd_tau, &cmp.simulated.sd_tau),
+            sd_dv: comb(&cmp.measured.sd_dv, &cmp.simulated.sd_dv),
+            measured: cmp.measured.clone(),
+            grid: cmp.grid.clone(),
+        });
+        before.push(cmp);
+    }
+    let problem = Problem {
+        plan,
+        targets,
+        history: RefCell::new(Vec::new()),
+    };
+    let error_before = {
+        let c = problem.curves(&[])?;
+        Problem::error_of(&problem.residual(&c, None))
+    };
+    let best: Vec<f64> = if plan.params.len() == 1 {
+        let (lo, hi) = plan.params[0].1;
+        // Tolerance: 1 % of the interval (well below the packing uncertainty of the result).
+        let solver = argmin::solver::brent::BrentOpt::new(lo, hi).set_tolerance(1e-8, 0.01 * (hi - lo));
+        let res = Executor::new(Scalar(&problem), solver)
+            .configure(|s| s.max_iters(plan.max_iters))
+            .run()
+            .map_err(|e| format!("calibration: {e}"))?;
+        vec![*res
+            .state()
+            .get_best_param()
+            .ok_or("calibration: no evaluation succeeded")?]
+    } else {
+        // Nelder–Mead from the interval centres, the simplex spanning a quarter of each interval.
+        let centre: Vec<f64> = plan.params.iter().map(|(_, (a, b))| 0.5 * (a + b)).collect();
+        let mut simplex = vec![centre.clone()];
+        for (k, (_, (a, b))) in plan.params.iter().enumerate() {
+            let mut p = centre.clone();
+            p[k] += 0.25 * (b - a);
+            simplex.push(p);
+        }
+        let solver = argmin::solver::neldermead::NelderMead::new(simplex)
+            .with_sd_tolerance(1e-3)
+            .map_err(|e| e.to_string())?;
+        let res = Executor::new(Multi(&problem), solver)
+            .configure(|s| s.max_iters(plan.max_iters))
+            .run()
+            .map_err(|e| format!("calibration: {e}"))?;
+        problem.clamp(
+            res.state()
+                .get_best_param()
+                .ok_or("calibration: no evaluation succeeded")?,
+        )
+    };
+    // The best evaluated point (the minimiser's best, or an earlier better one).
+    let best = problem
+        .history
+        .borrow()
+        .iter()
+        .min_by(|a, b| a.error.total_cmp(&b.error))
+        .map(|e| e.values.clone())
+        .unwrap_or(best);
+    let at = problem.curves(&best)?;
+    let error_after = Problem::error_of(&problem.residual(&at, None));
+    // Uncertainty: linearised per-seed fits around `best`.
+    let r0 = problem.residual(&at, None);
+    let mut jac = nalgebra::DMatrix::zeros(r0.len(), best.len());
+    for (k, (e, _)) in plan.params.iter().enumerate() {
+        let mut p = best.clone();
+        let h = if e.log_scale {
+            0.2 * best[k]
+        } else {
+            0.1 * best[k].abs().max(0.05 * (e.range.1 - e.range.0).min(1.0))
+        };
+        p[k] = if best[k] + h <= e.range.1 { best[k] + h } else { best[k] - h };
+        let step = p[k] - best[k];
+        let c = problem.curves(&p)?;
+        let r = problem.residual(&c, None);
+        for i in 0..r0.len() {
+            jac[(i, k)] = (r[i] - r0[i]) / step;
+        }
+    }
+    let jtj = jac.transpose() * &jac;
+    let inv = jtj.clone().try_inverse().unwrap_or_else(|| nalgebra::DMatrix::zeros(best.len(), best.len()));
+    let mut shifts: Vec<Vec<f64>> = vec![Vec::new(); best.len()];
+    for s in 0..n {
+        let rs = nalgebra::DVector::from_vec(problem.residual(&at, Some(s)))
+            - nalgebra::DVector::from_column_slice(&r0);
+        let dp = &inv * (jac.transpose() * rs);
+        for k in 0..best.len() {
+            shifts[k].push(dp[k]);
+        }
+    }
+    let widen = (1.0 + 1.0 / n as f64).sqrt();
+    let sd: Vec<f64> = shifts
+        .iter()
+        .map(|v| crate::analysis::lab::mean_std(v).1 * widen)
+        .collect();
+    let t = crate::analysis::lab::z_threshold(n);
+    let ci95 = sd.iter().map(|s| s * t).collect();
+    let mut config = plan.model.clone();
+    for ((e, _), v) in plan.params.iter().zip(&best) {
+        config.set_effect(plan.registry, e.name, *v)?;
+    }
+    // The calibrated band on the grid of the "before" comparison (same σ widening as there).
+    let widen_band = (1.0 + 1.0 / n as f64).sqrt();
+    let after = problem
+        .targets
+        .iter()
+        .zip(&at)
+        .map(|(t, cs)| {
+            let mut b = crate::analysis::lab::band(cs, &t.grid, (0.0, 0.0));
+            b.sd_tau.iter_mut().for_each(|s| *s *= widen_band);
+            b.sd_dv.iter_mut().for_each(|s| *s *= widen_band);
+            b
+        })
+        .collect();
+    let history = problem.history.borrow().clone();
+    Ok(Calibration {
+        names: plan.params.iter().map(|(e, _)| e.name).collect(),
+        values: best,
+        sd,
+        ci95,
+        history,
+        error_before,
+        error_after,
+        before,
+        after,
+        config,
+    })
+}
+
+/// The calibrated run file: the model's text with the fitted lines set in `[effects]` /
+/// `[parameters]` (other lines, comments included, kept).
+pub fn calibrated_toml(model_text: &str, cal: &Calibration) -> Result<String, String> {
+    use crate::physics::effects::parameters::PARAMETERS;
+    let mut doc: toml::Table = model_text.parse().map_err(|e| format!("{e}"))?;
+    for (name, v) in cal.names.iter().zip(&cal.values) {
+        let table = if PARAMETERS.iter().any(|p| p.name == *name) {
+            "parameters"
+        } else {
+            "effects"
+        };
+        let t = doc
+            .entry(table)
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        if let toml::Value::Table(t) = t {
+            t.insert(name.to_string(), toml::Value::Float(*v));
+        }
+    }
+    let mut text = String::from("# calibrated by sandrubber calibrate\n");
+    text.push_str(&toml::to_string(&doc).map_err(|e| e.to_string())?);
+    Ok(text)
+}
+
+/// Writes `calibrate_history.csv`, `calibrate_history.png`, `calibrate_overlay.png` (per
+/// measurement `calibrate_overlay_<k>.png` when several) and `calibrated.toml` into `dir`
+/// (atomically); returns the summary text.
+pub fn write_outputs(
+    dir: &Path,
+    model_text: &str,
+    model_name: &str,
+    cal: &Calibration,
+) -> Result<String, String> {
+    use std::fmt::Write;
+    let io = |e: crate::io::atomic::IoError| e.to_string();
+    let mut csv = format!("evaluation,{},curve_error\n", cal.names.join(","));
+    for (k, e) in cal.history.iter().enumerate() {
+        let vals: Vec<String> = e.values.iter().map(|v| format!("{v:e}")).collect();
+        let _ = writeln!(csv, "{},{},{:e}", k + 1, vals.join(","), e.error);
+    }
+    crate::io::atomic::write_atomic(&dir.join("calibrate_history.csv"), csv.as_bytes()).map_err(io)?;
+    let series = vec![crate::io::plot::Series {
+        label: "curve error (mean squared whitened misfit)".into(),
+        x: (1..=cal.history.len()).map(|k| k as f64).collect(),
+        y: cal.history.iter().map(|e| e.error).collect(),
+    }];
+    crate::io::plot::write_line_plot(
+        &dir.join("calibrate_history.png"),
+        &crate::io::plot::LinePlot {
+            title: &format!("calibration of {} on '{model_name}'", cal.names.join(", ")),
+            x_label: "evaluation",
+            y_label: "curve error (1)",
+            series: &series,
+        },
+    )
+    .map_err(|e| e.to_string())?;
+    for (k, (b, a)) in cal.before.iter().zip(&cal.after).enumerate() {
+        let name = if cal.before.len() == 1 {
+            "calibrate_overlay.png".to_string()
+        } else {
+            format!("calibrate_overlay_{}.png", k + 1)
+        };
+        let label: Vec<String> = cal
+            .names
+            .iter()
+            .zip(&cal.values)
+            .map(|(n, v)| format!("{n} = {v:.4e}"))
+            .collect();
+        crate::io::plot_compare::write_bands(
+            &dir.join(name),
+            &format!("before / after calibration ({})", label.join(", ")),
+            &b.grid,
+            &[
+                ("measured", &b.measured),
+                ("model before", &b.simulated),
+                ("model calibrated", a),
+            ],
+            &[],
+        )
+        .map_err(|e| e.to_string())?;
+    }
+    let toml_text = calibrated_toml(model_text, cal)?;
+    crate::io::atomic::write_atomic(&dir.join("calibrated.toml"), toml_text.as_bytes()).map_err(io)?;
+    let mut t = String::new();
+    for (k, name) in cal.names.iter().enumerate() {
+        let _ = writeln!(
+            t,
+            "{name} = {:.5e} ± {:.2e} (95 %: ± {:.2e}; σ from linearised per-seed fits)",
+            cal.values[k], cal.sd[k], cal.ci95[k]
+        );
+    }
+    let _ = writeln!(
+        t,
+        "curve error {:.4} → {:.4} ({:.1} % lower) in {} evaluations; wrote calibrated.toml, calibrate_history.csv/png, calibrate_overlay.png",
+        cal.error_before,
+        cal.error_after,
+        100.0 * (1.0 - cal.error_after / cal.error_before),
+        cal.history.len()
+    );
+    crate::io::atomic::write_atomic(&dir.join("calibrate.txt"), t.as_bytes()).map_err(io)?;
+    Ok(t)
+}
