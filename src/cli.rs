@@ -308,7 +308,11 @@ pub enum Command {
         #[arg(long, value_delimiter = ',')]
         probe: Vec<String>,
         /// Model parameters that re-tuning may change.
-        #[arg(long, value_delimiter = ',', default_value = "sand_friction,stiffness_scale")]
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "sand_friction,stiffness_scale"
+        )]
         tune: Vec<String>,
         /// Packing seeds (the same for every run: common random numbers).
         #[arg(long, value_delimiter = ',', default_value = "1,2,3")]

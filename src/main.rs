@@ -423,7 +423,8 @@ fn try_main(cli: Cli) -> Result<()> {
             let reg = sandrubber::physics::effects::builtin();
             let ms = read_measurements(&measurement)?;
             let (cfg, base) = model_config(&cfg_path)?;
-            let cands: Vec<&'static sandrubber::physics::effects::Effect> = if candidates.is_empty() {
+            let cands: Vec<&'static sandrubber::physics::effects::Effect> = if candidates.is_empty()
+            {
                 reg.iter()
                     .copied()
                     .filter(|e| !cfg.active.iter().any(|a| a.effect.name == e.name))
@@ -446,7 +447,13 @@ fn try_main(cli: Cli) -> Result<()> {
             let tune = tune
                 .iter()
                 .filter(|t| !t.trim().is_empty())
-                .map(|n| find_effect(sandrubber::physics::effects::parameters::PARAMETERS, n, "--tune"))
+                .map(|n| {
+                    find_effect(
+                        sandrubber::physics::effects::parameters::PARAMETERS,
+                        n,
+                        "--tune",
+                    )
+                })
                 .collect::<Result<Vec<_>>>()?;
             if seeds.len() < 2 {
                 anyhow::bail!("--seeds: expected at least two packing seeds, got {seeds:?}");
@@ -473,17 +480,46 @@ fn try_main(cli: Cli) -> Result<()> {
             if !no_vtk {
                 let top = res.diagnosis.candidates.first().map(|c| c.name.clone());
                 let first = &res.configs[0];
-                eprintln!("VTK evidence runs (seed {}) into {}", seeds[0], out.display());
+                eprintln!(
+                    "VTK evidence runs (seed {}) into {}",
+                    seeds[0],
+                    out.display()
+                );
                 let mut c0 = first.clone();
                 c0.run.seed = seeds[0];
-                evidence.push(pool.install(|| {
-                    dgn::evidence_run(&c0, &[], reg, &base, &out.join("vtk_baseline"), "baseline")
-                }).map_err(|e| anyhow::anyhow!(e))?);
+                evidence.push(
+                    pool.install(|| {
+                        dgn::evidence_run(
+                            &c0,
+                            &[],
+                            reg,
+                            &base,
+                            &out.join("vtk_baseline"),
+                            "baseline",
+                        )
+                    })
+                    .map_err(|e| anyhow::anyhow!(e))?,
+                );
                 if let Some(t) = top {
-                    let v = plan.candidates.iter().find(|(e, _)| e.name == t).map(|p| p.1).unwrap_or(0.0);
-                    evidence.push(pool.install(|| {
-                        dgn::evidence_run(&c0, &[(t.as_str(), v)], reg, &base, &out.join(format!("vtk_{t}")), &format!("+{t} = {v:.3e}"))
-                    }).map_err(|e| anyhow::anyhow!(e))?);
+                    let v = plan
+                        .candidates
+                        .iter()
+                        .find(|(e, _)| e.name == t)
+                        .map(|p| p.1)
+                        .unwrap_or(0.0);
+                    evidence.push(
+                        pool.install(|| {
+                            dgn::evidence_run(
+                                &c0,
+                                &[(t.as_str(), v)],
+                                reg,
+                                &base,
+                                &out.join(format!("vtk_{t}")),
+                                &format!("+{t} = {v:.3e}"),
+                            )
+                        })
+                        .map_err(|e| anyhow::anyhow!(e))?,
+                    );
                 }
             }
             let text = dgn::write_report(&out, &ms, &plan, &res, &evidence)
@@ -520,17 +556,26 @@ fn try_main(cli: Cli) -> Result<()> {
                 params.push((p, p.range));
             }
             for b in &bracket {
-                let (name, r) = b.split_once('=').ok_or_else(|| {
-                    anyhow::anyhow!("--bracket: expected NAME=LO:HI, got '{b}'")
-                })?;
+                let (name, r) = b
+                    .split_once('=')
+                    .ok_or_else(|| anyhow::anyhow!("--bracket: expected NAME=LO:HI, got '{b}'"))?;
                 let (lo, hi) = r.split_once(':').ok_or_else(|| {
                     anyhow::anyhow!("--bracket {name}: expected LO:HI, got '{r}'")
                 })?;
-                let slot = params.iter_mut().find(|(p, _)| p.name == name.trim()).ok_or_else(|| {
-                    anyhow::anyhow!("--bracket {name}: not among the fitted parameters")
-                })?;
-                let lo = slot.0.parse(lo.trim()).map_err(|m| anyhow::anyhow!("--bracket {name}: {m}"))?;
-                let hi = slot.0.parse(hi.trim()).map_err(|m| anyhow::anyhow!("--bracket {name}: {m}"))?;
+                let slot = params
+                    .iter_mut()
+                    .find(|(p, _)| p.name == name.trim())
+                    .ok_or_else(|| {
+                        anyhow::anyhow!("--bracket {name}: not among the fitted parameters")
+                    })?;
+                let lo = slot
+                    .0
+                    .parse(lo.trim())
+                    .map_err(|m| anyhow::anyhow!("--bracket {name}: {m}"))?;
+                let hi = slot
+                    .0
+                    .parse(hi.trim())
+                    .map_err(|m| anyhow::anyhow!("--bracket {name}: {m}"))?;
                 if lo >= hi {
                     anyhow::bail!("--bracket {name}: expected LO < HI, got {lo} and {hi}");
                 }

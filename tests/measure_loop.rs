@@ -26,7 +26,6 @@ fn sandrubber(args: &[&str]) -> String {
 }
 
 #[test]
-#[ignore = "the micro preset's sphere specimens blow up during the shear (a sphere that straddles a ring's edge at the split plane meets no wall until its centre crosses, then ~0.5 r of overlap at once; caught by the blow-up check) — until ring edges exist; run with --ignored"]
 fn compare_flags_a_hidden_effect_and_passes_the_null_case() {
     let tmp = std::env::temp_dir().join(format!("sandrubber-loop-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp);

@@ -247,7 +247,8 @@ fn evaluate(inp: &Inputs, sigma: &DVector<f64>, idx: &[usize], r_extra: &DVector
     let response = |p: &Probe| -> DVector<f64> {
         let mut m = DVector::zeros(sigma.len());
         for &k in idx {
-            m += DVector::from_column_slice(&p.runs[k]) - DVector::from_column_slice(&inp.baseline[k]);
+            m += DVector::from_column_slice(&p.runs[k])
+                - DVector::from_column_slice(&inp.baseline[k]);
         }
         (m / idx.len() as f64).component_div(sigma)
     };
@@ -497,7 +498,9 @@ mod tests {
         let d = 8;
         let noise = |s: usize, i: usize| ((s * 7 + i * 3) % 5) as f64 * 0.1 - 0.2;
         let t: Vec<f64> = (0..d).map(|i| if i < 4 { 1.0 } else { 0.0 }).collect();
-        let c1: Vec<f64> = (0..d).map(|i| if i >= 4 { (i - 3) as f64 } else { 0.0 }).collect();
+        let c1: Vec<f64> = (0..d)
+            .map(|i| if i >= 4 { (i - 3) as f64 } else { 0.0 })
+            .collect();
         let base: Vec<Vec<f64>> = (0..4)
             .map(|s| (0..d).map(|i| 10.0 + noise(s, i)).collect())
             .collect();

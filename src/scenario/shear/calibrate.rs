@@ -115,7 +115,10 @@ impl Problem<'_> {
             .map(|(k, t)| {
                 (0..n)
                     .map(|s| {
-                        crate::analysis::lab::resample(&sims[k * n + s].curve(t.area_corrected), &t.grid)
+                        crate::analysis::lab::resample(
+                            &sims[k * n + s].curve(t.area_corrected),
+                            &t.grid,
+                        )
                     })
                     .collect()
             })
@@ -209,7 +212,11 @@ pub fn calibrate(ms: &[Measurement], plan: &CalPlan) -> Result<Calibration, Stri
     for m in ms {
         let (curves, cond) = lab::measured_curves(m)?;
         let cfg = lab::config_for(cond, plan.model);
-        let jobs: Vec<_> = plan.seeds.iter().map(|&s| (cfg.clone(), vec![], s)).collect();
+        let jobs: Vec<_> = plan
+            .seeds
+            .iter()
+            .map(|&s| (cfg.clone(), vec![], s))
+            .collect();
         let sims = run_batch(&jobs, plan.registry, plan.base, plan.cache, plan.log)?;
         let sc: Vec<Curve> = sims.iter().map(|s| s.curve(m.area_corrected)).collect();
         let cmp = crate::analysis::lab::compare(
@@ -245,7 +252,8 @@ pub fn calibrate(ms: &[Measurement], plan: &CalPlan) -> Result<Calibration, Stri
     let best: Vec<f64> = if plan.params.len() == 1 {
         let (lo, hi) = plan.params[0].1;
         // Tolerance: 1 % of the interval (well below the packing uncertainty of the result).
-        let solver = argmin::solver::brent::BrentOpt::new(lo, hi).set_tolerance(1e-8, 0.01 * (hi - lo));
+        let solver =
+            argmin::solver::brent::BrentOpt::new(lo, hi).set_tolerance(1e-8, 0.01 * (hi - lo));
         let res = Executor::new(Scalar(&problem), solver)
             .configure(|s| s.max_iters(plan.max_iters))
             .run()
@@ -256,7 +264,11 @@ pub fn calibrate(ms: &[Measurement], plan: &CalPlan) -> Result<Calibration, Stri
             .ok_or("calibration: no evaluation succeeded")?]
     } else {
         // Nelder–Mead from the interval centres, the simplex spanning a quarter of each interval.
-        let centre: Vec<f64> = plan.params.iter().map(|(_, (a, b))| 0.5 * (a + b)).collect();
+        let centre: Vec<f64> = plan
+            .params
+            .iter()
+            .map(|(_, (a, b))| 0.5 * (a + b))
+            .collect();
         let mut simplex = vec![centre.clone()];
         for (k, (_, (a, b))) in plan.params.iter().enumerate() {
             let mut p = centre.clone();
@@ -296,7 +308,11 @@ pub fn calibrate(ms: &[Measurement], plan: &CalPlan) -> Result<Calibration, Stri
         } else {
             0.1 * best[k].abs().max(0.05 * (e.range.1 - e.range.0).min(1.0))
         };
-        p[k] = if best[k] + h <= e.range.1 { best[k] + h } else { best[k] - h };
+        p[k] = if best[k] + h <= e.range.1 {
+            best[k] + h
+        } else {
+            best[k] - h
+        };
         let step = p[k] - best[k];
         let c = problem.curves(&p)?;
         let r = problem.residual(&c, None);
@@ -305,7 +321,10 @@ pub fn calibrate(ms: &[Measurement], plan: &CalPlan) -> Result<Calibration, Stri
         }
     }
     let jtj = jac.transpose() * &jac;
-    let inv = jtj.clone().try_inverse().unwrap_or_else(|| nalgebra::DMatrix::zeros(best.len(), best.len()));
+    let inv = jtj
+        .clone()
+        .try_inverse()
+        .unwrap_or_else(|| nalgebra::DMatrix::zeros(best.len(), best.len()));
     let mut shifts: Vec<Vec<f64>> = vec![Vec::new(); best.len()];
     for s in 0..n {
         let rs = nalgebra::DVector::from_vec(problem.residual(&at, Some(s)))
@@ -393,7 +412,8 @@ pub fn write_outputs(
         let vals: Vec<String> = e.values.iter().map(|v| format!("{v:e}")).collect();
         let _ = writeln!(csv, "{},{},{:e}", k + 1, vals.join(","), e.error);
     }
-    crate::io::atomic::write_atomic(&dir.join("calibrate_history.csv"), csv.as_bytes()).map_err(io)?;
+    crate::io::atomic::write_atomic(&dir.join("calibrate_history.csv"), csv.as_bytes())
+        .map_err(io)?;
     let series = vec![crate::io::plot::Series {
         label: "curve error (mean squared whitened misfit)".into(),
         x: (1..=cal.history.len()).map(|k| k as f64).collect(),
@@ -435,7 +455,8 @@ pub fn write_outputs(
         .map_err(|e| e.to_string())?;
     }
     let toml_text = calibrated_toml(model_text, cal)?;
-    crate::io::atomic::write_atomic(&dir.join("calibrated.toml"), toml_text.as_bytes()).map_err(io)?;
+    crate::io::atomic::write_atomic(&dir.join("calibrated.toml"), toml_text.as_bytes())
+        .map_err(io)?;
     let mut t = String::new();
     for (k, name) in cal.names.iter().enumerate() {
         let _ = writeln!(

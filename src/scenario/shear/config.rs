@@ -277,7 +277,8 @@ pub fn from_str_with(
         err(file, &field, e.message().trim().replace('\n', "; "))
     })?;
     let mut cfg = cfg;
-    cfg.resolve(registry).map_err(|(field, m)| err(file, &field, m))?;
+    cfg.resolve(registry)
+        .map_err(|(field, m)| err(file, &field, m))?;
     validate(&cfg, file)?;
     Ok(cfg)
 }
@@ -323,7 +324,8 @@ impl ShearConfig {
         e.parse(&value.to_string())
             .map_err(|m| format!("{name}: {m}"))?;
         table.insert(name.into(), toml::Value::Float(value));
-        self.resolve(registry).map_err(|(f, m)| format!("{f}: {m}"))?;
+        self.resolve(registry)
+            .map_err(|(f, m)| format!("{f}: {m}"))?;
         Ok(())
     }
 

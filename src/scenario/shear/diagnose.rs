@@ -163,7 +163,10 @@ fn summarise(
 ) -> (f64, f64, f64) {
     let b = &w.state.bodies;
     let n = b.len().min(ori0.len());
-    let rot = (0..n).map(|k| (b.ori[k] * ori0[k].inverse()).angle()).sum::<f64>() / n.max(1) as f64;
+    let rot = (0..n)
+        .map(|k| (b.ori[k] * ori0[k].inverse()).angle())
+        .sum::<f64>()
+        / n.max(1) as f64;
     // The shear direction and size: the wall that moved most (the lower ring and its rim).
     let ring = w
         .walls
@@ -220,7 +223,8 @@ pub fn diagnose(ms: &[Measurement], plan: &Plan) -> Result<Outcome, String> {
         return Err("--seeds: the diagnosis needs at least two packing seeds (the packing spread is estimated from them)".into());
     }
     // The configurations: baseline, each tunable stepped, each candidate on.
-    let mut variants: Vec<(String, Vec<(String, f64)>, f64)> = vec![("baseline".into(), vec![], 0.0)];
+    let mut variants: Vec<(String, Vec<(String, f64)>, f64)> =
+        vec![("baseline".into(), vec![], 0.0)];
     for e in &plan.tune {
         let v = parameter_value(plan.model, e);
         let p = tune_step(e, v);
@@ -261,7 +265,12 @@ pub fn diagnose(ms: &[Measurement], plan: &Plan) -> Result<Outcome, String> {
         let sig_m = dg::signature(&cmp.measured.mean, &grid);
         blocks.push(sig_m.len());
         measured.extend(sig_m);
-        let rows = curves.iter().map(|c| c.dh.len()).min().unwrap_or(grid.len()) * curves.len();
+        let rows = curves
+            .iter()
+            .map(|c| c.dh.len())
+            .min()
+            .unwrap_or(grid.len())
+            * curves.len();
         measured_sd.extend(dg::signature_noise(
             m.noise.shear_stress,
             m.noise.vertical_displacement,
@@ -334,7 +343,10 @@ pub fn write_report(
     use std::fmt::Write;
     let d = &out.diagnosis;
     let mut t = String::new();
-    let names: Vec<String> = ms.iter().map(|m| m.manifest.display().to_string()).collect();
+    let names: Vec<String> = ms
+        .iter()
+        .map(|m| m.manifest.display().to_string())
+        .collect();
     let _ = writeln!(
         t,
         "diagnosis of {} against model '{}' over seeds {:?}: {} signature components (mean τ and vertical displacement over {} bins of horizontal displacement, per measurement), whitened by the combined noise",
@@ -360,7 +372,15 @@ pub fn write_report(
     let _ = writeln!(
         t,
         "{:<20} {:>8} {:>7} {:>8} {:>10} {:>9} {:>12} {:>14}  {}",
-        "candidate", "share %", "± %", "P(first)", "amplitude", "χ² after", "visibility", "linear value", "Δ peak τ kPa / Δ final dv mm (per measurement)"
+        "candidate",
+        "share %",
+        "± %",
+        "P(first)",
+        "amplitude",
+        "χ² after",
+        "visibility",
+        "linear value",
+        "Δ peak τ kPa / Δ final dv mm (per measurement)"
     );
     let mut csv = String::from(
         "candidate,probe,share,share_sd,p_first,amplitude,amplitude_sd,chi2_after,visibility,linear_value,linear_value_sd\n",
@@ -387,7 +407,8 @@ pub fn write_report(
             c.amplitude,
             c.chi2_after,
             c.visibility,
-            lin.map(|v| format!("{v:.4e}")).unwrap_or_else(|| "—".into()),
+            lin.map(|v| format!("{v:.4e}"))
+                .unwrap_or_else(|| "—".into()),
             fc.join(" ")
         );
         let _ = writeln!(
