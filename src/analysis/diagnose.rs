@@ -30,6 +30,14 @@
 //! 5. twins: candidates whose orthogonalised responses have `|cos| ≥` [`TWIN_COS`] cannot be told
 //!    apart on this data.
 
+//!
+//! Known limits: the responses are linear (one probe per candidate, one step per parameter). A
+//! strongly non-linear candidate (rolling resistance on the micro specimen: μr 0.2 raises the
+//! peak several times more than 0.15) can point away from a measured residual made at another
+//! value, and the re-tuning is unconstrained (it may ask for parameter changes far outside any
+//! plausible range, absorbing what a candidate should explain). A prior on the re-tuning (ridge
+//! with the step as scale) and a second probe per candidate are the next steps.
+
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
