@@ -11,6 +11,12 @@ use crate::physics::effects::Effect;
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
+/// Effect values of one run (name, SI value).
+pub type Values = Vec<(String, f64)>;
+
+/// One run: configuration, effect values, packing seed.
+pub type Job = (ShearConfig, Values, u64);
+
 /// A line of progress (runs finish in parallel, so this is a plain `Fn`).
 pub type Log<'a> = &'a (dyn Fn(&str) + Sync);
 
@@ -68,7 +74,7 @@ pub fn tune_step(e: &Effect, v: f64) -> f64 {
 
 /// Runs `jobs` (configuration, effect values, seed) in parallel, in order.
 pub fn run_batch(
-    jobs: &[(ShearConfig, Vec<(String, f64)>, u64)],
+    jobs: &[Job],
     registry: &[&'static Effect],
     base: &Path,
     cache: Option<&Path>,
@@ -223,8 +229,7 @@ pub fn diagnose(ms: &[Measurement], plan: &Plan) -> Result<Outcome, String> {
         return Err("--seeds: the diagnosis needs at least two packing seeds (the packing spread is estimated from them)".into());
     }
     // The configurations: baseline, each tunable stepped, each candidate on.
-    let mut variants: Vec<(String, Vec<(String, f64)>, f64)> =
-        vec![("baseline".into(), vec![], 0.0)];
+    let mut variants: Vec<(String, Values, f64)> = vec![("baseline".into(), vec![], 0.0)];
     for e in &plan.tune {
         let v = parameter_value(plan.model, e);
         let p = tune_step(e, v);
@@ -371,7 +376,7 @@ pub fn write_report(
     }
     let _ = writeln!(
         t,
-        "{:<20} {:>8} {:>7} {:>8} {:>10} {:>9} {:>12} {:>14}  {}",
+        "{:<20} {:>8} {:>7} {:>8} {:>10} {:>9} {:>12} {:>14}  Δ peak τ kPa / Δ final dv mm (per measurement)",
         "candidate",
         "share %",
         "± %",
@@ -380,7 +385,6 @@ pub fn write_report(
         "χ² after",
         "visibility",
         "linear value",
-        "Δ peak τ kPa / Δ final dv mm (per measurement)"
     );
     let mut csv = String::from(
         "candidate,probe,share,share_sd,p_first,amplitude,amplitude_sd,chi2_after,visibility,linear_value,linear_value_sd\n",
