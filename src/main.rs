@@ -478,7 +478,11 @@ fn try_main(cli: Cli) -> Result<()> {
                 .map_err(|e| anyhow::anyhow!(e))?;
             let mut evidence = Vec::new();
             if !no_vtk {
-                let top = res.diagnosis.candidates.first().map(|c| c.name.clone());
+                let top = res
+                    .diagnosis
+                    .candidates
+                    .first()
+                    .map(|c| (c.name.clone(), c.value));
                 let first = &res.configs[0];
                 eprintln!(
                     "VTK evidence runs (seed {}) into {}",
@@ -500,13 +504,17 @@ fn try_main(cli: Cli) -> Result<()> {
                     })
                     .map_err(|e| anyhow::anyhow!(e))?,
                 );
-                if let Some(t) = top {
-                    let v = plan
-                        .candidates
-                        .iter()
-                        .find(|(e, _)| e.name == t)
-                        .map(|p| p.1)
-                        .unwrap_or(0.0);
+                if let Some((t, fitted)) = top {
+                    // At the diagnosis' fitted value; at the upper probe when the fit is 0.
+                    let v = if fitted > 0.0 {
+                        fitted
+                    } else {
+                        plan.candidates
+                            .iter()
+                            .find(|(e, _)| e.name == t)
+                            .map(|p| p.1)
+                            .unwrap_or(0.0)
+                    };
                     evidence.push(
                         pool.install(|| {
                             dgn::evidence_run(

@@ -16,27 +16,33 @@
 //!    of each run from its configuration's seed mean: `k·(n − 1)` degrees of freedom for `k`
 //!    configurations), `σm` the measured noise of a bin mean, `n` seeds (the model mean of `n`
 //!    packings against one more specimen);
-//! 2. the re-tunable span: the whitened responses of the named model parameters (finite
-//!    differences, seed by seed against the baseline on the same packing: common random
-//!    numbers); the residual projected off their span (SVD) is the model-form residual;
-//! 3. "nothing missing" when its χ² is below the 95 % quantile of its null distribution: under
-//!    the null the whitened residual has the correlation of the packing noise (pooled, block
-//!    diagonal), so `|P⊥ r|²` is a weighted sum of χ²₁ variables with weights the eigenvalues of
-//!    `P⊥ W P⊥`; Satterthwaite's `a·χ²_b` with the same mean and variance gives the quantile;
-//! 4. each candidate's whitened response orthogonalised to the span; the share of the model-form
-//!    residual it explains is `cos²` between the two (0 when the best amplitude is negative: the
-//!    effect would have to be switched on with a negative strength); its uncertainty by a seeded
-//!    bootstrap over the seeds (and the measured noise); P(first) = how often it ranks first;
-//! 5. twins: candidates whose orthogonalised responses have `|cos| ≥` [`TWIN_COS`] cannot be told
-//!    apart on this data.
-
-//!
-//! Known limits: the responses are linear (one probe per candidate, one step per parameter). A
-//! strongly non-linear candidate (rolling resistance on the micro specimen: μr 0.2 raises the
-//! peak several times more than 0.15) can point away from a measured residual made at another
-//! value, and the re-tuning is unconstrained (it may ask for parameter changes far outside any
-//! plausible range, absorbing what a candidate should explain). A prior on the re-tuning (ridge
-//! with the step as scale) and a second probe per candidate are the next steps.
+//! 2. the re-tuning, a ridge (Tikhonov) least squares: `min_c |r − S c|² + |c|²`, `S` the
+//!    whitened responses of the named model parameters (finite differences seed by seed against
+//!    the baseline on the same packing: common random numbers) to a step equal to each
+//!    parameter's stated plausible calibration range (`parameters::prior_step`: sand friction
+//!    ± 0.1 around Table 1's 0.55, stiffness ± 30 %), so `c` is in range units and the prior's
+//!    scale is 1. Its minimum `rᵀ A r`, `A = (I + S Sᵀ)⁻¹`, prior term included, is the
+//!    model-form χ²; changes far outside the plausible range cost their square and are not made;
+//! 3. "nothing missing" when that χ² is below the 95 % quantile of its null distribution: the
+//!    measurement is the model plus a re-tuning drawn from the prior plus noise, `r ~ N(0, M)`,
+//!    `M = W + S Sᵀ`, `W` the correlation of the whitened noise (pooled packing covariance,
+//!    block diagonal, and the measured noise); `rᵀ A r` is a weighted sum of χ²₁ variables with
+//!    the eigenvalues of `A M` as weights, and Satterthwaite's `a·χ²_b` with the same mean
+//!    (`tr AM`) and variance (`2 tr (AM)²`) gives the quantile;
+//! 4. each candidate is run at two values `lo < hi`; its whitened response as a function of its
+//!    value `p` is the piecewise-linear interpolation through `(0, 0)`, `(lo, Δlo)`, `(hi, Δhi)`
+//!    (seed means of per-seed differences), extrapolated along the last segment up to the top
+//!    of its range. A 1-D fit (a grid of [`GRID`] values and golden section) minimises the ridge
+//!    χ² of `r − Δ(p)`, re-tuning re-solved at each `p`; the explained share is
+//!    `(χ²_mf − χ²_after)/χ²_mf` clamped to [0, 1], and the fitted `p` is the diagnosis' own
+//!    estimate of the missing parameter. Uncertainties (shares, `p`) and P(first) by a seeded
+//!    bootstrap over the seeds (and the measured noise), every fit re-done per draw;
+//! 5. twins: candidates whose responses at their fitted values (at `hi` when the fit is 0),
+//!    each orthogonalised to the re-tunable span, have `|cos| ≥` [`TWIN_COS`] cannot be told
+//!    apart on this data;
+//! 6. whether the top candidate explains what is missing: its ridge χ² after against the same
+//!    null with its amplitude profiled out (`A − A u uᵀ A / uᵀ A u`, `u` its response at the
+//!    fitted value).
 
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
@@ -76,14 +82,29 @@ pub fn signature_noise(sd_tau: f64, sd_dv: f64, points: usize) -> Vec<f64> {
     v
 }
 
-/// A configuration run on every seed: a model parameter changed by `step`, or a candidate
-/// switched on at `step` (its probe value).
+/// A re-tunable model parameter run on every seed, changed by `step` from its value: the step is
+/// the parameter's stated plausible calibration range (see
+/// [`crate::physics::effects::parameters::prior_step`]), so that the ridge prior has scale 1 in
+/// step units.
 #[derive(Debug, Clone)]
 pub struct Probe {
     pub name: String,
     pub step: f64,
     /// Stacked signature per seed (same seed order as the baseline).
     pub runs: Vec<Vec<f64>>,
+}
+
+/// A candidate effect run on every seed at two values `lo < hi` (its "off" is 0).
+#[derive(Debug, Clone)]
+pub struct Candidate {
+    pub name: String,
+    pub lo: f64,
+    pub hi: f64,
+    /// Largest value the 1-D fit may take (the top of the effect's range).
+    pub max: f64,
+    /// Stacked signature per seed at `lo` and at `hi`.
+    pub runs_lo: Vec<Vec<f64>>,
+    pub runs_hi: Vec<Vec<f64>>,
 }
 
 /// Everything the diagnosis needs.
@@ -94,7 +115,7 @@ pub struct Inputs {
     /// Baseline signature per seed.
     pub baseline: Vec<Vec<f64>>,
     pub tunables: Vec<Probe>,
-    pub candidates: Vec<Probe>,
+    pub candidates: Vec<Candidate>,
     /// Lengths of the stacked blocks (one per measurement); components of different blocks are
     /// independent.
     pub blocks: Vec<usize>,
@@ -103,24 +124,26 @@ pub struct Inputs {
 #[derive(Debug, Clone, Serialize)]
 pub struct Retune {
     pub name: String,
-    /// The parameter change that absorbs most of the residual (linear, from the probe step).
+    /// The ridge re-tuning's parameter change, in the parameter's units.
     pub change: f64,
+    /// The same in units of the stated plausible range (the prior's 1σ).
+    pub in_range_units: f64,
 }
 
 #[derive(Debug, Clone, Serialize)]
 pub struct CandidateRow {
     pub name: String,
-    /// Share of the model-form residual explained (cos²), and its bootstrap standard deviation.
+    /// Share of the model-form χ² explained at the fitted value, and its bootstrap sd.
     pub share: f64,
     pub share_sd: f64,
     /// Fraction of bootstrap draws in which it ranks first.
     pub p_first: f64,
-    /// Best amplitude in units of the probe response (1 = the probe value explains it), ± sd.
-    pub amplitude: f64,
-    pub amplitude_sd: f64,
-    /// χ² of the model-form residual left after this candidate at its best amplitude.
+    /// The 1-D fit: the candidate's value (SI) that explains most, ± its bootstrap sd.
+    pub value: f64,
+    pub value_sd: f64,
+    /// Ridge χ² left with this candidate at its fitted value.
     pub chi2_after: f64,
-    /// Whitened length of its orthogonalised response (how visible it is at the probe value).
+    /// Whitened length of its response at `hi`, orthogonalised to the re-tunable span.
     pub visibility: f64,
 }
 
@@ -136,7 +159,8 @@ pub struct Twin {
 pub struct Diagnosis {
     pub components: usize,
     pub seeds: usize,
-    /// χ² of the whole whitened residual and of its model-form part.
+    /// χ² of the whole whitened residual and the ridge (model-form) χ² after re-tuning, prior
+    /// term included.
     pub chi2_total: f64,
     pub chi2_model_form: f64,
     /// Share of the residual's χ² that re-tuning absorbs.
@@ -149,8 +173,10 @@ pub struct Diagnosis {
     pub candidates: Vec<CandidateRow>,
     pub twins: Vec<Twin>,
     pub nothing_missing: bool,
-    /// The top candidate leaves a model-form residual within the noise.
+    /// The top candidate leaves a ridge χ² within its own noise quantile.
     pub top_explains: bool,
+    /// That quantile.
+    pub top_threshold: f64,
 }
 
 impl Diagnosis {
@@ -158,7 +184,7 @@ impl Diagnosis {
     pub fn verdict(&self) -> String {
         if self.nothing_missing {
             return format!(
-                "nothing missing: the model-form residual χ² = {:.1} is within the noise (95 % quantile {:.1}); re-tuning the existing parameters absorbs {:.0} % of the residual's χ² = {:.1}",
+                "nothing missing: the model-form χ² = {:.1} (ridge re-tuning, prior included) is within the noise (95 % quantile {:.1}); re-tuning the existing parameters absorbs {:.0} % of the residual's χ² = {:.1}",
                 self.chi2_model_form,
                 self.threshold,
                 100.0 * self.absorbed_share,
@@ -182,14 +208,16 @@ impl Diagnosis {
             })
             .collect();
         let mut s = format!(
-            "missing: {} explains {:.0} ± {:.0} % of the model-form residual (ranked first in {:.0} % of the bootstrap draws; χ² {:.1} → {:.1}, noise quantile {:.1})",
+            "missing: {} = {:.3e} ± {:.1e} explains {:.0} ± {:.0} % of the model-form χ² (ranked first in {:.0} % of the bootstrap draws; χ² {:.1} → {:.1}, noise quantile {:.1})",
             top.name,
+            top.value,
+            top.value_sd,
             100.0 * top.share,
             100.0 * top.share_sd,
             100.0 * top.p_first,
             self.chi2_model_form,
             top.chi2_after,
-            self.threshold
+            self.top_threshold
         );
         if !twins.is_empty() {
             s.push_str(&format!(
@@ -222,7 +250,9 @@ fn span_basis(s: &DMatrix<f64>) -> DMatrix<f64> {
         return DMatrix::zeros(s.nrows(), 0);
     }
     let svd = s.clone().svd(true, false);
-    let u = svd.u.expect("u requested");
+    let Some(u) = svd.u else {
+        return DMatrix::zeros(s.nrows(), 0);
+    };
     let smax = svd.singular_values.max();
     let keep: Vec<usize> = (0..svd.singular_values.len())
         .filter(|&k| svd.singular_values[k] > 1e-9 * smax && smax > 0.0)
@@ -237,14 +267,103 @@ fn project_off(u: &DMatrix<f64>, v: &DVector<f64>) -> DVector<f64> {
     v - u * (u.transpose() * v)
 }
 
+/// The ridge re-tuning: `min_c |x − S c|² + |c|²` = `xᵀ A x` with `A = (I + S Sᵀ)⁻¹`, and
+/// `c = (SᵀS + I)⁻¹ Sᵀ x`.
+struct Ridge {
+    s: DMatrix<f64>,
+    a: DMatrix<f64>,
+    /// `(SᵀS + I)⁻¹ Sᵀ`.
+    solve: DMatrix<f64>,
+}
+
+impl Ridge {
+    fn new(s: DMatrix<f64>) -> Ridge {
+        let d = s.nrows();
+        let k = s.ncols();
+        let a = (DMatrix::identity(d, d) + &s * s.transpose())
+            .try_inverse()
+            .unwrap_or_else(|| DMatrix::identity(d, d));
+        let solve = (s.transpose() * &s + DMatrix::identity(k, k))
+            .try_inverse()
+            .map(|m| m * s.transpose())
+            .unwrap_or_else(|| DMatrix::zeros(k, d));
+        Ridge { s, a, solve }
+    }
+    fn chi2(&self, x: &DVector<f64>) -> f64 {
+        x.dot(&(&self.a * x))
+    }
+    fn coef(&self, x: &DVector<f64>) -> DVector<f64> {
+        &self.solve * x
+    }
+}
+
+/// A candidate's whitened mean response per unit of nothing: at `lo` and at `hi`.
+struct Response {
+    lo: f64,
+    hi: f64,
+    max: f64,
+    d_lo: DVector<f64>,
+    d_hi: DVector<f64>,
+}
+
+impl Response {
+    /// The piecewise-linear response through (0, 0), (lo, Δlo), (hi, Δhi), extrapolated above
+    /// `hi` along the last segment.
+    fn at(&self, p: f64) -> DVector<f64> {
+        if p <= self.lo {
+            &self.d_lo * (p / self.lo)
+        } else {
+            let t = (p - self.lo) / (self.hi - self.lo);
+            &self.d_lo + (&self.d_hi - &self.d_lo) * t
+        }
+    }
+    /// (value, χ² after) of the 1-D fit: a grid of [`GRID`] values on `[0, max]`, then golden
+    /// section on the grid cell either side of the best.
+    fn fit(&self, r: &DVector<f64>, ridge: &Ridge) -> (f64, f64) {
+        let f = |p: f64| ridge.chi2(&(r - self.at(p)));
+        let h = self.max / (GRID - 1) as f64;
+        let (mut best, mut fb) = (0.0, f(0.0));
+        for k in 1..GRID {
+            let p = k as f64 * h;
+            let v = f(p);
+            if v < fb {
+                (best, fb) = (p, v);
+            }
+        }
+        let (mut a, mut b) = ((best - h).max(0.0), (best + h).min(self.max));
+        let g = 0.5 * (5f64.sqrt() - 1.0);
+        let (mut x1, mut x2) = (b - g * (b - a), a + g * (b - a));
+        let (mut f1, mut f2) = (f(x1), f(x2));
+        for _ in 0..40 {
+            if f1 < f2 {
+                b = x2;
+                (x2, f2) = (x1, f1);
+                x1 = b - g * (b - a);
+                f1 = f(x1);
+            } else {
+                a = x1;
+                (x1, f1) = (x2, f2);
+                x2 = a + g * (b - a);
+                f2 = f(x2);
+            }
+        }
+        let (xm, fm) = if f1 < f2 { (x1, f1) } else { (x2, f2) };
+        if fm < fb {
+            (xm, fm)
+        } else {
+            (best, fb)
+        }
+    }
+}
+
+/// Grid points of the 1-D candidate fit.
+pub const GRID: usize = 61;
+
 /// One evaluation on a given set of seed indices (the bootstrap resamples them).
 struct Eval {
-    r_perp: DVector<f64>,
-    chi2_total: f64,
-    coef: DVector<f64>,
-    /// Orthogonalised candidate responses.
-    c_perp: Vec<DVector<f64>>,
-    basis: DMatrix<f64>,
+    r: DVector<f64>,
+    ridge: Ridge,
+    responses: Vec<Response>,
 }
 
 fn evaluate(inp: &Inputs, sigma: &DVector<f64>, idx: &[usize], r_extra: &DVector<f64>) -> Eval {
@@ -252,57 +371,55 @@ fn evaluate(inp: &Inputs, sigma: &DVector<f64>, idx: &[usize], r_extra: &DVector
     let b = mean_of(&base);
     let meas = DVector::from_column_slice(&inp.measured);
     let r = (meas - &b).component_div(sigma) + r_extra;
-    let response = |p: &Probe| -> DVector<f64> {
+    let response = |runs: &[Vec<f64>]| -> DVector<f64> {
         let mut m = DVector::zeros(sigma.len());
         for &k in idx {
-            m += DVector::from_column_slice(&p.runs[k])
-                - DVector::from_column_slice(&inp.baseline[k]);
+            m +=
+                DVector::from_column_slice(&runs[k]) - DVector::from_column_slice(&inp.baseline[k]);
         }
         (m / idx.len() as f64).component_div(sigma)
     };
-    let s = DMatrix::from_columns(&inp.tunables.iter().map(response).collect::<Vec<_>>());
-    let s = if inp.tunables.is_empty() {
+    let cols: Vec<DVector<f64>> = inp.tunables.iter().map(|p| response(&p.runs)).collect();
+    let s = if cols.is_empty() {
         DMatrix::zeros(sigma.len(), 0)
     } else {
-        s
+        DMatrix::from_columns(&cols)
     };
-    let basis = span_basis(&s);
-    let r_perp = project_off(&basis, &r);
-    let coef = if s.ncols() > 0 {
-        s.clone()
-            .svd(true, true)
-            .solve(&r, 1e-12)
-            .unwrap_or_else(|_| DVector::zeros(s.ncols()))
-    } else {
-        DVector::zeros(0)
-    };
-    let c_perp = inp
+    let responses = inp
         .candidates
         .iter()
-        .map(|p| project_off(&basis, &response(p)))
+        .map(|c| Response {
+            lo: c.lo,
+            hi: c.hi,
+            max: c.max,
+            d_lo: response(&c.runs_lo),
+            d_hi: response(&c.runs_hi),
+        })
         .collect();
     Eval {
-        chi2_total: r.norm_squared(),
-        r_perp,
-        coef,
-        c_perp,
-        basis,
+        r,
+        ridge: Ridge::new(s),
+        responses,
     }
 }
 
-/// (share, amplitude, χ² after) of one orthogonalised response against the model-form residual.
-fn explain(c: &DVector<f64>, r: &DVector<f64>) -> (f64, f64, f64) {
-    let cc = c.norm_squared();
-    let rr = r.norm_squared();
-    if cc <= 0.0 || rr <= 0.0 {
-        return (0.0, 0.0, rr);
-    }
-    let a = c.dot(r) / cc;
-    if a <= 0.0 {
-        return (0.0, a, rr);
-    }
-    let after = (r - c * a).norm_squared();
-    (c.dot(r).powi(2) / (cc * rr), a, after)
+/// (share, value, χ² after) of each candidate's 1-D fit.
+fn fits(e: &Eval) -> (f64, Vec<(f64, f64, f64)>) {
+    let mf = e.ridge.chi2(&e.r);
+    let rows = e
+        .responses
+        .iter()
+        .map(|c| {
+            let (p, after) = c.fit(&e.r, &e.ridge);
+            let share = if mf > 0.0 {
+                ((mf - after) / mf).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            (share, p, after)
+        })
+        .collect();
+    (mf, rows)
 }
 
 /// The 95 % quantile of χ² with `b` degrees of freedom (Wilson–Hilferty; 2.4 % low at b = 1, within 1 % for b ≥ 5).
@@ -315,23 +432,17 @@ pub fn chi2_95(b: f64) -> f64 {
     b * (1.0 - h + z * h.sqrt()).powi(3)
 }
 
-/// Satterthwaite's 95 % quantile of `|P⊥ w|²`, `w ~ N(0, W)`: (quantile, degrees of freedom).
-fn null_quantile(basis: &DMatrix<f64>, w: &DMatrix<f64>) -> (f64, f64) {
-    let d = w.nrows();
-    let p = DMatrix::identity(d, d) - basis * basis.transpose();
-    let m = &p * w * &p;
-    let m = (&m + m.transpose()) * 0.5;
-    let ev = m.symmetric_eigenvalues();
-    let (s1, s2): (f64, f64) = ev
-        .iter()
-        .filter(|&&l| l > 0.0)
-        .fold((0.0, 0.0), |(a, b), &l| (a + l, b + l * l));
-    if s1 <= 0.0 {
+/// Satterthwaite's 95 % quantile of `xᵀ A x`, `x ~ N(0, M)`: (quantile, degrees of freedom).
+fn null_quantile(a: &DMatrix<f64>, m: &DMatrix<f64>) -> (f64, f64) {
+    let am = a * m;
+    let s1 = am.trace();
+    let s2 = (&am * &am).trace();
+    if s1 <= 0.0 || s2 <= 0.0 {
         return (0.0, 0.0);
     }
-    let a = s2 / s1;
+    let sc = s2 / s1;
     let b = s1 * s1 / s2;
-    (a * chi2_95(b), b)
+    (sc * chi2_95(b), b)
 }
 
 /// Runs the diagnosis. `seed` seeds the bootstrap (same seed → same numbers).
@@ -342,7 +453,10 @@ pub fn diagnose(inp: &Inputs, seed: u64) -> Diagnosis {
     // Pooled packing covariance: deviations of every configuration's runs from its seed mean.
     let mut configs: Vec<&Vec<Vec<f64>>> = vec![&inp.baseline];
     configs.extend(inp.tunables.iter().map(|p| &p.runs));
-    configs.extend(inp.candidates.iter().map(|p| &p.runs));
+    for c in &inp.candidates {
+        configs.push(&c.runs_lo);
+        configs.push(&c.runs_hi);
+    }
     let mut cov = DMatrix::zeros(d, d);
     let mut dof = 0usize;
     for runs in &configs {
@@ -386,13 +500,17 @@ pub fn diagnose(inp: &Inputs, seed: u64) -> Diagnosis {
     });
     let all: Vec<usize> = (0..n).collect();
     let e = evaluate(inp, &sigma, &all, &DVector::zeros(d));
-    let (threshold, qdof) = null_quantile(&e.basis, &w);
-    let chi2_mf = e.r_perp.norm_squared();
+    // Null: measured = model + a re-tuning drawn from the prior (c ~ N(0, I) in step units) +
+    // noise, so r ~ N(0, W + S Sᵀ) and the ridge χ² is rᵀ A r.
+    let m_null = &w + &e.ridge.s * e.ridge.s.transpose();
+    let (threshold, qdof) = null_quantile(&e.ridge.a, &m_null);
+    let (chi2_mf, fit0) = fits(&e);
     let nc = inp.candidates.len();
-    // Bootstrap: seeds resampled with replacement, the measured noise redrawn.
+    // Bootstrap: seeds resampled with replacement, the measured noise redrawn, the ridge and
+    // every 1-D fit re-done per draw.
     let mut rng = rand_pcg::Pcg64::seed_from_u64(seed ^ 0xd1a6_0000);
     let mut shares = vec![Vec::new(); nc];
-    let mut amps = vec![Vec::new(); nc];
+    let mut values = vec![Vec::new(); nc];
     let mut first = vec![0usize; nc];
     for _ in 0..DRAWS {
         let idx: Vec<usize> = (0..n).map(|_| rng.gen_range(0..n)).collect();
@@ -401,11 +519,11 @@ pub fn diagnose(inp: &Inputs, seed: u64) -> Diagnosis {
             msd[i] / sigma[i] * (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
         });
         let eb = evaluate(inp, &sigma, &idx, &extra);
+        let (_, fb) = fits(&eb);
         let mut best = (f64::NEG_INFINITY, 0);
-        for j in 0..nc {
-            let (s, a, _) = explain(&eb.c_perp[j], &eb.r_perp);
+        for (j, &(s, p, _)) in fb.iter().enumerate() {
             shares[j].push(s);
-            amps[j].push(a);
+            values[j].push(p);
             if s > best.0 {
                 best = (s, j);
             }
@@ -414,25 +532,37 @@ pub fn diagnose(inp: &Inputs, seed: u64) -> Diagnosis {
             first[best.1] += 1;
         }
     }
+    // Responses at the fitted values (at `hi` when the fit is 0), off the re-tunable span.
+    let basis = span_basis(&e.ridge.s);
+    let at_fit: Vec<DVector<f64>> = (0..nc)
+        .map(|j| {
+            let p = if fit0[j].1 > 0.0 {
+                fit0[j].1
+            } else {
+                e.responses[j].hi
+            };
+            project_off(&basis, &e.responses[j].at(p))
+        })
+        .collect();
     let mut rows: Vec<CandidateRow> = (0..nc)
         .map(|j| {
-            let (s, a, after) = explain(&e.c_perp[j], &e.r_perp);
+            let (s, p, after) = fit0[j];
             CandidateRow {
                 name: inp.candidates[j].name.clone(),
                 share: s,
                 share_sd: super::lab::mean_std(&shares[j]).1,
                 p_first: first[j] as f64 / DRAWS as f64,
-                amplitude: a,
-                amplitude_sd: super::lab::mean_std(&amps[j]).1,
+                value: p,
+                value_sd: super::lab::mean_std(&values[j]).1,
                 chi2_after: after,
-                visibility: e.c_perp[j].norm(),
+                visibility: project_off(&basis, &e.responses[j].d_hi).norm(),
             }
         })
         .collect();
     let mut twins = Vec::new();
     for i in 0..nc {
         for j in i + 1..nc {
-            let (a, b) = (&e.c_perp[i], &e.c_perp[j]);
+            let (a, b) = (&at_fit[i], &at_fit[j]);
             let den = a.norm() * b.norm();
             if den > 0.0 {
                 let cos = a.dot(b) / den;
@@ -448,41 +578,50 @@ pub fn diagnose(inp: &Inputs, seed: u64) -> Diagnosis {
     }
     rows.sort_by(|a, b| b.share.total_cmp(&a.share));
     let nothing_missing = chi2_mf <= threshold;
-    // Whether the top candidate leaves a residual within the noise: the same test with its
-    // response added to the re-tunable span.
-    let top_explains = match rows.first() {
+    // Whether the top candidate leaves a residual within the noise: the same null with its
+    // amplitude (along its response at the fitted value) profiled out of the quadratic form.
+    let (top_explains, top_threshold) = match rows.first() {
         Some(top) if top.share > 0.0 => {
             let j = inp
                 .candidates
                 .iter()
                 .position(|c| c.name == top.name)
                 .unwrap_or(0);
-            let mut cols: Vec<DVector<f64>> = (0..e.basis.ncols())
-                .map(|k| e.basis.column(k).into_owned())
-                .collect();
-            cols.push(e.c_perp[j].clone());
-            let b2 = span_basis(&DMatrix::from_columns(&cols));
-            let (t2, _) = null_quantile(&b2, &w);
-            top.chi2_after <= t2
+            let u = e.responses[j].at(top.value);
+            let au = &e.ridge.a * &u;
+            let uau = u.dot(&au);
+            let a2 = if uau > 0.0 {
+                &e.ridge.a - &au * au.transpose() / uau
+            } else {
+                e.ridge.a.clone()
+            };
+            let (t2, _) = null_quantile(&a2, &m_null);
+            (top.chi2_after <= t2, t2)
         }
-        _ => false,
+        _ => (false, threshold),
     };
+    let coef = e.ridge.coef(&e.r);
     let retune = inp
         .tunables
         .iter()
         .enumerate()
-        .map(|(k, p)| Retune {
-            name: p.name.clone(),
-            change: e.coef.get(k).copied().unwrap_or(0.0) * p.step,
+        .map(|(k, p)| {
+            let c = coef.get(k).copied().unwrap_or(0.0);
+            Retune {
+                name: p.name.clone(),
+                change: c * p.step,
+                in_range_units: c,
+            }
         })
         .collect();
+    let chi2_total = e.r.norm_squared();
     Diagnosis {
         components: d,
         seeds: n,
-        chi2_total: e.chi2_total,
+        chi2_total,
         chi2_model_form: chi2_mf,
-        absorbed_share: if e.chi2_total > 0.0 {
-            1.0 - chi2_mf / e.chi2_total
+        absorbed_share: if chi2_total > 0.0 {
+            (1.0 - chi2_mf / chi2_total).max(0.0)
         } else {
             0.0
         },
@@ -493,6 +632,7 @@ pub fn diagnose(inp: &Inputs, seed: u64) -> Diagnosis {
         twins,
         nothing_missing,
         top_explains,
+        top_threshold,
     }
 }
 
@@ -527,23 +667,17 @@ mod tests {
                 step: 0.1,
                 runs: with(&t),
             }],
-            candidates: vec![
-                Probe {
-                    name: "c1".into(),
-                    step: 1.0,
-                    runs: with(&c1),
-                },
-                Probe {
-                    name: "c2".into(),
-                    step: 1.0,
-                    runs: with(&c1),
-                },
-                Probe {
-                    name: "c3".into(),
-                    step: 1.0,
-                    runs: with(&c3),
-                },
-            ],
+            candidates: [("c1", &c1), ("c2", &c1), ("c3", &c3)]
+                .iter()
+                .map(|(name, resp)| Candidate {
+                    name: name.to_string(),
+                    lo: 1.0 / 3.0,
+                    hi: 1.0,
+                    max: 3.0,
+                    runs_lo: with(&resp.iter().map(|x| x / 3.0).collect::<Vec<_>>()),
+                    runs_hi: with(resp),
+                })
+                .collect(),
             blocks: vec![d],
         }
     }
@@ -559,13 +693,19 @@ mod tests {
         assert!(dg.candidates[0].name == "c1" || dg.candidates[0].name == "c2");
         // c1's response is exactly the model-form residual (up to the packing mean): share ≈ 1.
         assert!(dg.candidates[0].share > 0.9, "{:?}", dg.candidates);
-        assert!((dg.candidates[0].amplitude - 0.5).abs() < 0.1);
-        // c3 lies in the re-tunable span: nothing of it is left.
+        // The 1-D fit recovers the hidden amplitude 0.5 (golden section to ≪ 1 %; the packing
+        // means differ from 0 by ≤ 0.02).
+        assert!(
+            (dg.candidates[0].value - 0.5).abs() < 0.05,
+            "{:?}",
+            dg.candidates
+        );
+        // c3 lies in the re-tunable span: only the prior's cost is left for it to save.
         let c3 = dg.candidates.iter().find(|c| c.name == "c3").unwrap();
-        assert!(c3.share < 1e-9 && c3.visibility < 1e-9);
+        assert!(c3.share < 0.05 && c3.visibility < 1e-9, "{c3:?}");
         assert_eq!(dg.twins.len(), 1);
         assert!(dg.twins[0].cos > 0.999);
-        // Re-tuning: Δ = 3 probe steps of 0.1.
+        // Re-tuning: Δ = 3 steps of 0.1 (the ridge shrinks it by |S|²/(|S|² + 1), ≈ 1 % here).
         assert!((dg.retune[0].change - 0.3).abs() < 0.05, "{:?}", dg.retune);
         assert!(dg.verdict().contains("indistinguishable"));
     }

@@ -63,3 +63,16 @@ pub const STIFFNESS_SCALE: Effect = Effect {
 
 /// The re-tunable parameters.
 pub const PARAMETERS: &[&Effect] = &[&SAND_FRICTION, &STIFFNESS_SCALE];
+
+/// The stated plausible calibration range (1σ of the diagnosis' ridge prior) of a re-tunable
+/// parameter at value `v`, in its units: sand friction ± 0.1 (Table 1's 0.55 is a typical
+/// quartz-sand value; 0.45–0.65 spans the usual calibrations), stiffness ± 30 % of the value
+/// (the spread of E* fits for the same material); any other parameter ± 20 % of its value.
+/// The diagnosis uses it as the finite-difference step, so that the prior has scale 1.
+pub fn prior_step(e: &Effect, v: f64) -> f64 {
+    match e.name {
+        "sand_friction" => 0.1,
+        "stiffness_scale" => 0.3 * v,
+        _ => 0.2 * v.abs(),
+    }
+}

@@ -1,18 +1,19 @@
 //! `calibrate`: fits an added effect's parameter (and named model parameters) to one or several
 //! measurements with argmin — Brent for one parameter, Nelder–Mead for several.
 //!
-//! Objective (the *curve error*): the mean over the comparison grid of the squared whitened
-//! misfit of τ and of the vertical displacement, `½·mean[(τ̄ − τm)²/στ² + (v̄ − vm)²/σv²]`,
-//! averaged over the measurements; `τ̄`, `v̄` the model's mean over the seeds, `σ` the combined
+//! Objective (the *curve error*): the whitened RMS of measured − model mean over τ and the
+//! vertical displacement jointly, `√(mean over both curves and the grid of [(τ̄ − τm)/στ]² and
+//! [(v̄ − vm)/σv]²)`, stacked over the measurements; `τ̄`, `v̄` the model's mean over the seeds, `σ` the combined
 //! noise of the *uncalibrated* model's comparison (measured noise and packing spread), held
 //! fixed so that the objective does not move its own yardstick.
 //!
-//! Uncertainty of the recovered values: the spread of linearised per-seed fits. At the optimum
-//! the Jacobian `J` of the whitened mean curve is taken by finite differences (seed by seed, same
-//! packings); each seed's deviation from the seed mean, `r_s`, stands for how one more specimen
-//! (the measured one) differs from the mean, and moves the fit by `δp_s = (JᵀJ)⁻¹Jᵀ r_s`. The
-//! standard deviation of `δp_s` over the seeds, widened by `√(1 + 1/n)`, is σ of the recovered
-//! value; the stated uncertainty is the 95 % interval `± t(n−1)·σ` (Student, as in `compare`).
+//! Uncertainty of the recovered value, one parameter (Brent): the spread of per-seed fits. Each
+//! evaluation keeps the curve error of every seed's curve alone; each seed's minimum (the
+//! parabola through its three lowest evaluations, kept inside the evaluated range) stands for
+//! the fit one more specimen would give. σ = their standard deviation × √(1 + 1/n); the stated
+//! uncertainty is the 95 % interval `± t(n−1)·σ` (Student, as in `compare`). No extra runs.
+//! Several parameters (Nelder–Mead): linearised per-seed fits `δp_s = (JᵀJ)⁻¹Jᵀ r_s` around the
+//! optimum (`J` by finite differences), same σ and interval.
 
 use super::config::ShearConfig;
 use super::diagnose::{run_batch, Log};
@@ -43,6 +44,8 @@ pub struct CalPlan<'a> {
 pub struct Eval {
     pub values: Vec<f64>,
     pub error: f64,
+    /// The curve error of each seed's curve alone (same yardstick).
+    pub per_seed: Vec<f64>,
 }
 
 /// The result.
@@ -147,7 +150,7 @@ impl Problem<'_> {
     }
 
     fn error_of(r: &[f64]) -> f64 {
-        r.iter().map(|x| x * x).sum::<f64>() / r.len().max(1) as f64
+        (r.iter().map(|x| x * x).sum::<f64>() / r.len().max(1) as f64).sqrt()
     }
 
     fn clamp(&self, values: &[f64]) -> Vec<f64> {
@@ -163,6 +166,9 @@ impl Problem<'_> {
         let v = self.clamp(values);
         let c = self.curves(&v)?;
         let e = Self::error_of(&self.residual(&c, None));
+        let per_seed = (0..self.plan.seeds.len())
+            .map(|k| Self::error_of(&self.residual(&c, Some(k))))
+            .collect();
         let mut h = self.history.borrow_mut();
         (self.plan.log)(&format!(
             "evaluation {}: {:?} → curve error {e:.4}",
@@ -172,9 +178,97 @@ impl Problem<'_> {
         h.push(Eval {
             values: v,
             error: e,
+            per_seed,
         });
         Ok(e)
     }
+}
+
+impl Problem<'_> {
+    /// Linearised per-seed fits around `best` (several parameters): the shift of each seed.
+    fn linearised_shifts(&self, best: &[f64], at: &[Vec<Curve>]) -> Result<Vec<Vec<f64>>, String> {
+        let n = self.plan.seeds.len();
+        let best = best.to_vec();
+        let r0 = self.residual(at, None);
+        let mut jac = nalgebra::DMatrix::zeros(r0.len(), best.len());
+        for (k, (e, _)) in self.plan.params.iter().enumerate() {
+            let mut p = best.clone();
+            let h = if e.log_scale {
+                0.2 * best[k]
+            } else {
+                0.1 * best[k].abs().max(0.05 * (e.range.1 - e.range.0).min(1.0))
+            };
+            p[k] = if best[k] + h <= e.range.1 {
+                best[k] + h
+            } else {
+                best[k] - h
+            };
+            let step = p[k] - best[k];
+            let c = self.curves(&p)?;
+            let r = self.residual(&c, None);
+            for i in 0..r0.len() {
+                jac[(i, k)] = (r[i] - r0[i]) / step;
+            }
+        }
+        let jtj = jac.transpose() * &jac;
+        let inv = jtj
+            .clone()
+            .try_inverse()
+            .unwrap_or_else(|| nalgebra::DMatrix::zeros(best.len(), best.len()));
+        let mut shifts: Vec<Vec<f64>> = vec![Vec::new(); best.len()];
+        for s in 0..n {
+            let rs = nalgebra::DVector::from_vec(self.residual(at, Some(s)))
+                - nalgebra::DVector::from_column_slice(&r0);
+            let dp = &inv * (jac.transpose() * rs);
+            for k in 0..best.len() {
+                shifts[k].push(dp[k]);
+            }
+        }
+        Ok(shifts)
+    }
+}
+
+/// Per-seed fits of one parameter from the history: each seed's minimum, the vertex of the
+/// parabola through its three lowest evaluations (distinct values), kept within the evaluated
+/// range; the evaluated minimum when the parabola opens downwards. Returns one list (one
+/// parameter) of the seeds' minima.
+fn per_seed_fits(history: &[Eval], n: usize) -> Vec<Vec<f64>> {
+    let mut out = Vec::with_capacity(n);
+    let lo = history
+        .iter()
+        .map(|e| e.values[0])
+        .fold(f64::INFINITY, f64::min);
+    let hi = history
+        .iter()
+        .map(|e| e.values[0])
+        .fold(f64::NEG_INFINITY, f64::max);
+    for s in 0..n {
+        let mut pts: Vec<(f64, f64)> = history
+            .iter()
+            .filter_map(|e| e.per_seed.get(s).map(|v| (e.values[0], *v)))
+            .collect();
+        pts.sort_by(|a, b| a.1.total_cmp(&b.1));
+        pts.dedup_by(|a, b| (a.0 - b.0).abs() <= 1e-12 * a.0.abs().max(1e-300));
+        let Some(&(x0, _)) = pts.first() else {
+            continue;
+        };
+        let v = if pts.len() >= 3 {
+            let ((a, fa), (b, fb), (c, fc)) = (pts[0], pts[1], pts[2]);
+            let num = (b - a).powi(2) * (fb - fc) - (b - c).powi(2) * (fb - fa);
+            let den = (b - a) * (fb - fc) - (b - c) * (fb - fa);
+            // Curvature sign: the parabola's leading coefficient.
+            let k = ((fc - fa) / (c - a) - (fb - fa) / (b - a)) / (c - b);
+            if den.abs() > 0.0 && k > 0.0 {
+                (b - 0.5 * num / den).clamp(lo, hi)
+            } else {
+                x0
+            }
+        } else {
+            x0
+        };
+        out.push(v);
+    }
+    vec![out]
 }
 
 /// The several-parameter problem for Nelder–Mead.
@@ -251,9 +345,11 @@ pub fn calibrate(ms: &[Measurement], plan: &CalPlan) -> Result<Calibration, Stri
     };
     let best: Vec<f64> = if plan.params.len() == 1 {
         let (lo, hi) = plan.params[0].1;
-        // Tolerance: 1 % of the interval (well below the packing uncertainty of the result).
+        // Tolerance: 3 % of the bracket (below the packing uncertainty of the result, which is
+        // the spread of per-seed fits); the iterations are bounded by `max_iters` (≤ 8 keeps a
+        // micro-scale calibration within the CI budget).
         let solver =
-            argmin::solver::brent::BrentOpt::new(lo, hi).set_tolerance(1e-8, 0.01 * (hi - lo));
+            argmin::solver::brent::BrentOpt::new(lo, hi).set_tolerance(1e-8, 0.03 * (hi - lo));
         let res = Executor::new(Scalar(&problem), solver)
             .configure(|s| s.max_iters(plan.max_iters))
             .run()
@@ -298,42 +394,11 @@ pub fn calibrate(ms: &[Measurement], plan: &CalPlan) -> Result<Calibration, Stri
         .unwrap_or(best);
     let at = problem.curves(&best)?;
     let error_after = Problem::error_of(&problem.residual(&at, None));
-    // Uncertainty: linearised per-seed fits around `best`.
-    let r0 = problem.residual(&at, None);
-    let mut jac = nalgebra::DMatrix::zeros(r0.len(), best.len());
-    for (k, (e, _)) in plan.params.iter().enumerate() {
-        let mut p = best.clone();
-        let h = if e.log_scale {
-            0.2 * best[k]
-        } else {
-            0.1 * best[k].abs().max(0.05 * (e.range.1 - e.range.0).min(1.0))
-        };
-        p[k] = if best[k] + h <= e.range.1 {
-            best[k] + h
-        } else {
-            best[k] - h
-        };
-        let step = p[k] - best[k];
-        let c = problem.curves(&p)?;
-        let r = problem.residual(&c, None);
-        for i in 0..r0.len() {
-            jac[(i, k)] = (r[i] - r0[i]) / step;
-        }
-    }
-    let jtj = jac.transpose() * &jac;
-    let inv = jtj
-        .clone()
-        .try_inverse()
-        .unwrap_or_else(|| nalgebra::DMatrix::zeros(best.len(), best.len()));
-    let mut shifts: Vec<Vec<f64>> = vec![Vec::new(); best.len()];
-    for s in 0..n {
-        let rs = nalgebra::DVector::from_vec(problem.residual(&at, Some(s)))
-            - nalgebra::DVector::from_column_slice(&r0);
-        let dp = &inv * (jac.transpose() * rs);
-        for k in 0..best.len() {
-            shifts[k].push(dp[k]);
-        }
-    }
+    let shifts = if best.len() == 1 {
+        per_seed_fits(&problem.history.borrow(), n)
+    } else {
+        problem.linearised_shifts(&best, &at)?
+    };
     let widen = (1.0 + 1.0 / n as f64).sqrt();
     let sd: Vec<f64> = shifts
         .iter()

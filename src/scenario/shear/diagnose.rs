@@ -56,21 +56,20 @@ pub fn parameter_value(model: &ShearConfig, e: &Effect) -> f64 {
         .unwrap_or(e.default)
 }
 
-/// The finite-difference step of a re-tunable parameter at value `v`: ×1.5 on a log scale, else
-/// +20 % of the value (μ 0.55 → 0.66): large against the run-to-run round-off chaos, small enough
-/// for the response to be near-linear. Returns the perturbed value.
+/// The perturbed value of a re-tunable parameter at value `v`: `v` plus its stated plausible
+/// range ([`crate::physics::effects::parameters::prior_step`]), or minus it when that leaves the
+/// parameter's range.
 pub fn tune_step(e: &Effect, v: f64) -> f64 {
-    let p = if e.log_scale { v * 1.5 } else { v * 1.2 };
-    if p > e.range.1 {
-        if e.log_scale {
-            v / 1.5
-        } else {
-            v * 0.8
-        }
+    let h = crate::physics::effects::parameters::prior_step(e, v);
+    if v + h > e.range.1 {
+        v - h
     } else {
-        p
+        v + h
     }
 }
+
+/// The lower probe of a candidate: a third of its (upper) probe value.
+pub const LOW_PROBE: f64 = 1.0 / 3.0;
 
 /// Runs `jobs` (configuration, effect values, seed) in parallel, in order.
 pub fn run_batch(
@@ -173,49 +172,109 @@ fn summarise(
         .map(|k| (b.ori[k] * ori0[k].inverse()).angle())
         .sum::<f64>()
         / n.max(1) as f64;
-    // The shear direction and size: the wall that moved most (the lower ring and its rim).
-    let ring = w
-        .walls
+    // Horizontal displacement of every body since its start; the shear direction is that of
+    // the lower half's mean (the lower ring carries it).
+    let disp: Vec<(f64, nalgebra::Vector3<f64>)> = (0..b.len())
+        .map(|k| {
+            let d = b.pos[k] - b.pos0[k];
+            (b.pos[k].z, nalgebra::Vector3::new(d.x, d.y, 0.0))
+        })
+        .collect();
+    let band = shear_band_width(&disp);
+    (rot, w.coordination(), band)
+}
+
+/// Shear-band width from (height, horizontal displacement) per body: the profile of the
+/// displacement along the lower half's mean direction, against height, smoothed by a running
+/// mean over a tenth of the bodies (at least two); the width is the height range over which it goes from 90 %
+/// to 10 % of the lower half's mean displacement (linear interpolation of the crossings). 0 when
+/// the lower half has not moved or there are fewer than 5 bodies.
+pub fn shear_band_width(disp: &[(f64, nalgebra::Vector3<f64>)]) -> f64 {
+    if disp.len() < 5 {
+        return 0.0;
+    }
+    let mut by_z: Vec<&(f64, nalgebra::Vector3<f64>)> = disp.iter().collect();
+    by_z.sort_by(|a, c| a.0.total_cmp(&c.0));
+    let half = by_z.len() / 2;
+    let lower: nalgebra::Vector3<f64> = by_z[..half]
         .iter()
-        .map(|wl| wl.displacement)
-        .max_by(|a, c| a.norm().total_cmp(&c.norm()))
-        .unwrap_or_default();
-    let band = if ring.norm() > 0.0 && n > 4 {
-        let dir = ring / ring.norm();
-        let mut prof: Vec<(f64, f64)> = (0..b.len())
-            .map(|k| (b.pos[k].z, (b.pos[k] - b.pos0[k]).dot(&dir) / ring.norm()))
-            .collect();
-        prof.sort_by(|a, c| a.0.total_cmp(&c.0));
-        // Running mean over a fifth of the bodies (grains are few), then the heights where the
-        // smoothed profile crosses 0.9 and 0.1.
-        let m = (prof.len() / 5).max(2);
-        let smooth: Vec<(f64, f64)> = prof
-            .windows(m)
-            .map(|wd| {
-                (
-                    wd.iter().map(|p| p.0).sum::<f64>() / m as f64,
-                    wd.iter().map(|p| p.1).sum::<f64>() / m as f64,
-                )
+        .map(|p| p.1)
+        .sum::<nalgebra::Vector3<f64>>()
+        / half as f64;
+    let u_ref = lower.norm();
+    if u_ref <= 0.0 {
+        return 0.0;
+    }
+    let dir = lower / u_ref;
+    let prof: Vec<(f64, f64)> = by_z.iter().map(|p| (p.0, p.1.dot(&dir) / u_ref)).collect();
+    let m = (prof.len() / 10).max(2);
+    let smooth: Vec<(f64, f64)> = prof
+        .windows(m)
+        .map(|wd| {
+            (
+                wd.iter().map(|p| p.0).sum::<f64>() / m as f64,
+                wd.iter().map(|p| p.1).sum::<f64>() / m as f64,
+            )
+        })
+        .collect();
+    // The first height (going up) where the profile falls below `level`.
+    let cross = |level: f64| -> f64 {
+        for w in smooth.windows(2) {
+            let ((z0, u0), (z1, u1)) = (w[0], w[1]);
+            if u0 >= level && u1 < level {
+                return z0 + (z1 - z0) * (u0 - level) / (u0 - u1);
+            }
+        }
+        if smooth[0].1 < level {
+            smooth[0].0
+        } else {
+            smooth[smooth.len() - 1].0
+        }
+    };
+    (cross(0.1) - cross(0.9)).max(0.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::shear_band_width;
+    use nalgebra::Vector3;
+
+    /// A synthetic profile: u = ½·(1 − tanh((z − 14 mm)/1.5 mm)) mm along x, heights 0–20 mm
+    /// (2001 bodies). Its 90 %→10 % range is 2·atanh(0.8)·1.5 mm = 3.30 mm (the lower half,
+    /// z < 10 mm, has moved 0.999 of 1 mm). The running mean over a tenth of the bodies (a 2 mm
+    /// box, variance 0.33 mm²) widens it by √(1 + 0.33/1.85) − 1 ≈ 9 % (1.85 mm² = π²w²/12, the
+    /// tanh profile's own variance): hence the tolerance of 12 %.
+    #[test]
+    fn band_width_of_a_tanh_profile() {
+        let disp: Vec<(f64, Vector3<f64>)> = (0..=2000)
+            .map(|k| {
+                let z = k as f64 * 1e-5;
+                let u = 0.5e-3 * (1.0 - ((z - 14e-3) / 1.5e-3).tanh());
+                (z, Vector3::new(u, 0.0, 0.0))
             })
             .collect();
-        let z90 = smooth.iter().rev().find(|p| p.1 >= 0.9).map(|p| p.0);
-        let z10 = smooth.iter().find(|p| p.1 <= 0.1).map(|p| p.0);
-        let (zlo, zhi) = (
-            smooth.first().map_or(0.0, |p| p.0),
-            smooth.last().map_or(0.0, |p| p.0),
+        let w = shear_band_width(&disp);
+        let exact = 2.0 * 0.8f64.atanh() * 1.5e-3;
+        assert!(
+            w > exact && w < 1.12 * exact,
+            "width {w:e}, exact {exact:e}"
         );
-        (z10.unwrap_or(zhi) - z90.unwrap_or(zlo)).abs()
-    } else {
-        0.0
-    };
-    (rot, w.coordination(), band)
+        // Reversed direction (the ring moved the other way) and shuffled order: the same.
+        let mut back: Vec<(f64, Vector3<f64>)> = disp.iter().rev().map(|(z, u)| (*z, -u)).collect();
+        back.swap(0, 1000);
+        assert!((shear_band_width(&back) - w).abs() < 1e-12);
+        // No shear: no band.
+        let still: Vec<(f64, Vector3<f64>)> =
+            (0..10).map(|k| (k as f64, Vector3::zeros())).collect();
+        assert_eq!(shear_band_width(&still), 0.0);
+    }
 }
 
 /// A diagnosis with what it was made from.
 pub struct Outcome {
     pub diagnosis: Diagnosis,
     /// Per candidate (in the plan's order) and measurement: mean change of the lab features
-    /// (values of [`crate::analysis::lab::FEATURES`]) on switching it on.
+    /// (values of [`crate::analysis::lab::FEATURES`]) on switching it on at its upper probe.
     pub feature_changes: Vec<Vec<[f64; 8]>>,
     /// Per measurement: the baseline comparison.
     pub baseline: Vec<crate::analysis::lab::Comparison>,
@@ -236,6 +295,14 @@ pub fn diagnose(ms: &[Measurement], plan: &Plan) -> Result<Outcome, String> {
         variants.push((e.name.into(), vec![(e.name.into(), p)], p - v));
     }
     for (e, probe) in &plan.candidates {
+        if !(*probe > 0.0) {
+            return Err(format!(
+                "--probe {}: expected a value > 0 (the candidate's off is 0), got {probe}",
+                e.name
+            ));
+        }
+        let lo = probe * LOW_PROBE;
+        variants.push((e.name.into(), vec![(e.name.into(), lo)], lo));
         variants.push((e.name.into(), vec![(e.name.into(), *probe)], *probe));
     }
     let mut measured = Vec::new();
@@ -287,7 +354,7 @@ pub fn diagnose(ms: &[Measurement], plan: &Plan) -> Result<Outcome, String> {
             }
         }
         for (j, fc) in feature_changes.iter_mut().enumerate() {
-            let v = 1 + plan.tune.len() + j;
+            let v = 1 + plan.tune.len() + 2 * j + 1;
             let mut d = [0.0; 8];
             for s in 0..n {
                 let on = crate::analysis::lab::features(&crate::analysis::lab::resample(
@@ -314,12 +381,28 @@ pub fn diagnose(ms: &[Measurement], plan: &Plan) -> Result<Outcome, String> {
         step: variants[v].2,
         runs: per_variant[v].clone(),
     };
+    let nt = plan.tune.len();
     let inputs = Inputs {
         measured,
         measured_sd,
         baseline: per_variant[0].clone(),
-        tunables: (1..=plan.tune.len()).map(probe).collect(),
-        candidates: (1 + plan.tune.len()..variants.len()).map(probe).collect(),
+        tunables: (1..=nt).map(probe).collect(),
+        candidates: plan
+            .candidates
+            .iter()
+            .enumerate()
+            .map(|(j, (e, hi))| {
+                let v = 1 + nt + 2 * j;
+                dg::Candidate {
+                    name: e.name.into(),
+                    lo: variants[v].2,
+                    hi: *hi,
+                    max: e.range.1,
+                    runs_lo: per_variant[v].clone(),
+                    runs_hi: per_variant[v + 1].clone(),
+                }
+            })
+            .collect(),
         blocks,
     };
     Ok(Outcome {
@@ -328,13 +411,6 @@ pub fn diagnose(ms: &[Measurement], plan: &Plan) -> Result<Outcome, String> {
         baseline,
         configs,
     })
-}
-
-/// The linear estimate of a candidate's parameter from its amplitude: `probe·amplitude` for an
-/// effect whose "off" is the bottom of a linear range at 0 (rolling resistance, cohesion,
-/// damping), else `None` (the response is not proportional to the value).
-pub fn linear_estimate(e: &Effect, probe: f64, amplitude: f64) -> Option<f64> {
-    (!e.log_scale && e.range.0 == 0.0).then_some(probe * amplitude)
 }
 
 /// The report as text, and `diagnose.csv`, `diagnose.json` written into `dir`.
@@ -363,7 +439,7 @@ pub fn write_report(
     );
     let _ = writeln!(
         t,
-        "residual χ² {:.2}; re-tuning [{}] absorbs {:.0} % of it; model-form χ² {:.2} against the noise quantile {:.2} (95 %, Satterthwaite dof {:.1})",
+        "residual χ² {:.2}; ridge re-tuning [{}] (prior: the stated plausible ranges) absorbs {:.0} % of it; model-form χ² {:.2} (prior term included) against the noise quantile {:.2} (95 %, Satterthwaite dof {:.1})",
         d.chi2_total,
         plan.tune.iter().map(|e| e.name).collect::<Vec<_>>().join(", "),
         100.0 * d.absorbed_share,
@@ -372,63 +448,51 @@ pub fn write_report(
         d.dof
     );
     for r in &d.retune {
-        let _ = writeln!(t, "  re-tune {}: change {:+.4}", r.name, r.change);
+        let _ = writeln!(
+            t,
+            "  ridge re-tune {}: change {:+.4} ({:+.2} plausible ranges)",
+            r.name, r.change, r.in_range_units
+        );
     }
     let _ = writeln!(
         t,
-        "{:<20} {:>8} {:>7} {:>8} {:>10} {:>9} {:>12} {:>14}  Δ peak τ kPa / Δ final dv mm (per measurement)",
-        "candidate",
-        "share %",
-        "± %",
-        "P(first)",
-        "amplitude",
-        "χ² after",
-        "visibility",
-        "linear value",
+        "{:<20} {:>8} {:>7} {:>8} {:>12} {:>10} {:>9} {:>10} {:>23}  Δ peak τ kPa / Δ final dv mm at hi (per measurement)",
+        "candidate", "share %", "± %", "P(first)", "fitted", "± sd", "χ² after", "visibility", "probes lo / hi",
     );
     let mut csv = String::from(
-        "candidate,probe,share,share_sd,p_first,amplitude,amplitude_sd,chi2_after,visibility,linear_value,linear_value_sd\n",
+        "candidate,probe_lo,probe_hi,share,share_sd,p_first,value,value_sd,chi2_after,visibility\n",
     );
     for c in &d.candidates {
-        let (j, (e, probe)) = plan
+        let (j, (_, probe)) = plan
             .candidates
             .iter()
             .enumerate()
             .find(|(_, (e, _))| e.name == c.name)
-            .expect("a candidate of the plan");
-        let lin = linear_estimate(e, *probe, c.amplitude);
+            .ok_or_else(|| format!("diagnosis: candidate {} is not in the plan", c.name))?;
+        let lo = probe * LOW_PROBE;
         let fc: Vec<String> = out.feature_changes[j]
             .iter()
             .map(|f| format!("{:+.1}/{:+.3}", f[0] * 1e-3, f[7] * 1e3))
             .collect();
         let _ = writeln!(
             t,
-            "{:<20} {:>8.1} {:>7.1} {:>8.2} {:>10.3} {:>9.2} {:>12.2} {:>14}  {}",
+            "{:<20} {:>8.1} {:>7.1} {:>8.2} {:>12.4e} {:>10.2e} {:>9.2} {:>10.2} {:>11.3e}/{:<11.3e}  {}",
             c.name,
             100.0 * c.share,
             100.0 * c.share_sd,
             c.p_first,
-            c.amplitude,
+            c.value,
+            c.value_sd,
             c.chi2_after,
             c.visibility,
-            lin.map(|v| format!("{v:.4e}"))
-                .unwrap_or_else(|| "—".into()),
+            lo,
+            probe,
             fc.join(" ")
         );
         let _ = writeln!(
             csv,
-            "{},{probe:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{},{}",
-            c.name,
-            c.share,
-            c.share_sd,
-            c.p_first,
-            c.amplitude,
-            c.amplitude_sd,
-            c.chi2_after,
-            c.visibility,
-            lin.map(|v| format!("{v:e}")).unwrap_or_default(),
-            lin.map(|_| format!("{:e}", probe * c.amplitude_sd))
-                .unwrap_or_default()
+            "{},{lo:e},{probe:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
+            c.name, c.share, c.share_sd, c.p_first, c.value, c.value_sd, c.chi2_after, c.visibility
         );
     }
     for tw in &d.twins {
