@@ -526,8 +526,15 @@ pub fn write_outputs(
     for (k, name) in cal.names.iter().enumerate() {
         let _ = writeln!(
             t,
-            "{name} = {:.5e} ± {:.2e} (95 %: ± {:.2e}; σ from linearised per-seed fits)",
-            cal.values[k], cal.sd[k], cal.ci95[k]
+            "{name} = {:.5e} ± {:.2e} (1σ; 95 %: ± {:.2e}; σ from {})",
+            cal.values[k],
+            cal.sd[k],
+            cal.ci95[k],
+            if cal.names.len() == 1 {
+                "the spread of per-seed fits"
+            } else {
+                "linearised per-seed fits"
+            }
         );
     }
     let _ = writeln!(

@@ -234,42 +234,6 @@ pub fn shear_band_width(disp: &[(f64, nalgebra::Vector3<f64>)]) -> f64 {
     (cross(0.1) - cross(0.9)).max(0.0)
 }
 
-#[cfg(test)]
-mod tests {
-    use super::shear_band_width;
-    use nalgebra::Vector3;
-
-    /// A synthetic profile: u = ½·(1 − tanh((z − 14 mm)/1.5 mm)) mm along x, heights 0–20 mm
-    /// (2001 bodies). Its 90 %→10 % range is 2·atanh(0.8)·1.5 mm = 3.30 mm (the lower half,
-    /// z < 10 mm, has moved 0.999 of 1 mm). The running mean over a tenth of the bodies (a 2 mm
-    /// box, variance 0.33 mm²) widens it by √(1 + 0.33/1.85) − 1 ≈ 9 % (1.85 mm² = π²w²/12, the
-    /// tanh profile's own variance): hence the tolerance of 12 %.
-    #[test]
-    fn band_width_of_a_tanh_profile() {
-        let disp: Vec<(f64, Vector3<f64>)> = (0..=2000)
-            .map(|k| {
-                let z = k as f64 * 1e-5;
-                let u = 0.5e-3 * (1.0 - ((z - 14e-3) / 1.5e-3).tanh());
-                (z, Vector3::new(u, 0.0, 0.0))
-            })
-            .collect();
-        let w = shear_band_width(&disp);
-        let exact = 2.0 * 0.8f64.atanh() * 1.5e-3;
-        assert!(
-            w > exact && w < 1.12 * exact,
-            "width {w:e}, exact {exact:e}"
-        );
-        // Reversed direction (the ring moved the other way) and shuffled order: the same.
-        let mut back: Vec<(f64, Vector3<f64>)> = disp.iter().rev().map(|(z, u)| (*z, -u)).collect();
-        back.swap(0, 1000);
-        assert!((shear_band_width(&back) - w).abs() < 1e-12);
-        // No shear: no band.
-        let still: Vec<(f64, Vector3<f64>)> =
-            (0..10).map(|k| (k as f64, Vector3::zeros())).collect();
-        assert_eq!(shear_band_width(&still), 0.0);
-    }
-}
-
 /// A diagnosis with what it was made from.
 pub struct Outcome {
     pub diagnosis: Diagnosis,
@@ -295,7 +259,7 @@ pub fn diagnose(ms: &[Measurement], plan: &Plan) -> Result<Outcome, String> {
         variants.push((e.name.into(), vec![(e.name.into(), p)], p - v));
     }
     for (e, probe) in &plan.candidates {
-        if !(*probe > 0.0) {
+        if probe.is_nan() || *probe <= 0.0 {
             return Err(format!(
                 "--probe {}: expected a value > 0 (the candidate's off is 0), got {probe}",
                 e.name
@@ -526,4 +490,40 @@ pub fn write_report(
     .map_err(io)?;
     crate::io::atomic::write_atomic(&dir.join("diagnose.txt"), t.as_bytes()).map_err(io)?;
     Ok(t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::shear_band_width;
+    use nalgebra::Vector3;
+
+    /// A synthetic profile: u = ½·(1 − tanh((z − 14 mm)/1.5 mm)) mm along x, heights 0–20 mm
+    /// (2001 bodies). Its 90 %→10 % range is 2·atanh(0.8)·1.5 mm = 3.30 mm (the lower half,
+    /// z < 10 mm, has moved 0.999 of 1 mm). The running mean over a tenth of the bodies (a 2 mm
+    /// box, variance 0.33 mm²) widens it by √(1 + 0.33/1.85) − 1 ≈ 9 % (1.85 mm² = π²w²/12, the
+    /// tanh profile's own variance): hence the tolerance of 12 %.
+    #[test]
+    fn band_width_of_a_tanh_profile() {
+        let disp: Vec<(f64, Vector3<f64>)> = (0..=2000)
+            .map(|k| {
+                let z = k as f64 * 1e-5;
+                let u = 0.5e-3 * (1.0 - ((z - 14e-3) / 1.5e-3).tanh());
+                (z, Vector3::new(u, 0.0, 0.0))
+            })
+            .collect();
+        let w = shear_band_width(&disp);
+        let exact = 2.0 * 0.8f64.atanh() * 1.5e-3;
+        assert!(
+            w > exact && w < 1.12 * exact,
+            "width {w:e}, exact {exact:e}"
+        );
+        // Reversed direction (the ring moved the other way) and shuffled order: the same.
+        let mut back: Vec<(f64, Vector3<f64>)> = disp.iter().rev().map(|(z, u)| (*z, -u)).collect();
+        back.swap(0, 1000);
+        assert!((shear_band_width(&back) - w).abs() < 1e-12);
+        // No shear: no band.
+        let still: Vec<(f64, Vector3<f64>)> =
+            (0..10).map(|k| (k as f64, Vector3::zeros())).collect();
+        assert_eq!(shear_band_width(&still), 0.0);
+    }
 }
