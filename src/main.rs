@@ -7,7 +7,7 @@ use clap::Parser;
 use cli::{Cli, Command};
 use indicatif::{ProgressBar, ProgressStyle};
 use sandrubber::{bench, driver, io::config};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Counts allocations for `sandrubber bench` (off, one relaxed load per allocation, otherwise).
 #[global_allocator]
@@ -19,6 +19,23 @@ fn main() {
         eprintln!("error: {e:#}");
         std::process::exit(2);
     }
+}
+
+/// What `diagnose` and `calibrate` need before their model runs: at least two packing seeds (a
+/// noise band), a fresh output folder (without the run folder's `vtk/`, which they do not use
+/// at the top) and the worker pool.
+fn model_runs_setup(
+    seeds: &[u64],
+    out: &Path,
+    force: bool,
+    threads: Option<u16>,
+) -> Result<rayon::ThreadPool> {
+    if seeds.len() < 2 {
+        anyhow::bail!("--seeds: expected at least two packing seeds, got {seeds:?}");
+    }
+    driver::prepare_dir(out, force)?;
+    let _ = std::fs::remove_dir(out.join("vtk"));
+    Ok(pool(threads)?.0)
 }
 
 fn pool(threads: Option<u16>) -> Result<(rayon::ThreadPool, usize)> {
@@ -455,12 +472,7 @@ fn try_main(cli: Cli) -> Result<()> {
                     )
                 })
                 .collect::<Result<Vec<_>>>()?;
-            if seeds.len() < 2 {
-                anyhow::bail!("--seeds: expected at least two packing seeds, got {seeds:?}");
-            }
-            driver::prepare_dir(&out, force)?;
-            let _ = std::fs::remove_dir(out.join("vtk"));
-            let (pool, _) = pool(threads)?;
+            let pool = model_runs_setup(&seeds, &out, force, threads)?;
             let cache = (!no_cache).then_some(cache.as_path());
             let log = |s: &str| eprintln!("{s}");
             let plan = dgn::Plan {
@@ -589,12 +601,7 @@ fn try_main(cli: Cli) -> Result<()> {
                 }
                 slot.1 = (lo, hi);
             }
-            if seeds.len() < 2 {
-                anyhow::bail!("--seeds: expected at least two packing seeds, got {seeds:?}");
-            }
-            driver::prepare_dir(&out, force)?;
-            let _ = std::fs::remove_dir(out.join("vtk"));
-            let (pool, _) = pool(threads)?;
+            let pool = model_runs_setup(&seeds, &out, force, threads)?;
             let cache = (!no_cache).then_some(cache.as_path());
             let log = |s: &str| eprintln!("{s}");
             let plan = cal::CalPlan {
