@@ -251,7 +251,8 @@ pub enum Command {
         manifest: PathBuf,
     },
     /// A synthetic direct-shear measurement: the model with a hidden effect switched on, on
-    /// packing SEED, with seeded Gaussian noise; writes DIR/test.csv + DIR/measurement.toml.
+    /// packing SEED (and further packings with --replicates), with seeded Gaussian noise; writes
+    /// DIR/test.csv (+ DIR/rep2.csv, …) + DIR/measurement.toml.
     Synth {
         /// The model's run file (TOML; may start from a preset).
         #[arg(long)]
@@ -268,6 +269,10 @@ pub enum Command {
         /// Packing seed of the run and seed of the noise.
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Specimens tested: packings SEED, SEED+1, …, each with its own noise; the first is
+        /// test.csv, the others replicates rep2.csv, rep3.csv, … (as a lab repeats a test).
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=64))]
+        replicates: u64,
         /// Output folder (refused if it exists, unless --force).
         #[arg(long)]
         out: PathBuf,

@@ -307,6 +307,7 @@ fn try_main(cli: Cli) -> Result<()> {
             noise,
             noise_vertical,
             seed,
+            replicates,
             out,
             force,
             threads,
@@ -349,8 +350,9 @@ fn try_main(cli: Cli) -> Result<()> {
             let (pool, _) = pool(threads)?;
             let (bar, mut cb) = stage_printer();
             let res = pool.install(|| {
+                let seeds: Vec<u64> = (0..replicates).map(|k| seed.wrapping_add(k)).collect();
                 sandrubber::scenario::shear::lab::synth(
-                    &cfg, reg, hidden, noise, seed, &base, None, &out, &mut cb,
+                    &cfg, reg, hidden, noise, &seeds, &base, None, &out, &mut cb,
                 )
             });
             bar.finish_and_clear();

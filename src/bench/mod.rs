@@ -131,6 +131,42 @@ fn time_ours(sc: &Scenario, steps: u64, threads: usize, count: bool) -> anyhow::
     }))
 }
 
+/// The machine's own parallel ceiling for this scenario: `copies` independent copies of the
+/// 1-thread step run at once, each on its own world in its own 1-thread pool (nothing shared,
+/// no synchronisation); their summed sphere-steps/s over one copy's alone. On a machine whose
+/// cores are real and idle this is ≈ `copies`; on a virtual machine whose vCPUs share a
+/// physical core, or whose host is busy, it is lower, and no threading of one run can beat it.
+fn parallel_ceiling(sc: &Scenario, steps: u64, copies: usize) -> anyhow::Result<f64> {
+    let one = |w: &mut World| -> f64 {
+        let mut servo = sc.new_servo();
+        for _ in 0..20 {
+            sc.step(w, &mut servo);
+        }
+        let t0 = Instant::now();
+        for _ in 0..steps {
+            sc.step(w, &mut servo);
+        }
+        w.state.spheres.len() as f64 * steps as f64 / t0.elapsed().as_secs_f64()
+    };
+    let pool = |_: usize| rayon::ThreadPoolBuilder::new().num_threads(1).build();
+    let alone = {
+        let p = pool(0)?;
+        let mut w = sc.world.clone();
+        p.install(|| one(&mut w))
+    };
+    let pools = (0..copies).map(pool).collect::<Result<Vec<_>, _>>()?;
+    let mut worlds: Vec<World> = (0..copies).map(|_| sc.world.clone()).collect();
+    let together: f64 = std::thread::scope(|s| {
+        let hs: Vec<_> = pools
+            .iter()
+            .zip(worlds.iter_mut())
+            .map(|(p, w)| s.spawn(|| p.install(|| one(w))))
+            .collect();
+        hs.into_iter().map(|h| h.join().unwrap_or(0.0)).sum()
+    });
+    Ok(together / alone)
+}
+
 /// Bytes read and written per step, from the data layout (each array element touched once per
 /// step where it is used; gathers of neighbour data assumed to hit the cache).
 fn traffic(w: &World) -> (f64, String) {
@@ -376,12 +412,25 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
             .ok();
         }
         if ours.len() > 1 {
+            let (t, speedup) = (ours[1].threads, ours[1].rate / ours[0].rate);
+            log(format!(
+                "scenario {key}: {t} independent 1-thread copies at once (the machine's ceiling)"
+            ));
+            let ceiling = parallel_ceiling(&sc, opts.steps, t)?;
+            // The share of the machine's available gain that our threading turns into speed
+            // (meaningless when the machine offers no gain: then only the ceiling is stated).
+            let share = if ceiling > 1.05 {
+                format!(
+                    "our threading turns {:.0} % of the available gain into speed",
+                    100.0 * (speedup - 1.0).max(0.0) / (ceiling - 1.0)
+                )
+            } else {
+                "this machine offers no parallel gain".into()
+            };
             writeln!(
                 rep,
-                "our {} threads / our {} thread: {:.2}",
-                ours[1].threads,
+                "our {t} threads / our {} thread: {speedup:.2}; machine ceiling ({t} independent 1-thread copies at once, summed / one alone): {ceiling:.2}; {share}",
                 ours[0].threads,
-                ours[1].rate / ours[0].rate
             )
             .ok();
         }

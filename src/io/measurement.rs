@@ -733,24 +733,28 @@ pub fn manifest_text(
     t
 }
 
-/// Writes a direct-shear measurement as a lab would: `test.csv` in mm and kPa (nominal area,
-/// dilation positive) and `measurement.toml`, both atomically. Returns the manifest's path.
+/// Writes a direct-shear measurement as a lab would: `test.csv` (and, for further specimens,
+/// the replicates `rep2.csv`, `rep3.csv`, …) in mm and kPa (nominal area, dilation positive) and
+/// `measurement.toml`, each atomically. Returns the manifest's path.
 pub fn write_shear(
     dir: &Path,
     conditions: &ShearConditions,
-    curve: &ShearCurve,
+    curves: &[ShearCurve],
     noise: Noise,
     comment: &str,
 ) -> Result<PathBuf, String> {
-    let csv = shear_csv(curve, conditions.normal_stress);
-    let manifest = manifest_text(
-        &format!("# {comment}\n"),
-        conditions,
-        &["test.csv".to_string()],
-        Some(&noise),
-    );
+    let names: Vec<String> = (0..curves.len())
+        .map(|k| match k {
+            0 => "test.csv".to_string(),
+            _ => format!("rep{}.csv", k + 1),
+        })
+        .collect();
+    let manifest = manifest_text(&format!("# {comment}\n"), conditions, &names, Some(&noise));
     let io = |e: crate::io::atomic::IoError| e.to_string();
-    crate::io::atomic::write_atomic(&dir.join("test.csv"), csv.as_bytes()).map_err(io)?;
+    for (c, name) in curves.iter().zip(&names) {
+        let csv = shear_csv(c, conditions.normal_stress);
+        crate::io::atomic::write_atomic(&dir.join(name), csv.as_bytes()).map_err(io)?;
+    }
     let p = dir.join("measurement.toml");
     crate::io::atomic::write_atomic(&p, manifest.as_bytes()).map_err(io)?;
     Ok(p)

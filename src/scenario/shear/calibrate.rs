@@ -4,8 +4,11 @@
 //! Objective (the *curve error*): the whitened RMS of measured − model mean over τ and the
 //! vertical displacement jointly, `√(mean over both curves and the grid of [(τ̄ − τm)/στ]² and
 //! [(v̄ − vm)/σv]²)`, stacked over the measurements; `τ̄`, `v̄` the model's mean over the seeds, `σ` the combined
-//! noise of the *uncalibrated* model's comparison (measured noise and packing spread), held
-//! fixed so that the objective does not move its own yardstick.
+//! noise of the *uncalibrated* model's comparison (measured noise and replicate spread, packing
+//! spread of one more run), held fixed so that the objective does not move its own yardstick,
+//! and pooled over the grid: one `στ` and one `σv` per measurement (the root mean square of the
+//! pointwise bands). A pointwise spread of three seeds is no yardstick: where they agree by
+//! chance it is near zero, that point dominates the error, and the minimum moves with it.
 //!
 //! Uncertainty of the recovered value, one parameter (Brent): the spread of per-seed fits. Each
 //! evaluation keeps the curve error of every seed's curve alone; each seed's minimum (the
@@ -318,11 +321,11 @@ pub fn calibrate(ms: &[Measurement], plan: &CalPlan) -> Result<Calibration, Stri
             (m.noise.shear_stress, m.noise.vertical_displacement),
             &sc,
         );
+        // Pooled over the grid: one σ per curve and measurement (see the module note).
         let comb = |a: &[f64], b: &[f64]| -> Vec<f64> {
-            a.iter()
-                .zip(b)
-                .map(|(x, y)| (x * x + y * y).sqrt().max(1e-300))
-                .collect()
+            let v =
+                a.iter().zip(b).map(|(x, y)| x * x + y * y).sum::<f64>() / a.len().max(1) as f64;
+            vec![v.sqrt().max(1e-300); a.len()]
         };
         targets.push(Target {
             cfg,

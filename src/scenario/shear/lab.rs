@@ -159,45 +159,64 @@ fn gaussians(seed: u64, n: usize) -> Vec<f64> {
         .collect()
 }
 
-/// A synthetic measurement: the model (with `hidden` switched on, if given) on packing `seed`,
-/// τ and the vertical displacement perturbed by Gaussian noise of standard deviations `noise`
-/// (seeded by `seed`), written to `out` as `test.csv` + `measurement.toml`. The first row
-/// (before shearing) is dropped, as a lab's record starts at the first reading.
+/// A synthetic measurement: the model (with `hidden` switched on, if given) on each packing of
+/// `seeds` (one specimen each: the first is the test, the others its replicates), τ and the
+/// vertical displacement perturbed by Gaussian noise of standard deviations `noise` (seeded by
+/// the specimen's seed), written to `out` as `test.csv` (+ `rep2.csv`, …) + `measurement.toml`.
+/// The first row (before shearing) is dropped, as a lab's record starts at the first reading.
 #[allow(clippy::too_many_arguments)]
 pub fn synth(
     model: &ShearConfig,
     registry: &[&'static Effect],
     hidden: Option<(&str, f64)>,
     noise: Noise,
-    seed: u64,
+    seeds: &[u64],
     base: &Path,
     cache: Option<&Path>,
     out: &Path,
     progress: super::Progress,
 ) -> Result<PathBuf, String> {
+    if seeds.is_empty() {
+        return Err("synth: no packing seed given".into());
+    }
     let effects: Vec<(&str, f64)> = hidden.into_iter().collect();
-    let (s, _) = run_model(model, registry, &effects, seed, base, cache, progress)?;
-    let n = s.nominal.dh.len();
-    let g = gaussians(seed, 2 * n);
-    let curve = ShearCurve {
-        dh: s.nominal.dh[1..].to_vec(),
-        tau: (1..n)
-            .map(|k| s.nominal.tau[k] + noise.shear_stress * g[k])
-            .collect(),
-        dv: (1..n)
-            .map(|k| s.nominal.dv[k] + noise.vertical_displacement * g[n + k])
-            .collect(),
-        sigma_n: Some(s.sigma_n[1..].to_vec()),
-    };
+    let mut curves = Vec::with_capacity(seeds.len());
+    for &seed in seeds {
+        let (s, _) = run_model(model, registry, &effects, seed, base, cache, &mut *progress)?;
+        let n = s.nominal.dh.len();
+        let g = gaussians(seed, 2 * n);
+        curves.push(ShearCurve {
+            dh: s.nominal.dh[1..].to_vec(),
+            tau: (1..n)
+                .map(|k| s.nominal.tau[k] + noise.shear_stress * g[k])
+                .collect(),
+            dv: (1..n)
+                .map(|k| s.nominal.dv[k] + noise.vertical_displacement * g[n + k])
+                .collect(),
+            sigma_n: Some(s.sigma_n[1..].to_vec()),
+        });
+    }
     let what = match hidden {
         Some((e, v)) => format!("hidden effect {e} = {v}"),
         None => "no hidden effect".into(),
     };
+    let specimens = match seeds {
+        [one] => format!("packing seed {one}"),
+        _ => format!(
+            "{} specimens on packing seeds {}",
+            seeds.len(),
+            seeds
+                .iter()
+                .map(|s| s.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    };
     let comment = format!(
-        "synthetic measurement by sandrubber synth from '{}', {what}, packing seed {seed}, noise σ_τ = {} Pa, σ_v = {} m",
+        "synthetic measurement by sandrubber synth from '{}', {what}, {specimens}, noise σ_τ = {} Pa, σ_v = {} m",
         model.name, noise.shear_stress, noise.vertical_displacement
     );
-    crate::io::measurement::write_shear(out, &conditions_of(model), &curve, noise, &comment)
+    crate::io::measurement::write_shear(out, &conditions_of(model), &curves, noise, &comment)
 }
 
 /// A measurement compared with the model over several packing seeds.
