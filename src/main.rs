@@ -358,8 +358,13 @@ fn try_main(cli: Cli) -> Result<()> {
             bar.finish_and_clear();
             match res {
                 Ok(p) => {
+                    let reps = if replicates > 1 {
+                        format!(" (+ replicates rep2.csv … rep{replicates}.csv)")
+                    } else {
+                        String::new()
+                    };
                     println!(
-                        "wrote {} and {}",
+                        "wrote {} and {}{reps}",
                         p.display(),
                         out.join("test.csv").display()
                     );
