@@ -112,6 +112,18 @@ fn case(
     specimens: &[u64],
     candidates: &[(&str, f64)],
 ) -> (Measurement, dgn::Outcome) {
+    case_of(model_static(), k, hidden, specimens, candidates)
+}
+
+/// [`case`] with the measurement made by `truth` (the model, or the model with one of its own
+/// parameters changed).
+fn case_of(
+    truth: &config::ShearConfig,
+    k: usize,
+    hidden: Option<(&str, f64)>,
+    specimens: &[u64],
+    candidates: &[(&str, f64)],
+) -> (Measurement, dgn::Outcome) {
     let m = model_static();
     let mut p = plan(m);
     p.candidates = candidates.iter().map(|c| (effect(c.0), c.1)).collect();
@@ -119,7 +131,7 @@ fn case(
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let manifest = lab::synth(
-        m,
+        truth,
         effects::builtin(),
         hidden,
         NOISE,
@@ -314,4 +326,36 @@ fn the_null_case_is_nothing_missing() {
     for r in &d.retune {
         assert!(r.in_range_units.abs() < 3.0, "{r:?}");
     }
+}
+
+/// The other honest "nothing missing": the measurement differs from the model only by one of
+/// the model's own parameters (contact stiffness × 1.3, one stated plausible range), on the
+/// model's packings. The diagnosis must not blame a missing effect for a mis-set parameter, and
+/// the re-tuning must move it the right way. Measured (2026-12-15): χ² 1.16, absorbed 54 %,
+/// stiffness +0.16 — the ridge's shrinkage 1/(1 + |S|²) ≈ 0.5 of the true +0.3, since at micro
+/// scale a one-range change is itself about one packing spread (sand friction 0.62 gave χ² 0.28).
+const PARAM: (&str, f64) = ("stiffness_scale", 1.3);
+
+#[test]
+fn a_mis_set_parameter_is_absorbed_by_re_tuning() {
+    let mut truth = model();
+    truth
+        .set_effect(effects::builtin(), PARAM.0, PARAM.1)
+        .unwrap();
+    let cands: Vec<(&str, f64)> = CASES.iter().map(|c| (c.0, c.2)).collect();
+    let (_, out) = case_of(&truth, 7, None, &SEEDS, &cands);
+    let d = &out.diagnosis;
+    assert!(d.nothing_missing, "{}", d.verdict());
+    let f = d.retune.iter().find(|r| r.name == PARAM.0).unwrap();
+    eprintln!(
+        "absorbed {:.0} % of χ² {:.1}; {} {:+.4}",
+        100.0 * d.absorbed_share,
+        d.chi2_total,
+        PARAM.0,
+        f.change
+    );
+    // Most of the residual is absorbed, and the parameter moves up (the ridge shrinks the change
+    // towards 0 by 1/(1 + |S|²), so its size is reported, not asserted).
+    assert!(d.absorbed_share > 0.5, "{}", d.verdict());
+    assert!(f.change > 0.0, "{f:?}");
 }
