@@ -105,6 +105,23 @@ pub fn simulate(
     let cfg = &cfg.with_grain_effects();
     let shapes = super::grain_shapes(cfg, base)?;
     let out = super::run(cfg, &shapes, &materials, progress, &mut |_, _| Ok(()))?;
+    // A specimen that did not carry its normal stress is no result of the model: refused here,
+    // so that no comparison, diagnosis or calibration silently uses it (nor caches it).
+    let dev = out.servo.max_window_deviation;
+    if !out.servo.usable() {
+        return Err(format!(
+            "run '{}' (seed {}{}): the servo did not hold σn = {:.4e} Pa (off by {:.0} % over a row interval; usable runs stay within {:.0} %): the specimen did not carry its normal stress, so its τ is not a result; change the model (e.g. a smaller effect value) or its preparation",
+            cfg.name,
+            cfg.run.seed,
+            cfg.active
+                .iter()
+                .map(|a| format!(", {} = {:.4e}", a.effect.name, a.value))
+                .collect::<String>(),
+            cfg.loading.normal_stress.0,
+            100.0 * dev,
+            100.0 * super::measure::SERVO_USABLE
+        ));
+    }
     let s = SimCurve {
         nominal: Curve {
             dh: out.rows.iter().map(|r| r.shear_displacement).collect(),

@@ -92,6 +92,20 @@ impl Row {
     }
 }
 
+/// Largest servo deviation ([`ServoStats::max_window_deviation`]) of a usable run. Healthy runs
+/// hold σn to 0.1–2 % (the mini preset 0.12 %, the micro preset ≲ 1 %); a run off by more than
+/// this did not carry the normal stress it was asked to (e.g. viscous damping β = 0.45 at micro
+/// scale left one specimen loose and moving, 167 % off, τ ≈ 0), and its τ is not a result.
+pub const SERVO_USABLE: f64 = 0.10;
+
+impl ServoStats {
+    /// Whether the run carried its normal stress (see [`SERVO_USABLE`]; NaN — no shear rows —
+    /// is not usable either).
+    pub fn usable(&self) -> bool {
+        self.max_window_deviation <= SERVO_USABLE
+    }
+}
+
 /// How well the servo held σn during shearing.
 #[derive(Debug, Clone, Copy, serde::Serialize)]
 pub struct ServoStats {
@@ -343,5 +357,29 @@ impl ServoTally {
             rms_deviation: (self.sum_sq_dev / self.n as f64).sqrt(),
             mean_deviation: self.sum / self.n as f64 / self.target - 1.0,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn stats(dev: f64) -> ServoStats {
+        ServoStats {
+            max_window_deviation: dev,
+            rms_deviation: dev,
+            mean_deviation: 0.0,
+        }
+    }
+
+    #[test]
+    fn a_run_is_usable_only_when_the_servo_held() {
+        // Healthy runs (mini 0.12 %, 10 mm box 0.87 %) and the limit itself are usable; the
+        // loose viscous specimen (167 %) and a run without shear rows (NaN) are not.
+        assert!(stats(0.0012).usable());
+        assert!(stats(0.0087).usable());
+        assert!(stats(SERVO_USABLE).usable());
+        assert!(!stats(1.67).usable());
+        assert!(!stats(f64::NAN).usable());
     }
 }

@@ -218,6 +218,13 @@ pub fn summary_text(s: &Summary) -> String {
         100.0 * s.servo.max_window_deviation,
         100.0 * s.servo.rms_deviation
     );
+    if !s.servo.usable() {
+        let _ = writeln!(
+            t,
+            "WARNING: NOT A USABLE RUN — the servo did not hold σn (usable runs stay within {:.0} %): the specimen did not carry its normal stress, so τ and the dilation above are not results of the model",
+            100.0 * super::measure::SERVO_USABLE
+        );
+    }
     let _ = writeln!(
         t,
         "wall time {:.1} s; shear stage {:.3e} sphere-steps/s",

@@ -7,9 +7,9 @@
 //! ring face (the lower one facing up, the upper one facing down, radial extent from the inner
 //! radius outwards by the largest shear displacement plus a grain) so grains cannot leave
 //! through the gap the shear opens between them — the faces stand for the ring walls' thickness.
-//! Walls are frictionless (materials/table1.toml). One known simplification: the ring's inner
-//! *edge* is not a contact of its own, so a sphere can poke into the corner by less than its
-//! radius before the cylinder or the ring face takes it.
+//! Walls are frictionless (materials/table1.toml). The rings' inner edges act through the end
+//! circles of the finite cylinders (`src/engine/wall.rs`), continuous with the surface and the
+//! ring faces, so a sphere straddling the split plane is held from the first touch.
 //!
 //! **Preparation** (paper §3.1): for each of the `layers` layers, the layer's solid volume
 //! `(1 − n_target)·π R²·H/layers` is split by the rubber **mass** fraction `w` into sand and
