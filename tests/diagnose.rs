@@ -294,7 +294,7 @@ fn cohesion_is_found_and_calibrated() {
 }
 
 #[test]
-#[ignore = "measured (2026-12-15, micro, seeds 1-3): viscous damping leaves peak τ within the packing spread (seed means 105, 101, 104 kPa at β = 0, 0.15, 0.3; final vertical displacement 211, 258, 203 µm, not monotonic) and at β = 0.45 one packing broke down (peak 6 kPa): no usable signature at this scale"]
+#[ignore = "measured (2026-12-15, micro, seeds 1-3): viscous damping leaves peak τ within the packing spread (seed means 105, 101, 104 kPa at β = 0, 0.15, 0.3; final vertical displacement 211, 258, 203 µm, not monotonic) and at β = 0.45 packing 2 did not carry its normal stress (servo 167 % off, τ ≈ 0; the loop now refuses such a run): no usable signature at this scale"]
 fn viscous_damping_is_found_and_calibrated() {
     let mut cands: Vec<(&str, f64)> = CASES.iter().map(|c| (c.0, c.2)).collect();
     cands.push((WEAK_CASE.0, WEAK_CASE.2));
