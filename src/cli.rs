@@ -414,5 +414,10 @@ pub enum Command {
         /// Settle the packing again instead of reading the cache.
         #[arg(long)]
         no_cache: bool,
+        /// Repetitions, interleaved: each figure is the median over them, and the ratio to
+        /// LIGGGHTS is also printed per repetition (measured side by side). On a shared machine
+        /// speeds drift by tens of % within minutes; 3 or more gives a figure worth quoting.
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..=20))]
+        repeat: u16,
     },
 }

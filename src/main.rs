@@ -984,6 +984,7 @@ fn try_main(cli: Cli) -> Result<()> {
             ours_only,
             cache,
             no_cache,
+            repeat,
         } => {
             let mut scenarios = Vec::new();
             for s in &scenario {
@@ -1004,6 +1005,7 @@ fn try_main(cli: Cli) -> Result<()> {
                 external: !ours_only,
                 cache: (!no_cache).then_some(cache),
                 base: PathBuf::from("."),
+                repeat: repeat as usize,
             };
             let report = bench::run(&opts, &mut |s| eprintln!("{s}"))?;
             println!("{report}");

@@ -38,6 +38,9 @@ pub struct Options {
     pub cache: Option<PathBuf>,
     /// Folder the shipped presets and materials are read from (scenario D).
     pub base: PathBuf,
+    /// Repetitions, interleaved (each figure is the median; ratios are also given per
+    /// repetition, measured side by side).
+    pub repeat: usize,
 }
 
 /// Seconds per stage over a run of steps.
@@ -129,6 +132,57 @@ fn time_ours(sc: &Scenario, steps: u64, threads: usize, count: bool) -> anyhow::
             rebuilds,
         }
     }))
+}
+
+/// The median-rate timing of each entry over the repetitions (an entry that failed in any
+/// repetition keeps its first failure).
+#[allow(clippy::type_complexity)]
+fn median_timings(
+    mut ext: Vec<Vec<(String, usize, Result<external::ExternalTiming, String>)>>,
+    mut ours: Vec<Vec<OurTiming>>,
+) -> (
+    Vec<(String, usize, Result<external::ExternalTiming, String>)>,
+    Vec<OurTiming>,
+) {
+    let mut e_out = Vec::new();
+    if let Some(first) = ext.first() {
+        for k in 0..first.len() {
+            let mut ok: Vec<(String, usize, Result<external::ExternalTiming, String>)> = Vec::new();
+            let mut err = None;
+            for r in ext.iter_mut() {
+                if k < r.len() {
+                    let item = std::mem::replace(&mut r[k], (String::new(), 0, Err(String::new())));
+                    if item.2.is_ok() {
+                        ok.push(item);
+                    } else if err.is_none() {
+                        err = Some(item);
+                    }
+                }
+            }
+            if let Some(e) = err {
+                e_out.push(e);
+                continue;
+            }
+            ok.sort_by(|a, b| {
+                let ra = a.2.as_ref().map_or(0.0, |t| t.rate());
+                let rb = b.2.as_ref().map_or(0.0, |t| t.rate());
+                ra.total_cmp(&rb)
+            });
+            let mid = ok.len() / 2;
+            e_out.push(ok.swap_remove(mid));
+        }
+    }
+    let mut o_out = Vec::new();
+    if let Some(first) = ours.first() {
+        for _ in 0..first.len() {
+            // In order: each repetition's first remaining entry is this thread count's.
+            let mut v: Vec<OurTiming> = ours.iter_mut().map(|r| r.remove(0)).collect();
+            v.sort_by(|a, b| a.rate.total_cmp(&b.rate));
+            let mid = v.len() / 2;
+            o_out.push(v.swap_remove(mid));
+        }
+    }
+    (e_out, o_out)
 }
 
 /// The machine's own parallel ceiling for this scenario: `copies` independent copies of the
@@ -321,42 +375,70 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
         let cand = probe.contacts.len() as f64 / n as f64;
         let touch = probe.contact_count() as f64 / n as f64;
         writeln!(rep, "\nscenario {}", sc.title).ok();
-        // External codes first, ours right after, so all figures share the same minute.
-        let mut ext: Vec<(String, usize, Result<external::ExternalTiming, String>)> = Vec::new();
-        if have_l {
-            for &t in &opts.threads {
-                if t > 1 && !have_mpi {
-                    continue;
-                }
-                log(format!("scenario {key}: LIGGGHTS on {t} process(es)"));
-                ext.push((
-                    "liggghts".into(),
-                    t,
-                    external::liggghts(&sc.world, opts.steps, 20, t),
-                ));
-                if matches!(ext.last(), Some((_, _, Err(_)))) {
-                    break;
+        // External codes first, ours right after, so all figures of one repetition share the
+        // same minute; `repeat` repetitions, interleaved, and each figure is the median over
+        // them (a shared machine's speed drifts by tens of % within minutes).
+        type Ext = Vec<(String, usize, Result<external::ExternalTiming, String>)>;
+        let mut reps_ext: Vec<Ext> = Vec::new();
+        let mut reps_ours: Vec<Vec<OurTiming>> = Vec::new();
+        for r in 0..opts.repeat.max(1) {
+            let tag = if opts.repeat > 1 {
+                format!(" (repetition {}/{})", r + 1, opts.repeat)
+            } else {
+                String::new()
+            };
+            let mut ext: Ext = Vec::new();
+            if have_l {
+                for &t in &opts.threads {
+                    if t > 1 && !have_mpi {
+                        continue;
+                    }
+                    log(format!("scenario {key}: LIGGGHTS on {t} process(es){tag}"));
+                    ext.push((
+                        "liggghts".into(),
+                        t,
+                        external::liggghts(&sc.world, opts.steps, 20, t),
+                    ));
+                    if matches!(ext.last(), Some((_, _, Err(_)))) {
+                        break;
+                    }
                 }
             }
-        }
-        if have_y {
-            for &t in &opts.threads {
-                log(format!("scenario {key}: YADE -j{t}"));
-                ext.push((
-                    "yade".into(),
-                    t,
-                    external::yade(&sc.world, key, opts.yade_steps, 20, t),
-                ));
-                if matches!(ext.last(), Some((_, _, Err(_)))) {
-                    break;
+            if have_y {
+                for &t in &opts.threads {
+                    log(format!("scenario {key}: YADE -j{t}{tag}"));
+                    ext.push((
+                        "yade".into(),
+                        t,
+                        external::yade(&sc.world, key, opts.yade_steps, 20, t),
+                    ));
+                    if matches!(ext.last(), Some((_, _, Err(_)))) {
+                        break;
+                    }
                 }
             }
+            let mut ours = Vec::new();
+            for &t in &opts.threads {
+                log(format!("scenario {key}: ours on {t} thread(s){tag}"));
+                ours.push(time_ours(&sc, opts.steps, t, counting)?);
+            }
+            reps_ext.push(ext);
+            reps_ours.push(ours);
         }
-        let mut ours = Vec::new();
-        for &t in &opts.threads {
-            log(format!("scenario {key}: ours on {t} thread(s)"));
-            ours.push(time_ours(&sc, opts.steps, t, counting)?);
-        }
+        // Per repetition, the ratios measured side by side: ours (each thread count) over
+        // LIGGGHTS 1 process.
+        let side_by_side: Vec<Vec<f64>> = reps_ext
+            .iter()
+            .zip(&reps_ours)
+            .filter_map(|(e, o)| {
+                let l = e
+                    .iter()
+                    .find(|(c, t, r)| c == "liggghts" && *t == 1 && r.is_ok())
+                    .map(|(_, _, r)| r.as_ref().expect("ok").rate())?;
+                Some(o.iter().map(|x| x.rate / l).collect())
+            })
+            .collect();
+        let (ext, ours) = median_timings(reps_ext, reps_ours);
         let l1 = ext
             .iter()
             .find(|(c, t, r)| c == "liggghts" && *t == 1 && r.is_ok())
@@ -410,6 +492,21 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
                 }
             }
             .ok();
+        }
+        if side_by_side.len() > 1 {
+            for (k, o) in ours.iter().enumerate() {
+                let mut v: Vec<f64> = side_by_side.iter().map(|r| r[k]).collect();
+                v.sort_by(f64::total_cmp);
+                writeln!(
+                    rep,
+                    "ours {} thread(s) / LIGGGHTS 1p, measured side by side in each of {} repetitions: {} (median {:.2})",
+                    o.threads,
+                    v.len(),
+                    v.iter().map(|x| format!("{x:.2}")).collect::<Vec<_>>().join(", "),
+                    v[v.len() / 2]
+                )
+                .ok();
+            }
         }
         if ours.len() > 1 {
             let (t, speedup) = (ours[1].threads, ours[1].rate / ours[0].rate);
