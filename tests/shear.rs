@@ -329,3 +329,49 @@ fn mass_scaling_lengthens_the_step_by_its_square_root_and_says_so() {
         a.dt_s, b.dt_s, a.rubber_mass_fraction, b.rubber_mass_fraction
     );
 }
+
+/// A specimen whose porosity target leaves too little solid is flagged, not passed off as the
+/// requested one: with bubble-packing distance 140 (~30 overlapping spheres per grain) the pebble
+/// count of 0.19 inserts a third of the grains needed, and the specimen settles to about half the
+/// height it was compacted to (measured in a 14 × 7 mm box: 48 %, true porosity 0.77 after
+/// compaction). The 10 × 5 mm clump run at distance 100 is not flagged.
+#[test]
+fn a_too_loose_specimen_is_flagged() {
+    let text = r#"
+preset = "mini"
+name = "test-too-loose"
+[box]
+diameter = "7 mm"
+height = "3.5 mm"
+[specimen]
+rubber_fraction = 0.0
+layers = 2
+grain_size_min = "0.9 mm"
+grain_size_max = "1.5 mm"
+[shapes]
+procedural = 4
+distance = 140
+[loading]
+max_shear_strain = 0.005
+[run]
+record_every_strain = 0.0025
+vtk_frames = 1
+"#;
+    let cfg = config::from_str(text, "tests/shear.rs").unwrap_or_else(|e| panic!("{e}"));
+    let dir = std::env::temp_dir().join(format!("sandrubber-shear-loose-{}", std::process::id()));
+    sandrubber::io::output::prepare_dir(&dir, true).unwrap();
+    let (report, outcome) = shear::execute(&cfg, Path::new("."), &dir, &mut |_: &str, _: f64| {})
+        .unwrap_or_else(|e| panic!("{e}"));
+    let s = shear::report::summary(&cfg, &outcome);
+    let top = s.preparation.layers.last().unwrap().target_height_m;
+    eprintln!(
+        "h0 {:.3} mm of {:.3} mm; true porosity after compaction {:.3}",
+        s.preparation.height_m * 1e3,
+        top * 1e3,
+        s.preparation.porosity_after_compaction
+    );
+    assert!(s.preparation.height_m < 0.8 * top, "{report}");
+    assert!(report.contains("THE SPECIMEN IS TOO LOOSE"), "{report}");
+    assert!(!shear::report::summary_text(&runs()[0].summary).contains("TOO LOOSE"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -164,6 +164,22 @@ pub fn summary_text(s: &Summary) -> String {
         "porosity (PFC count, member-sphere volumes summed) {:.4} after compaction, {:.4} under σn; target {:.2} counted as {:?}",
         p.pebble_porosity_after_compaction, p.pebble_porosity, p.porosity_target, p.porosity_counts
     );
+    // A specimen that settles far below the height it was compacted to was too loose: the solid
+    // inserted for the porosity target was too little. With the pebble count and many
+    // overlapping spheres per grain (bubble-packing distance 140: ~30) the summed member volumes
+    // are ~3× the grain volume, so a PFC-counted 0.19 leaves a true porosity near 0.77.
+    if let Some(top) = p.layers.last().map(|l| l.target_height_m) {
+        if p.height_m < 0.8 * top {
+            let _ = writeln!(
+                t,
+                "WARNING: THE SPECIMEN IS TOO LOOSE — under σn it settled to {:.0} % of the {:.3} mm it was compacted to (true porosity {:.2} after compaction): the porosity target counted as {:?} left too little solid for this grain resolution; count it as solid (specimen.porosity_counts = \"solid\") or lower the target",
+                100.0 * p.height_m / top,
+                top * 1e3,
+                p.porosity_after_compaction,
+                p.porosity_counts
+            );
+        }
+    }
     let _ = writeln!(
         t,
         "time step {:.3e} s = {:.2} × critical {:.3e} s (set by {}); inertial number {:.2e}",
