@@ -363,15 +363,18 @@ vtk_frames = 1
     let (report, outcome) = shear::execute(&cfg, Path::new("."), &dir, &mut |_: &str, _: f64| {})
         .unwrap_or_else(|e| panic!("{e}"));
     let s = shear::report::summary(&cfg, &outcome);
-    let top = s.preparation.layers.last().unwrap().target_height_m;
     eprintln!(
-        "h0 {:.3} mm of {:.3} mm; true porosity after compaction {:.3}",
+        "h0 {:.3} mm, {:.2} of the compacted height; true porosity after compaction {:.3}",
         s.preparation.height_m * 1e3,
-        top * 1e3,
+        s.preparation.settlement().unwrap(),
         s.preparation.porosity_after_compaction
     );
-    assert!(s.preparation.height_m < 0.8 * top, "{report}");
+    assert!(s.preparation.too_loose(), "{report}");
     assert!(report.contains("THE SPECIMEN IS TOO LOOSE"), "{report}");
-    assert!(!shear::report::summary_text(&runs()[0].summary).contains("TOO LOOSE"));
+    // The healthy runs of this file are not flagged.
+    for r in runs() {
+        assert!(!r.summary.preparation.too_loose(), "{}", r.summary.name);
+        assert!(!shear::report::summary_text(&r.summary).contains("TOO LOOSE"));
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

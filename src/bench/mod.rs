@@ -134,8 +134,16 @@ fn time_ours(sc: &Scenario, steps: u64, threads: usize, count: bool) -> anyhow::
     }))
 }
 
-/// The median-rate timing of each entry over the repetitions (an entry that failed in any
-/// repetition keeps its first failure).
+/// LIGGGHTS on 1 process's rate among external timings, when it ran.
+fn liggghts_1p(ext: &[(String, usize, Result<external::ExternalTiming, String>)]) -> Option<f64> {
+    ext.iter()
+        .find(|(c, t, r)| c == "liggghts" && *t == 1 && r.is_ok())
+        .and_then(|(_, _, r)| r.as_ref().ok().map(|e| e.rate()))
+}
+
+/// The median-rate timing of each entry over the repetitions (the upper middle one for an even
+/// count, so that the figure is a measured run; an entry that failed in any repetition keeps
+/// its first failure).
 #[allow(clippy::type_complexity)]
 fn median_timings(
     mut ext: Vec<Vec<(String, usize, Result<external::ExternalTiming, String>)>>,
@@ -431,18 +439,12 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
             .iter()
             .zip(&reps_ours)
             .filter_map(|(e, o)| {
-                let l = e
-                    .iter()
-                    .find(|(c, t, r)| c == "liggghts" && *t == 1 && r.is_ok())
-                    .map(|(_, _, r)| r.as_ref().expect("ok").rate())?;
+                let l = liggghts_1p(e)?;
                 Some(o.iter().map(|x| x.rate / l).collect())
             })
             .collect();
         let (ext, ours) = median_timings(reps_ext, reps_ours);
-        let l1 = ext
-            .iter()
-            .find(|(c, t, r)| c == "liggghts" && *t == 1 && r.is_ok())
-            .map(|(_, _, r)| r.as_ref().expect("ok").rate());
+        let l1 = liggghts_1p(&ext);
         let ratio = |x: f64| l1.map_or("—".to_string(), |l| format!("{:.2}", x / l));
         writeln!(
             rep,
@@ -503,7 +505,7 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
                     o.threads,
                     v.len(),
                     v.iter().map(|x| format!("{x:.2}")).collect::<Vec<_>>().join(", "),
-                    v[v.len() / 2]
+                    0.5 * (v[(v.len() - 1) / 2] + v[v.len() / 2])
                 )
                 .ok();
             }

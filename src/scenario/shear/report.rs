@@ -43,6 +43,27 @@ pub struct Preparation {
     pub fibre_sphere_density: f64,
 }
 
+/// Height under σn over the compacted height below which a specimen is too loose. Healthy
+/// specimens settle by a few % at most (10 × 5 mm box: 0.96–1.04); one prepared with too little
+/// solid collapses (distance 140 with the pebble count: 0.48).
+pub const LOOSE_SETTLEMENT: f64 = 0.8;
+
+impl Preparation {
+    /// Height under σn over the height of the last compacted layer's target (`None` without
+    /// layers).
+    pub fn settlement(&self) -> Option<f64> {
+        self.layers
+            .last()
+            .map(|l| self.height_m / l.target_height_m)
+    }
+
+    /// Whether the specimen settled below [`LOOSE_SETTLEMENT`] of its compacted height: the
+    /// solid inserted for the porosity target was too little.
+    pub fn too_loose(&self) -> bool {
+        self.settlement().is_some_and(|r| r < LOOSE_SETTLEMENT)
+    }
+}
+
 /// The summary written as `summary.json`.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct Summary {
@@ -164,21 +185,19 @@ pub fn summary_text(s: &Summary) -> String {
         "porosity (PFC count, member-sphere volumes summed) {:.4} after compaction, {:.4} under σn; target {:.2} counted as {:?}",
         p.pebble_porosity_after_compaction, p.pebble_porosity, p.porosity_target, p.porosity_counts
     );
-    // A specimen that settles far below the height it was compacted to was too loose: the solid
-    // inserted for the porosity target was too little. With the pebble count and many
-    // overlapping spheres per grain (bubble-packing distance 140: ~30) the summed member volumes
-    // are ~3× the grain volume, so a PFC-counted 0.19 leaves a true porosity near 0.77.
-    if let Some(top) = p.layers.last().map(|l| l.target_height_m) {
-        if p.height_m < 0.8 * top {
-            let _ = writeln!(
-                t,
-                "WARNING: THE SPECIMEN IS TOO LOOSE — under σn it settled to {:.0} % of the {:.3} mm it was compacted to (true porosity {:.2} after compaction): the porosity target counted as {:?} left too little solid for this grain resolution; count it as solid (specimen.porosity_counts = \"solid\") or lower the target",
-                100.0 * p.height_m / top,
-                top * 1e3,
-                p.porosity_after_compaction,
-                p.porosity_counts
-            );
-        }
+    // With the pebble count and many overlapping spheres per grain (bubble-packing distance
+    // 140: ~30) the summed member volumes are ~3× the grain volume, so a PFC-counted 0.19
+    // leaves a true porosity near 0.77 and the specimen collapses under σn.
+    if p.too_loose() {
+        let top = p.layers.last().map_or(f64::NAN, |l| l.target_height_m);
+        let _ = writeln!(
+            t,
+            "WARNING: THE SPECIMEN IS TOO LOOSE — under σn it settled to {:.0} % of the {:.3} mm it was compacted to (true porosity {:.2} after compaction): the porosity target counted as {:?} left too little solid for this grain resolution; count it as solid (specimen.porosity_counts = \"solid\") or lower the target",
+            100.0 * p.height_m / top,
+            top * 1e3,
+            p.porosity_after_compaction,
+            p.porosity_counts
+        );
     }
     let _ = writeln!(
         t,
