@@ -323,10 +323,14 @@ pub enum Command {
         /// The model's run file.
         #[arg(long)]
         config: PathBuf,
-        /// Candidate effects (default: every effect of the catalog not already in the model).
+        /// Candidate effects (default: every effect of the catalog not already in the model
+        /// that has an off value; one that replaces a law, such as hertz_mindlin, cannot be
+        /// probed by amount).
         #[arg(long, value_delimiter = ',')]
         candidates: Vec<String>,
-        /// Probe values EFFECT=VALUE (default: the middle of the effect's range on its scale).
+        /// Probe values EFFECT=VALUE (default: the middle of the effect's range on its scale);
+        /// the lower probe is a third of the way from the effect's off (0, a factor's 1, or a
+        /// strength's +∞: three times the probe).
         #[arg(long, value_delimiter = ',')]
         probe: Vec<String>,
         /// Model parameters that re-tuning may change.

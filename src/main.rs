@@ -452,6 +452,7 @@ fn try_main(cli: Cli) -> Result<()> {
                 reg.iter()
                     .copied()
                     .filter(|e| !cfg.active.iter().any(|a| a.effect.name == e.name))
+                    .filter(|e| e.off != sandrubber::physics::effects::Off::Replaces)
                     .collect()
             } else {
                 candidates

@@ -17,13 +17,21 @@
 //!   falls by 27–65 % only (one or three specimens against three or five model seeds; measured,
 //!   see the ignored test `rolling_resistance_on_another_specimen`).
 //!
-//! Hidden effects, chosen for strong, different signatures at micro scale: rolling resistance
-//! μr = 0.15 (probes 0.067/0.2) and cohesion 350 kPa (probes 133/400 kPa). No third effect of the
-//! catalog has a usable signature here: viscous damping stays within the packing spread (the
-//! ignored test `viscous_damping_is_found_and_calibrated` has the figures); fibre bending at the
-//! top of its range moved peak τ by +12 kPa against a ~10 kPa spread; fibre bending, bond
-//! breakage, Hertz–Mindlin and sand angularity have an "off" that is not at parameter 0, which
-//! the two-probe interpolation through (0, 0) assumes.
+//! Hidden effects, chosen for strong signatures at micro scale: rolling resistance μr = 0.15
+//! (probes 0.067/0.2), cohesion 350 kPa (probes 133/400 kPa) and box-wall friction μw = 0.4
+//! (probes 0.167/0.5). On this signature (4 bins of τ and of the vertical displacement, one
+//! normal stress) all three raise the peak and the dilation, and the diagnosis flags them as
+//! twins (|cos| 0.95–0.98); the tests accept the hidden effect ranked first or flagged as the
+//! first one's twin, the flag checked to be a true collinearity.
+//!
+//! Effects of the catalog without a usable signature here (measured 2026-12-15, seeds 1–3):
+//! viscous damping stays within the packing spread (the ignored test
+//! `viscous_damping_is_found_and_calibrated` has the figures); fibre bending at the top of its
+//! range moved peak τ by +12 kPa against a ~10 kPa spread; bond breakage, even on a 40 %-rubber
+//! specimen at a strength of 100 kPa (25 of 168 bonds broken in the compaction, 5 more in the
+//! shear), changed the seed-mean peak τ by +2 kPa: a twin measurement with 200 kPa hidden was
+//! "nothing missing" (model-form χ² 0.8 against 13.6). Sand angularity is strong but not smooth
+//! in its parameter: one seed's peak τ was 243, 236 kPa at distance 70, 100, another's 193, 117.
 
 use sandrubber::analysis::diagnose::TWIN_COS;
 use sandrubber::io::measurement::{self, Measurement, Noise};
@@ -38,9 +46,10 @@ const INDEPENDENT_SEED: u64 = 11;
 
 /// (hidden effect, hidden value, upper probe value (the lower is a third of it), fallback
 /// calibration interval). The hidden values lie between the probes.
-const CASES: [(&str, f64, f64, (f64, f64)); 2] = [
+const CASES: [(&str, f64, f64, (f64, f64)); 3] = [
     ("rolling_resistance", 0.15, 0.2, (0.03, 0.4)),
     ("cohesion", 3.5e5, 4e5, (5e4, 8e5)),
+    ("wall_friction", 0.4, 0.5, (0.1, 0.8)),
 ];
 
 /// The third effect, ignored (see its test): viscous damping β = 0.3 between its probes.
@@ -173,8 +182,8 @@ fn case_of(
 /// Per case (the hidden ones of [`CASES`] on the model's own packings, then the null on an
 /// independent specimen): computed once, on first use.
 fn shared(k: usize) -> &'static (Measurement, dgn::Outcome) {
-    static S: [OnceLock<(Measurement, dgn::Outcome)>; 3] =
-        [OnceLock::new(), OnceLock::new(), OnceLock::new()];
+    static S: [OnceLock<(Measurement, dgn::Outcome)>; CASES.len() + 1] =
+        [const { OnceLock::new() }; CASES.len() + 1];
     S[k].get_or_init(|| {
         let t0 = std::time::Instant::now();
         let cands: Vec<(&str, f64)> = CASES.iter().map(|c| (c.0, c.2)).collect();
@@ -209,12 +218,13 @@ fn ranked_first(out: &dgn::Outcome, name: &str, hidden: f64) {
     );
 }
 
-/// `calibrate --add` the hidden effect, its Brent bracket the diagnosis' fitted value ± 3
-/// bootstrap sd (within the effect's range; the fallback interval when the fit is 0): the curve
+/// `calibrate --add` the hidden effect, its Brent bracket the diagnosis' fitted amount ± 3
+/// bootstrap sd (at least ± 20 %, within the effect's range; the fallback interval when the fit
+/// is 0): the curve
 /// error (whitened RMS) falls by ≥ 80 %, and the recovered value lies within its stated 95 %
 /// interval (t(n−1) × the spread of per-seed fits) of the hidden one.
 fn calibrates(k: usize, meas: &Measurement, out: &dgn::Outcome, c: (&str, f64, f64, (f64, f64))) {
-    let (name, hidden, _, fallback) = c;
+    let (name, hidden, probe, fallback) = c;
     let e = effect(name);
     let row = out
         .diagnosis
@@ -222,12 +232,16 @@ fn calibrates(k: usize, meas: &Measurement, out: &dgn::Outcome, c: (&str, f64, f
         .iter()
         .find(|c| c.name == name)
         .unwrap();
-    let bracket = if row.value > 0.0 {
-        let h = (3.0 * row.value_sd).max(0.2 * row.value);
-        (
-            (row.value - h).max(0.02 * e.range.1),
-            (row.value + h).min(e.range.1),
-        )
+    // The bracket is set on the effect's amount axis (linear in the value from an off at 0, in
+    // its inverse for a strength), then carried over to values.
+    let axis = e.axis(probe).unwrap();
+    let bracket = if row.amount > 0.0 {
+        let h = (3.0 * row.amount_sd).max(0.2 * row.amount);
+        let (a, b) = (
+            axis.value((row.amount - h).max(0.2 * row.amount)),
+            axis.value(row.amount + h),
+        );
+        (a.min(b).max(e.range.0), a.max(b).min(e.range.1))
     } else {
         fallback
     };
@@ -291,6 +305,13 @@ fn cohesion_is_found_and_calibrated() {
     let (meas, out) = shared(1);
     ranked_first(out, CASES[1].0, CASES[1].1);
     calibrates(1, meas, out, CASES[1]);
+}
+
+#[test]
+fn wall_friction_is_found_and_calibrated() {
+    let (meas, out) = shared(2);
+    ranked_first(out, CASES[2].0, CASES[2].1);
+    calibrates(2, meas, out, CASES[2]);
 }
 
 #[test]

@@ -4,7 +4,7 @@
 //! it on. The effect scales the sand–sand friction coefficient.
 
 use sandrubber::physics::contact::Tangential;
-use sandrubber::physics::effects::{self, Effect, Model};
+use sandrubber::physics::effects::{self, Effect, Model, Off};
 use sandrubber::scenario::shear::config;
 
 // --- the one file ---------------------------------------------------------------------------
@@ -29,6 +29,7 @@ pub static SAND_FRICTION: Effect = Effect {
     range: (0.0, 3.0),
     default: 1.0,
     log_scale: false,
+    off: Off::At(1.0),
     physics: "src/physics/contact/tangential_coulomb.rs",
     summary: "μ of sand–sand contacts times this factor",
     apply,

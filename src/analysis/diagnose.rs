@@ -29,10 +29,12 @@
 //!    block diagonal, and the measured noise); `rᵀ A r` is a weighted sum of χ²₁ variables with
 //!    the eigenvalues of `A M` as weights, and Satterthwaite's `a·χ²_b` with the same mean
 //!    (`tr AM`) and variance (`2 tr (AM)²`) gives the quantile;
-//! 4. each candidate is run at two values `lo < hi`; its whitened response as a function of its
-//!    value `p` is the piecewise-linear interpolation through `(0, 0)`, `(lo, Δlo)`, `(hi, Δhi)`
-//!    (seed means of per-seed differences), extrapolated along the last segment up to the top
-//!    of its range. A 1-D fit (a grid of [`GRID`] values and golden section) minimises the ridge
+//! 4. each candidate is run at two *amounts* `lo < hi` (amount 0 is the effect off, 1 its upper
+//!    probe; [`crate::physics::effects::Axis`] maps amounts to values, linearly from an off at 0
+//!    or at a factor's 1, through the inverse for a strength whose off is +∞); its whitened
+//!    response as a function of the amount `p` is the piecewise-linear interpolation through
+//!    `(0, 0)`, `(lo, Δlo)`, `(hi, Δhi)` (seed means of per-seed differences), extrapolated
+//!    along the last segment up to the candidate's `max`. A 1-D fit (a grid of [`GRID`] values and golden section) minimises the ridge
 //!    χ² of `r − Δ(p)`, re-tuning re-solved at each `p`; the explained share is
 //!    `(χ²_mf − χ²_after)/χ²_mf` clamped to [0, 1], and the fitted `p` is the diagnosis' own
 //!    estimate of the missing parameter. Uncertainties (shares, `p`) and P(first) by a seeded
@@ -94,13 +96,15 @@ pub struct Probe {
     pub runs: Vec<Vec<f64>>,
 }
 
-/// A candidate effect run on every seed at two values `lo < hi` (its "off" is 0).
+/// A candidate effect run on every seed at two amounts `0 < lo < hi` (amount 0 is its off; see
+/// [`crate::physics::effects::Axis`], which maps amounts to the parameter's values).
 #[derive(Debug, Clone)]
 pub struct Candidate {
     pub name: String,
+    pub axis: crate::physics::effects::Axis,
     pub lo: f64,
     pub hi: f64,
-    /// Largest value the 1-D fit may take (the top of the effect's range).
+    /// Largest amount the 1-D fit may take.
     pub max: f64,
     /// Stacked signature per seed at `lo` and at `hi`.
     pub runs_lo: Vec<Vec<f64>>,
@@ -138,7 +142,12 @@ pub struct CandidateRow {
     pub share_sd: f64,
     /// Fraction of bootstrap draws in which it ranks first.
     pub p_first: f64,
-    /// The 1-D fit: the candidate's value (SI) that explains most, ± its bootstrap sd.
+    /// The 1-D fit: the candidate's amount that explains most (0: off; 1: the upper probe),
+    /// ± its bootstrap sd.
+    pub amount: f64,
+    pub amount_sd: f64,
+    /// The same as the parameter's value (SI; +∞ for a strength at amount 0), ± the amount's sd
+    /// carried over by the axis' slope.
     pub value: f64,
     pub value_sd: f64,
     /// Ridge χ² left with this candidate at its fitted value.
@@ -547,13 +556,17 @@ pub fn diagnose(inp: &Inputs, seed: u64) -> Diagnosis {
     let mut rows: Vec<CandidateRow> = (0..nc)
         .map(|j| {
             let (s, p, after) = fit0[j];
+            let axis = &inp.candidates[j].axis;
+            let sd = super::lab::mean_std(&values[j]).1;
             CandidateRow {
                 name: inp.candidates[j].name.clone(),
                 share: s,
                 share_sd: super::lab::mean_std(&shares[j]).1,
                 p_first: first[j] as f64 / DRAWS as f64,
-                value: p,
-                value_sd: super::lab::mean_std(&values[j]).1,
+                amount: p,
+                amount_sd: sd,
+                value: axis.value(p),
+                value_sd: axis.slope(p) * sd,
                 chi2_after: after,
                 visibility: project_off(&basis, &e.responses[j].d_hi).norm(),
             }
@@ -587,7 +600,7 @@ pub fn diagnose(inp: &Inputs, seed: u64) -> Diagnosis {
                 .iter()
                 .position(|c| c.name == top.name)
                 .unwrap_or(0);
-            let u = e.responses[j].at(top.value);
+            let u = e.responses[j].at(top.amount);
             let au = &e.ridge.a * &u;
             let uau = u.dot(&au);
             let a2 = if uau > 0.0 {
@@ -671,6 +684,10 @@ mod tests {
                 .iter()
                 .map(|(name, resp)| Candidate {
                     name: name.to_string(),
+                    axis: crate::physics::effects::Axis {
+                        off: crate::physics::effects::Off::Zero,
+                        probe: 1.0,
+                    },
                     lo: 1.0 / 3.0,
                     hi: 1.0,
                     max: 3.0,

@@ -404,6 +404,12 @@ impl World {
         }
     }
 
+    /// Fibre bonds still intact, of all bonds.
+    pub fn bonds_intact(&self) -> (usize, usize) {
+        let st = &self.bonds.state;
+        (st.iter().filter(|b| b.intact).count(), st.len())
+    }
+
     /// Stage 5 of [`Self::compute_forces`]: sums per sphere, per body and per wall, and the
     /// walls' (servo) velocities.
     pub fn sum_forces(&mut self) {

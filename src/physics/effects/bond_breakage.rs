@@ -3,7 +3,7 @@
 //! `|F̄s|/A' + |M̄t|·R̄/J` does. One parameter sets both (tensile strength = cohesion), so a fibre
 //! pulled straight breaks at the load `σt·π·R̄²`.
 
-use super::{Effect, Model};
+use super::{Effect, Model, Off};
 
 fn apply(m: &mut Model, strength: f64) {
     m.bond.tensile_strength = Some(strength);
@@ -17,6 +17,7 @@ pub const EFFECT: Effect = Effect {
     range: (1e3, 1e9),
     default: 1e6,
     log_scale: true,
+    off: Off::Infinity,
     physics: "src/physics/bond/parallel_bond.rs",
     summary: "fibre bonds break above this stress (tensile and shear)",
     apply,

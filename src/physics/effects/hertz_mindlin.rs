@@ -2,7 +2,7 @@
 //! contacts: `Fn = 4/3·E*·√R*·δ^(3/2)`, shear stiffness by Mindlin's ratio for ν = 0.25. The
 //! parameter is the effective modulus `E*`; contacts with rubber keep the linear law.
 
-use super::{Effect, Model};
+use super::{Effect, Model, Off};
 use crate::physics::contact::Normal;
 
 /// Poisson's ratio of the sand (quartz ≈ 0.25).
@@ -28,6 +28,7 @@ pub const EFFECT: Effect = Effect {
     range: (1e8, 1e11),
     default: 3e9,
     log_scale: true,
+    off: Off::Replaces,
     physics: "src/physics/contact/normal_hertz.rs",
     summary: "non-linear Hertz normal force, Mindlin shear stiffness, on sand–sand and sand–wall",
     apply,

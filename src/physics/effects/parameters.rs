@@ -10,7 +10,7 @@
 //!
 //! They are applied before the effects, so an effect that replaces a law (Hertz) is not scaled.
 
-use super::{Effect, Model};
+use super::{Effect, Model, Off};
 use crate::physics::contact::{Normal, Tangential};
 
 fn sand_friction(m: &mut Model, mu: f64) {
@@ -43,6 +43,8 @@ pub const SAND_FRICTION: Effect = Effect {
     range: (0.05, 1.5),
     default: 0.55,
     log_scale: false,
+    // A parameter is never off; its Table 1 value stands in (a diagnosis only steps it).
+    off: Off::At(0.55),
     physics: "src/physics/contact/mod.rs (Tangential::Coulomb)",
     summary: "μ of sand–sand and sand–rubber contacts (walls stay frictionless)",
     apply: sand_friction,
@@ -56,6 +58,7 @@ pub const STIFFNESS_SCALE: Effect = Effect {
     range: (0.1, 10.0),
     default: 1.0,
     log_scale: true,
+    off: Off::At(1.0),
     physics: "src/physics/contact/normal_linear.rs",
     summary: "all contact stiffnesses times this factor",
     apply: stiffness_scale,

@@ -1,7 +1,7 @@
 //! Rolling resistance (PFC rrlinear, `src/physics/contact/rolling_rrlinear.rs`) on every contact
 //! involving sand: a couple `|M| ≤ μr·R̄·Fn` resisting relative rolling.
 
-use super::{Effect, Model};
+use super::{Effect, Model, Off};
 use crate::physics::contact::Rolling;
 
 fn apply(m: &mut Model, mu_r: f64) {
@@ -16,6 +16,7 @@ pub const EFFECT: Effect = Effect {
     range: (0.0, 1.0),
     default: 0.05,
     log_scale: false,
+    off: Off::Zero,
     physics: "src/physics/contact/rolling_rrlinear.rs",
     summary: "rrlinear couple on sand contacts, kr = ks·R̄², |M| ≤ μr·R̄·Fn",
     apply,

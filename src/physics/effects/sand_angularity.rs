@@ -2,7 +2,7 @@
 //! (`src/shape/bubble.rs`; more spheres and a closer fit to the grain's surface as it rises),
 //! or, at 0, one sphere of equal volume per grain.
 
-use super::{Effect, Model};
+use super::{Effect, Model, Off};
 
 fn apply(m: &mut Model, distance: f64) {
     m.grains.clumps = distance > 0.0;
@@ -18,6 +18,9 @@ pub const EFFECT: Effect = Effect {
     range: (0.0, 170.0),
     default: 100.0,
     log_scale: false,
+    // Off for a model of spheres (the variant it replaces); a clumps model's own distance is
+    // not an off, so diagnose angularity against a spheres model.
+    off: Off::Zero,
     physics: "src/shape/bubble.rs",
     summary: "grains as clumps at this resolution instead of equal-volume spheres",
     apply,

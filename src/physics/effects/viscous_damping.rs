@@ -1,7 +1,7 @@
 //! Viscous contact damping (`src/physics/contact/damping_viscous.rs`) on every pair: normal and
 //! tangential dashpots at a fraction β of the critical damping.
 
-use super::{Effect, Model};
+use super::{Effect, Model, Off};
 use crate::physics::contact::Damping;
 
 fn apply(m: &mut Model, ratio: f64) {
@@ -18,6 +18,7 @@ pub const EFFECT: Effect = Effect {
     range: (0.0, 0.9),
     default: 0.3,
     log_scale: false,
+    off: Off::Zero,
     physics: "src/physics/contact/damping_viscous.rs",
     summary: "dashpots 2β√(m*k) in parallel with the normal and shear springs",
     apply,

@@ -68,8 +68,14 @@ pub fn tune_step(e: &Effect, v: f64) -> f64 {
     }
 }
 
-/// The lower probe of a candidate: a third of its (upper) probe value.
+/// The lower probe of a candidate, as an amount: a third of the way from its off to its (upper)
+/// probe value (for a strength, three times the probe).
 pub const LOW_PROBE: f64 = 1.0 / 3.0;
+
+/// How far past the upper probe a candidate's 1-D fit may extrapolate its response, in amounts
+/// (the effect's range may stop it sooner). Five probes: the top of the range for rolling
+/// resistance probed at 0.2; a strength down to a fifth of its probe.
+pub const FIT_REACH: f64 = 5.0;
 
 /// Runs `jobs` (configuration, effect values, seed) in parallel, in order.
 pub fn run_batch(
@@ -243,6 +249,8 @@ pub struct Outcome {
     /// Per measurement: the baseline comparison.
     pub baseline: Vec<crate::analysis::lab::Comparison>,
     pub configs: Vec<ShearConfig>,
+    /// Per candidate (in the plan's order): its amount axis.
+    pub axes: Vec<crate::physics::effects::Axis>,
 }
 
 /// Runs (or reuses) every run of the plan on each measurement's conditions and diagnoses.
@@ -258,16 +266,15 @@ pub fn diagnose(ms: &[Measurement], plan: &Plan) -> Result<Outcome, String> {
         let p = tune_step(e, v);
         variants.push((e.name.into(), vec![(e.name.into(), p)], p - v));
     }
+    let mut axes = Vec::new();
     for (e, probe) in &plan.candidates {
-        if probe.is_nan() || *probe <= 0.0 {
-            return Err(format!(
-                "--probe {}: expected a value > 0 (the candidate's off is 0), got {probe}",
-                e.name
-            ));
-        }
-        let lo = probe * LOW_PROBE;
-        variants.push((e.name.into(), vec![(e.name.into(), lo)], lo));
-        variants.push((e.name.into(), vec![(e.name.into(), *probe)], *probe));
+        let axis = e
+            .axis(*probe)
+            .map_err(|m| format!("--probe {}: {m}", e.name))?;
+        let lo = axis.value(LOW_PROBE);
+        variants.push((e.name.into(), vec![(e.name.into(), lo)], LOW_PROBE));
+        variants.push((e.name.into(), vec![(e.name.into(), *probe)], 1.0));
+        axes.push(axis);
     }
     let mut measured = Vec::new();
     let mut measured_sd = Vec::new();
@@ -355,13 +362,14 @@ pub fn diagnose(ms: &[Measurement], plan: &Plan) -> Result<Outcome, String> {
             .candidates
             .iter()
             .enumerate()
-            .map(|(j, (e, hi))| {
+            .map(|(j, (e, _))| {
                 let v = 1 + nt + 2 * j;
                 dg::Candidate {
                     name: e.name.into(),
-                    lo: variants[v].2,
-                    hi: *hi,
-                    max: e.range.1,
+                    axis: axes[j],
+                    lo: LOW_PROBE,
+                    hi: 1.0,
+                    max: axes[j].reach(e.range).min(FIT_REACH),
                     runs_lo: per_variant[v].clone(),
                     runs_hi: per_variant[v + 1].clone(),
                 }
@@ -374,6 +382,7 @@ pub fn diagnose(ms: &[Measurement], plan: &Plan) -> Result<Outcome, String> {
         feature_changes,
         baseline,
         configs,
+        axes,
     })
 }
 
@@ -433,7 +442,7 @@ pub fn write_report(
             .enumerate()
             .find(|(_, (e, _))| e.name == c.name)
             .ok_or_else(|| format!("diagnosis: candidate {} is not in the plan", c.name))?;
-        let lo = probe * LOW_PROBE;
+        let lo = out.axes[j].value(LOW_PROBE);
         let fc: Vec<String> = out.feature_changes[j]
             .iter()
             .map(|f| format!("{:+.1}/{:+.3}", f[0] * 1e-3, f[7] * 1e3))

@@ -448,6 +448,8 @@ pub struct Outcome {
     pub rose_end: Vec<usize>,
     pub wall_seconds: f64,
     pub sphere_steps_per_second: f64,
+    /// Fibre bonds intact at the end.
+    pub bonds_intact_end: usize,
 }
 
 /// The shear stage at the top of step `k` (before that step's forces): what a checkpoint keeps of
@@ -672,6 +674,7 @@ pub fn run_resumable(
         rose_end,
         wall_seconds: wall_before + t0.elapsed().as_secs_f64(),
         sphere_steps_per_second: spheres * total as f64 / shear_seconds.max(1e-9),
+        bonds_intact_end: w.bonds_intact().0,
         specimen: sp,
     })
 }
@@ -718,6 +721,8 @@ fn start_shear(
         inertial_number: inertial_number(cfg, h0, rho_s),
         mass_scaling: cfg.run.mass_scaling,
         fibre_sphere_density: sp.fibre_density,
+        bonds: sp.world.bonds_intact().1,
+        bonds_intact: sp.world.bonds_intact().0,
     };
     // Shear: the split plane goes to mid-height of the consolidated specimen.
     specimen::set_split(&mut sp.world, &sp.walls, 0.5 * h0);

@@ -41,6 +41,12 @@ pub struct Preparation {
     pub mass_scaling: f64,
     pub inertial_number: f64,
     pub fibre_sphere_density: f64,
+    /// Fibre bonds, and those intact at the start of the shear (bond breakage may break some
+    /// during the preparation).
+    #[serde(default)]
+    pub bonds: usize,
+    #[serde(default)]
+    pub bonds_intact: usize,
 }
 
 /// Height under σn over the compacted height below which a specimen is too loose. Healthy
@@ -87,6 +93,10 @@ pub struct Summary {
     pub fibre_bending_angle_start_deg: f64,
     pub fibre_bending_angle_end_deg: f64,
     pub servo: super::measure::ServoStats,
+    /// The effects and model parameters switched on (name, SI value).
+    pub effects: Vec<(String, f64)>,
+    /// Fibre bonds intact at the end of the shear.
+    pub bonds_intact_end: usize,
     pub preparation: Preparation,
     pub wall_seconds: f64,
     pub shear_sphere_steps_per_second: f64,
@@ -128,6 +138,12 @@ pub fn summary(cfg: &ShearConfig, o: &Outcome) -> Summary {
         fibre_bending_angle_start_deg: first.map(|r| r.fibre_bending_angle_deg).unwrap_or(f64::NAN),
         fibre_bending_angle_end_deg: last.map(|r| r.fibre_bending_angle_deg).unwrap_or(f64::NAN),
         servo: o.servo,
+        effects: cfg
+            .active
+            .iter()
+            .map(|a| (a.effect.name.to_string(), a.value))
+            .collect(),
+        bonds_intact_end: o.bonds_intact_end,
         preparation: o.prep.clone(),
         wall_seconds: o.wall_seconds,
         shear_sphere_steps_per_second: o.sphere_steps_per_second,
@@ -151,6 +167,17 @@ pub fn summary_text(s: &Summary) -> String {
         s.normal_stress_pa / 1e3,
         s.seed
     );
+    if !s.effects.is_empty() {
+        let _ = writeln!(
+            t,
+            "effects and parameters: {}",
+            s.effects
+                .iter()
+                .map(|(n, v)| format!("{n} = {v:.4e}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
     let _ = writeln!(
         t,
         "specimen: {} grains, {} fibres, {} spheres; rubber mass fraction {:.4} (asked {:.4})",
@@ -247,6 +274,15 @@ pub fn summary_text(s: &Summary) -> String {
         s.fibre_bending_angle_start_deg,
         s.fibre_bending_angle_end_deg
     );
+    if p.bonds > 0 && (p.bonds_intact < p.bonds || s.bonds_intact_end < p.bonds) {
+        let _ = writeln!(
+            t,
+            "fibre bonds broken: {} of {} during the preparation, {} more during the shear",
+            p.bonds - p.bonds_intact,
+            p.bonds,
+            p.bonds_intact.saturating_sub(s.bonds_intact_end)
+        );
+    }
     let _ = writeln!(
         t,
         "servo: σn held to {:.2} % (largest deviation of the means over each row interval), instantaneous RMS {:.2} %",
