@@ -234,21 +234,27 @@ impl Problem<'_> {
 /// Per-seed fits of one parameter from the history: each seed's minimum, the vertex of the
 /// parabola through its three lowest evaluations (distinct values), kept within the evaluated
 /// range; the evaluated minimum when the parabola opens downwards. Returns one list (one
-/// parameter) of the seeds' minima.
-fn per_seed_fits(history: &[Eval], n: usize) -> Vec<Vec<f64>> {
+/// parameter) of the seeds' minima. With `log`, the parabolas are fitted in the logarithm of
+/// the value (the scale Brent searched), and the minima are returned as values.
+fn per_seed_fits(history: &[Eval], n: usize, log: bool) -> Vec<Vec<f64>> {
+    let (fwd, back): (fn(f64) -> f64, fn(f64) -> f64) = if log {
+        (f64::ln, f64::exp)
+    } else {
+        (|x| x, |x| x)
+    };
     let mut out = Vec::with_capacity(n);
     let lo = history
         .iter()
-        .map(|e| e.values[0])
+        .map(|e| fwd(e.values[0]))
         .fold(f64::INFINITY, f64::min);
     let hi = history
         .iter()
-        .map(|e| e.values[0])
+        .map(|e| fwd(e.values[0]))
         .fold(f64::NEG_INFINITY, f64::max);
     for s in 0..n {
         let mut pts: Vec<(f64, f64)> = history
             .iter()
-            .filter_map(|e| e.per_seed.get(s).map(|v| (e.values[0], *v)))
+            .filter_map(|e| e.per_seed.get(s).map(|v| (fwd(e.values[0]), *v)))
             .collect();
         pts.sort_by(|a, b| a.1.total_cmp(&b.1));
         pts.dedup_by(|a, b| (a.0 - b.0).abs() <= 1e-12 * a.0.abs().max(1e-300));
@@ -269,7 +275,7 @@ fn per_seed_fits(history: &[Eval], n: usize) -> Vec<Vec<f64>> {
         } else {
             x0
         };
-        out.push(v);
+        out.push(back(v));
     }
     vec![out]
 }
@@ -285,15 +291,22 @@ impl argmin::core::CostFunction for Multi<'_> {
     }
 }
 
-/// The one-parameter problem for Brent.
-struct Scalar<'a>(&'a Problem<'a>);
+/// The one-parameter problem for Brent; with `.1` its argument is the logarithm of the value.
+struct Scalar<'a>(&'a Problem<'a>, bool);
 
 impl argmin::core::CostFunction for Scalar<'_> {
     type Param = f64;
     type Output = f64;
     fn cost(&self, p: &f64) -> Result<f64, argmin::core::Error> {
-        self.0.evaluate(&[*p]).map_err(argmin::core::Error::msg)
+        let v = if self.1 { p.exp() } else { *p };
+        self.0.evaluate(&[v]).map_err(argmin::core::Error::msg)
     }
+}
+
+/// Whether a one-parameter plan is searched in the logarithm of its value: the effect is on a
+/// log scale and its bracket is positive.
+fn log_search(plan: &CalPlan) -> bool {
+    plan.params.len() == 1 && plan.params[0].0.log_scale && plan.params[0].1 .0 > 0.0
 }
 
 /// Fits the plan's parameters to the measurements.
@@ -346,21 +359,26 @@ pub fn calibrate(ms: &[Measurement], plan: &CalPlan) -> Result<Calibration, Stri
         let c = problem.curves(&[])?;
         Problem::error_of(&problem.residual(&c, None))
     };
+    let log = log_search(plan);
     let best: Vec<f64> = if plan.params.len() == 1 {
         let (lo, hi) = plan.params[0].1;
+        // A parameter that spans decades (log scale: a strength, a modulus, a factor) is searched
+        // in its logarithm, so that a bracket of (1 kPa, 1 GPa) is not all spent on its top.
+        let (lo, hi) = if log { (lo.ln(), hi.ln()) } else { (lo, hi) };
         // Tolerance: 3 % of the bracket (below the packing uncertainty of the result, which is
         // the spread of per-seed fits); the iterations are bounded by `max_iters` (≤ 8 keeps a
         // micro-scale calibration within the CI budget).
         let solver =
             argmin::solver::brent::BrentOpt::new(lo, hi).set_tolerance(1e-8, 0.03 * (hi - lo));
-        let res = Executor::new(Scalar(&problem), solver)
+        let res = Executor::new(Scalar(&problem, log), solver)
             .configure(|s| s.max_iters(plan.max_iters))
             .run()
             .map_err(|e| format!("calibration: {e}"))?;
-        vec![*res
+        let u = *res
             .state()
             .get_best_param()
-            .ok_or("calibration: no evaluation succeeded")?]
+            .ok_or("calibration: no evaluation succeeded")?;
+        vec![if log { u.exp() } else { u }]
     } else {
         // Nelder–Mead from the interval centres, the simplex spanning a quarter of each interval.
         let centre: Vec<f64> = plan
@@ -398,7 +416,7 @@ pub fn calibrate(ms: &[Measurement], plan: &CalPlan) -> Result<Calibration, Stri
     let at = problem.curves(&best)?;
     let error_after = Problem::error_of(&problem.residual(&at, None));
     let shifts = if best.len() == 1 {
-        per_seed_fits(&problem.history.borrow(), n)
+        per_seed_fits(&problem.history.borrow(), n, log)
     } else {
         problem.linearised_shifts(&best, &at)?
     };
@@ -550,4 +568,41 @@ pub fn write_outputs(
     );
     crate::io::atomic::write_atomic(&dir.join("calibrate.txt"), t.as_bytes()).map_err(io)?;
     Ok(t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{per_seed_fits, Eval};
+
+    /// Per-seed curve errors that are exact parabolas — in the value, or in its logarithm —
+    /// give each seed's vertex to float rounding (1e-9 relative), whatever order the
+    /// evaluations came in.
+    #[test]
+    fn per_seed_fits_find_each_seed_vertex_on_its_scale() {
+        let minima = [0.12, 0.15, 0.17];
+        let at = |x: f64, log: bool| -> Eval {
+            let u = if log { x.ln() } else { x };
+            Eval {
+                values: vec![x],
+                error: 0.0,
+                per_seed: minima
+                    .iter()
+                    .map(|&m| {
+                        let um = if log { f64::ln(m) } else { m };
+                        1.0 + 3.0 * (u - um).powi(2)
+                    })
+                    .collect(),
+            }
+        };
+        for log in [false, true] {
+            let h: Vec<Eval> = [0.2, 0.1, 0.16, 0.13, 0.3]
+                .iter()
+                .map(|&x| at(x, log))
+                .collect();
+            let fits = per_seed_fits(&h, 3, log);
+            for (f, m) in fits[0].iter().zip(minima) {
+                assert!((f - m).abs() <= 1e-9 * m, "log {log}: {f} vs {m}");
+            }
+        }
+    }
 }
