@@ -237,11 +237,8 @@ impl Problem<'_> {
 /// parameter) of the seeds' minima. With `log`, the parabolas are fitted in the logarithm of
 /// the value (the scale Brent searched), and the minima are returned as values.
 fn per_seed_fits(history: &[Eval], n: usize, log: bool) -> Vec<Vec<f64>> {
-    let (fwd, back): (fn(f64) -> f64, fn(f64) -> f64) = if log {
-        (f64::ln, f64::exp)
-    } else {
-        (|x| x, |x| x)
-    };
+    let fwd = |x: f64| if log { x.ln() } else { x };
+    let back = |x: f64| if log { x.exp() } else { x };
     let mut out = Vec::with_capacity(n);
     let lo = history
         .iter()
