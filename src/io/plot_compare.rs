@@ -138,6 +138,7 @@ pub fn write_bands(
             }
             chart
                 .configure_series_labels()
+                .position(emptiest_corner(&x, &lims, (x0, x1), (y0 - pad, y1 + pad)))
                 .background_style(WHITE.mix(0.8))
                 .border_style(BLACK)
                 .label_font(("sans-serif", 13))
@@ -146,4 +147,73 @@ pub fn write_bands(
         }
         root.present().map_err(|e| e.to_string())
     })
+}
+
+/// The corner of the plot where the legend hides least: the one whose box (40 % of the width,
+/// 35 % of the height) holds the fewest points of the bands' edges.
+fn emptiest_corner(
+    x: &[f64],
+    bands: &[(Vec<f64>, Vec<f64>)],
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+) -> SeriesLabelPosition {
+    let (w, h) = (0.4 * (x1 - x0), 0.35 * (y1 - y0));
+    let corners = [
+        (SeriesLabelPosition::UpperLeft, x0, y1 - h),
+        (SeriesLabelPosition::UpperRight, x1 - w, y1 - h),
+        (SeriesLabelPosition::LowerLeft, x0, y0),
+        (SeriesLabelPosition::LowerRight, x1 - w, y0),
+    ];
+    let count = |cx: f64, cy: f64| -> usize {
+        bands
+            .iter()
+            .flat_map(|(l, u)| {
+                x.iter()
+                    .zip(l)
+                    .chain(x.iter().zip(u))
+                    .filter(move |(a, b)| **a >= cx && **a <= cx + w && **b >= cy && **b <= cy + h)
+            })
+            .count()
+    };
+    let mut best = (usize::MAX, SeriesLabelPosition::UpperLeft);
+    for (pos, cx, cy) in corners {
+        let n = count(cx, cy);
+        if n < best.0 {
+            best = (n, pos);
+        }
+    }
+    best.1
+}
+
+#[cfg(test)]
+mod tests {
+    use super::emptiest_corner;
+    use plotters::prelude::SeriesLabelPosition;
+
+    /// A τ-like band (rising fast, then flat near the top) leaves the lower right free; a
+    /// falling one the upper right; a rising diagonal the upper left.
+    #[test]
+    fn the_legend_goes_where_the_bands_are_not() {
+        let x: Vec<f64> = (0..=100).map(|k| k as f64 / 100.0).collect();
+        let band = |f: &dyn Fn(f64) -> f64| -> Vec<(Vec<f64>, Vec<f64>)> {
+            let m: Vec<f64> = x.iter().map(|&a| f(a)).collect();
+            vec![(
+                m.iter().map(|v| v - 0.05).collect(),
+                m.iter().map(|v| v + 0.05).collect(),
+            )]
+        };
+        let at = |f: &dyn Fn(f64) -> f64| {
+            format!(
+                "{:?}",
+                emptiest_corner(&x, &band(f), (0.0, 1.0), (0.0, 1.0))
+            )
+        };
+        let name = |p: SeriesLabelPosition| format!("{p:?}");
+        assert_eq!(
+            at(&|a| (1.0 - (-8.0 * a).exp()) * 0.9),
+            name(SeriesLabelPosition::LowerRight)
+        );
+        assert_eq!(at(&|a| 1.0 - a), name(SeriesLabelPosition::UpperRight));
+        assert_eq!(at(&|a| a), name(SeriesLabelPosition::UpperLeft));
+    }
 }
