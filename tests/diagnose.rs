@@ -44,7 +44,8 @@ const SEEDS: [u64; 3] = [1, 2, 3];
 /// The null case's specimen, one the model's seeds do not use.
 const INDEPENDENT_SEED: u64 = 11;
 
-/// (hidden effect, hidden value, upper probe value (the lower is a third of it), fallback
+/// (hidden effect, hidden value, upper probe value (the lower is a third of the way to it from
+/// the effect's off, here 0), fallback
 /// calibration interval). The hidden values lie between the probes.
 const CASES: [(&str, f64, f64, (f64, f64)); 3] = [
     ("rolling_resistance", 0.15, 0.2, (0.03, 0.4)),

@@ -566,7 +566,9 @@ pub fn diagnose(inp: &Inputs, seed: u64) -> Diagnosis {
                 amount: p,
                 amount_sd: sd,
                 value: axis.value(p),
-                value_sd: axis.slope(p) * sd,
+                // No spread is no spread, also where the axis is infinitely steep (a strength at
+                // amount 0, whose value is +∞).
+                value_sd: if sd == 0.0 { 0.0 } else { axis.slope(p) * sd },
                 chi2_after: after,
                 visibility: project_off(&basis, &e.responses[j].d_hi).norm(),
             }

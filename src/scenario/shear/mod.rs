@@ -695,6 +695,7 @@ fn start_shear(
     let (_, _, porosity_compacted, h_compacted, pebble_compacted) = composition(&sp);
     let consolidation_steps = consolidate(cfg, &mut sp, progress)?;
     let (solid, mass_fraction, porosity, h0, pebble_porosity) = composition(&sp);
+    let (bonds_intact, bonds) = sp.world.bonds_intact();
     let d = cfg.box_.diameter.0;
     let area = PI * 0.25 * d * d;
     let rho_s = materials.density[sp.sand_material as usize] * cfg.run.mass_scaling;
@@ -721,8 +722,8 @@ fn start_shear(
         inertial_number: inertial_number(cfg, h0, rho_s),
         mass_scaling: cfg.run.mass_scaling,
         fibre_sphere_density: sp.fibre_density,
-        bonds: sp.world.bonds_intact().1,
-        bonds_intact: sp.world.bonds_intact().0,
+        bonds,
+        bonds_intact,
     };
     // Shear: the split plane goes to mid-height of the consolidated specimen.
     specimen::set_split(&mut sp.world, &sp.walls, 0.5 * h0);

@@ -220,7 +220,7 @@ pub fn summary_text(s: &Summary) -> String {
         let _ = writeln!(
             t,
             "WARNING: THE SPECIMEN IS TOO LOOSE — under σn it settled to {:.0} % of the {:.3} mm it was compacted to (true porosity {:.2} after compaction): the porosity target counted as {:?} left too little solid for this grain resolution; count it as solid (specimen.porosity_counts = \"solid\") or lower the target",
-            100.0 * p.height_m / top,
+            100.0 * p.settlement().unwrap_or(f64::NAN),
             top * 1e3,
             p.porosity_after_compaction,
             p.porosity_counts
