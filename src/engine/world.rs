@@ -1,6 +1,6 @@
 //! The simulated world and its time step.
 
-use super::contacts::{Contribution, PairList, SphereIndex};
+use super::contacts::{pair_state, Contribution, PairList, SphereIndex};
 use super::integrate::{self, KineticEnergy};
 use super::state::State;
 use super::wall::Wall;
@@ -110,6 +110,21 @@ pub struct World {
     built: bool,
     /// Which list entries each sphere sums (rebuilt with the lists; workspace, not state).
     index: SphereIndex,
+    /// Buffers of the list rebuild (workspace, not saved).
+    #[serde(skip)]
+    scratch: ListScratch,
+}
+
+/// Buffers reused by every list rebuild, so a rebuild in the steady state allocates nothing.
+#[derive(Debug, Clone, Default)]
+struct ListScratch {
+    grid: grid::Scratch,
+    pairs: Vec<(u32, u32)>,
+    wall_pairs: Vec<(u32, u32)>,
+    /// Spare history buffers, one per list (each list's old storage is swapped into its own, so
+    /// the capacities stay with the list they fit).
+    hist: Vec<contact::History>,
+    wall_hist: Vec<contact::History>,
 }
 
 /// Read-only view of what the contact kernels need.
@@ -138,11 +153,17 @@ impl<'a> Kin<'a> {
 }
 
 /// All sphere–sphere contacts of `list`, in parallel; each task writes only its own entry.
+///
+/// A pair that is neither bonded nor touching is dismissed from the positions, the radii and its
+/// state byte (`state`, see [`pair_state`]) alone: most candidates of a Verlet list are not
+/// touching, and for them the history is only loaded on the step they separate. The test is the
+/// same as [`sphere_sphere`]'s for an unbonded pair, so the result does not change.
 fn sphere_contacts(
     kin: &Kin,
     materials: &MaterialTable,
     list: &mut PairList,
     live: &mut [bool],
+    state: &mut [u8],
     dt: f64,
 ) {
     let PairList { pairs, hist, out } = list;
@@ -151,10 +172,30 @@ fn sphere_contacts(
         .zip(hist.par_iter_mut())
         .zip(out.par_iter_mut())
         .zip(live.par_iter_mut())
+        .zip(state.par_iter_mut())
         .with_min_len(1024)
-        .for_each(|(((&(i, j), h), o), l)| {
+        .for_each(|((((&(i, j), h), o), l), st)| {
+            let (i, j) = (i as usize, j as usize);
+            if *st & pair_state::BONDED == 0 {
+                let sum = kin.radius[i] + kin.radius[j];
+                if (kin.pos[j] - kin.pos[i]).norm_squared() >= sum * sum {
+                    if *st & pair_state::ACTIVE != 0 {
+                        // Separated this step: as below, only a slot active until now can
+                        // hold an old contribution.
+                        h.active = false;
+                        *st = 0;
+                        if o.fn_mag != 0.0 {
+                            *o = Contribution::default();
+                            *l = false;
+                        }
+                    }
+                    return;
+                }
+            }
             let was_active = h.active;
-            match sphere_sphere(kin, materials, i as usize, j as usize, h, dt) {
+            let c = sphere_sphere(kin, materials, i, j, h, dt);
+            *st = pair_state::of(h);
+            match c {
                 Some(c) => {
                     *o = c;
                     *l = !c.is_empty();
@@ -191,6 +232,7 @@ impl World {
             build_wall_disp: Vec::new(),
             built: false,
             index: SphereIndex::default(),
+            scratch: ListScratch::default(),
         }
     }
 
@@ -266,21 +308,32 @@ impl World {
     /// Rebuilds both candidate lists, carrying contact histories over.
     pub fn rebuild_lists(&mut self) {
         let sp = &self.state.spheres;
-        let pairs = grid::build_pairs(&sp.pos, &sp.radius, &sp.body, self.params.skin);
-        self.contacts.replace(pairs);
+        let ListScratch {
+            grid: gs,
+            pairs,
+            hist,
+            ..
+        } = &mut self.scratch;
+        grid::build_pairs_into(&sp.pos, &sp.radius, &sp.body, self.params.skin, gs, pairs);
+        self.contacts.replace(pairs, hist);
         self.mark_bonded_pairs();
         let skin = self.params.skin;
         let sp = &self.state.spheres;
         let walls = &self.walls;
-        let mut wpairs = Vec::new();
+        let ListScratch {
+            wall_pairs,
+            wall_hist,
+            ..
+        } = &mut self.scratch;
+        wall_pairs.clear();
         for s in 0..sp.len() {
             for (w, wall) in walls.iter().enumerate() {
                 if wall.geometry(&sp.pos[s], sp.radius[s], skin).is_some() {
-                    wpairs.push((s as u32, w as u32));
+                    wall_pairs.push((s as u32, w as u32));
                 }
             }
         }
-        self.wall_contacts.replace(wpairs);
+        self.wall_contacts.replace(wall_pairs, wall_hist);
         self.index.rebuild(
             sp.len(),
             &self.contacts.pairs,
@@ -289,8 +342,11 @@ impl World {
         );
         self.index
             .refresh_live(&self.contacts.out, &self.wall_contacts.out);
+        self.index.refresh_state(&self.contacts.hist);
         self.build_pos.clone_from(&sp.pos);
-        self.build_wall_disp = self.walls.iter().map(|w| w.displacement).collect();
+        self.build_wall_disp.clear();
+        self.build_wall_disp
+            .extend(self.walls.iter().map(|w| w.displacement));
         self.built = true;
         self.stats.rebuilds += 1;
     }
@@ -325,12 +381,13 @@ impl World {
     pub fn sphere_forces(&mut self) {
         self.check_index();
         let kin = Kin::of(&self.state);
-        let live = &mut self.index.ss_live;
+        let ix = &mut self.index;
         sphere_contacts(
             &kin,
             &self.materials,
             &mut self.contacts,
-            live,
+            &mut ix.ss_live,
+            &mut ix.ss_state,
             self.params.dt,
         );
     }
@@ -398,6 +455,9 @@ impl World {
                 if !b.intact {
                     if let Ok(k) = self.contacts.pairs.binary_search(p) {
                         self.contacts.hist[k].bond = None;
+                        if let Some(st) = self.index.ss_state.get_mut(k) {
+                            *st &= !pair_state::BONDED;
+                        }
                     }
                 }
             }
@@ -439,8 +499,15 @@ impl World {
         self.check_index();
         let kin = Kin::of(&self.state);
         let materials = &self.materials;
-        let live = &mut self.index.ss_live;
-        sphere_contacts(&kin, materials, &mut self.contacts, live, dt);
+        let ix = &mut self.index;
+        sphere_contacts(
+            &kin,
+            materials,
+            &mut self.contacts,
+            &mut ix.ss_live,
+            &mut ix.ss_state,
+            dt,
+        );
     }
 
     /// Re-indexes the lists if they were changed without a rebuild (set by hand), so the index
@@ -454,6 +521,7 @@ impl World {
             || ix.bd.len() != 2 * self.bonds.pairs.len()
             || ix.ss_live.len() != self.contacts.len()
             || ix.sw_live.len() != self.wall_contacts.len()
+            || ix.ss_state.len() != self.contacts.len()
         {
             self.index.rebuild(
                 n,
@@ -463,6 +531,7 @@ impl World {
             );
             self.index
                 .refresh_live(&self.contacts.out, &self.wall_contacts.out);
+            self.index.refresh_state(&self.contacts.hist);
         }
     }
 
