@@ -930,3 +930,67 @@ fn bond_force(
         energy: f.energy,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::state::dof;
+    use crate::io::config;
+    use std::path::Path;
+
+    /// The kernel's per-pair state byte stays equal to the history it mirrors through contacts
+    /// that form, separate, and a fibre bond that breaks and leaves an ordinary contact behind
+    /// (the pull breaks the chain; the push then closes the broken pair again).
+    #[test]
+    fn pair_state_bytes_mirror_the_histories() {
+        let toml = r#"
+[simulation]
+steps = 1
+damping = 0.7
+gravity = [0, 0, 0]
+[bond]
+kn_bar = 9e8
+ks_bar = 9e8
+tensile_strength = 1e5
+cohesion = 1e5
+[[fibre]]
+material = "rubber"
+centre = [0, 0, 0]
+direction = [0, 0, 1]
+length = "4 mm"
+width = "1 mm"
+"#;
+        let mut w = config::from_str(toml, "fibre.toml", Path::new("."))
+            .unwrap_or_else(|e| panic!("{e}"))
+            .world;
+        w.state.bodies.blocked[0] = dof::ALL;
+        w.state.bodies.blocked[6] = dof::ALL;
+        let check = |w: &World, when: &str| {
+            assert_eq!(w.index.ss_state.len(), w.contacts.len(), "{when}");
+            for (k, h) in w.contacts.hist.iter().enumerate() {
+                assert_eq!(w.index.ss_state[k], pair_state::of(h), "pair {k} {when}");
+            }
+        };
+        let (mut separations, mut formations) = (0, 0);
+        for (v, steps) in [(5e-2, 3000), (-5e-2, 6000)] {
+            w.state.bodies.vel[6] = Vec3::new(0.0, 0.0, v);
+            for s in 0..steps {
+                let before: Vec<bool> = w.contacts.hist.iter().map(|h| h.active).collect();
+                w.step();
+                check(&w, &format!("after step {s} at v = {v}"));
+                if before.len() == w.contacts.len() {
+                    for (b, h) in before.iter().zip(&w.contacts.hist) {
+                        separations += usize::from(*b && !h.active);
+                        formations += usize::from(!*b && h.active);
+                    }
+                }
+            }
+        }
+        let (intact, all) = w.bonds_intact();
+        assert!(intact < all, "no bond broke ({intact} of {all} intact)");
+        assert!(
+            separations > 0 && formations > 0,
+            "contacts must both separate and form ({separations}, {formations})"
+        );
+    }
+}
