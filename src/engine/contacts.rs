@@ -4,14 +4,6 @@
 use super::Vec3;
 use crate::physics::contact::History;
 
-/// Makes room for `n` elements; when `v` must grow, it grows to `n + n/4`, so a list that grows
-/// slowly (a packing still settling) reallocates once in a while rather than at every rebuild.
-pub(crate) fn reserve_headroom<T>(v: &mut Vec<T>, n: usize) {
-    if v.capacity() < n {
-        v.reserve_exact(n + n / 4 - v.len());
-    }
-}
-
 /// What one contact contributes this step (zero when not touching).
 #[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
 pub struct Contribution {
@@ -55,29 +47,24 @@ impl PairList {
     }
 
     /// Replaces the candidate list, carrying over the history of pairs present in both.
-    /// Both lists are sorted, so this is a linear merge. `spare` is a buffer the old histories'
-    /// storage is swapped into, so that in the steady state nothing is allocated.
-    pub fn replace(&mut self, new_pairs: &[(u32, u32)], spare: &mut Vec<History>) {
-        spare.clear();
-        reserve_headroom(spare, new_pairs.len());
+    /// Both lists are sorted, so this is a linear merge.
+    pub fn replace(&mut self, new_pairs: Vec<(u32, u32)>) {
+        let mut hist = Vec::with_capacity(new_pairs.len());
         let mut k = 0;
-        for p in new_pairs {
+        for p in &new_pairs {
             while k < self.pairs.len() && self.pairs[k] < *p {
                 k += 1;
             }
             if k < self.pairs.len() && self.pairs[k] == *p {
-                spare.push(self.hist[k]);
+                hist.push(self.hist[k]);
             } else {
-                spare.push(History::default());
+                hist.push(History::default());
             }
         }
-        std::mem::swap(&mut self.hist, spare);
         self.out.clear();
-        reserve_headroom(&mut self.out, new_pairs.len());
         self.out.resize(new_pairs.len(), Contribution::default());
-        self.pairs.clear();
-        reserve_headroom(&mut self.pairs, new_pairs.len());
-        self.pairs.extend_from_slice(new_pairs);
+        self.pairs = new_pairs;
+        self.hist = hist;
     }
 
     /// Number of pairs in contact.
@@ -106,42 +93,10 @@ pub struct SphereIndex {
     /// kept equal by whoever writes the slot, so the sums skip empty slots without reading them.
     pub ss_live: Vec<bool>,
     pub sw_live: Vec<bool>,
-    /// Per sphere–sphere pair: [`pair_state::ACTIVE`] and [`pair_state::BONDED`], mirroring
-    /// `hist[k].active` and `hist[k].bond.is_some()`, so the kernel can dismiss a pair that is not
-    /// touching from the positions and this byte alone, without loading its 120-byte history
-    /// (streaming the histories of all candidates was most of the kernel's memory traffic).
-    /// Kept equal by whoever writes `active` or `bond`; [`SphereIndex::refresh_state`] rebuilds it.
-    #[serde(default)]
-    pub ss_state: Vec<u8>,
-    /// Workspace of the counting sort.
-    #[serde(skip)]
-    fill: Vec<u32>,
-}
-
-/// Bits of [`SphereIndex::ss_state`].
-pub mod pair_state {
-    use crate::physics::contact::History;
-    /// The history is active (the spheres were touching at the last step).
-    pub const ACTIVE: u8 = 1;
-    /// The pair is joined by an intact fibre bond (its contact may act at a gap or in tension).
-    pub const BONDED: u8 = 2;
-
-    /// The state byte of a history.
-    #[inline]
-    pub fn of(h: &History) -> u8 {
-        (if h.active { ACTIVE } else { 0 }) | (if h.bond.is_some() { BONDED } else { 0 })
-    }
 }
 
 /// Counting sort of the pair entries by sphere, keeping list order within each sphere.
-fn index_of(
-    n: usize,
-    pairs: &[(u32, u32)],
-    both: bool,
-    start: &mut Vec<u32>,
-    out: &mut Vec<u32>,
-    fill: &mut Vec<u32>,
-) {
+fn index_of(n: usize, pairs: &[(u32, u32)], both: bool, start: &mut Vec<u32>, out: &mut Vec<u32>) {
     start.clear();
     start.resize(n + 1, 0);
     for &(i, j) in pairs {
@@ -154,10 +109,8 @@ fn index_of(
         start[s + 1] += start[s];
     }
     out.clear();
-    reserve_headroom(out, start[n] as usize);
     out.resize(start[n] as usize, 0);
-    fill.clear();
-    fill.extend_from_slice(&start[..n]);
+    let mut fill: Vec<u32> = start[..n].to_vec();
     for (k, &(i, j)) in pairs.iter().enumerate() {
         let k = k as u32;
         let (i, j) = (i as usize, j as usize);
@@ -179,26 +132,16 @@ impl SphereIndex {
         sw: &[(u32, u32)],
         bonds: &[(u32, u32)],
     ) {
-        let fill = &mut self.fill;
-        index_of(n, ss, true, &mut self.ss_start, &mut self.ss, fill);
-        index_of(n, sw, false, &mut self.sw_start, &mut self.sw, fill);
-        index_of(n, bonds, true, &mut self.bd_start, &mut self.bd, fill);
-    }
-
-    /// Sets the state bytes of the sphere–sphere pairs from their histories.
-    pub fn refresh_state(&mut self, hist: &[History]) {
-        self.ss_state.clear();
-        reserve_headroom(&mut self.ss_state, hist.len());
-        self.ss_state.extend(hist.iter().map(pair_state::of));
+        index_of(n, ss, true, &mut self.ss_start, &mut self.ss);
+        index_of(n, sw, false, &mut self.sw_start, &mut self.sw);
+        index_of(n, bonds, true, &mut self.bd_start, &mut self.bd);
     }
 
     /// Sets the live flags from the output slots.
     pub fn refresh_live(&mut self, ss: &[Contribution], sw: &[Contribution]) {
         self.ss_live.clear();
-        reserve_headroom(&mut self.ss_live, ss.len());
         self.ss_live.extend(ss.iter().map(|o| !o.is_empty()));
         self.sw_live.clear();
-        reserve_headroom(&mut self.sw_live, sw.len());
         self.sw_live.extend(sw.iter().map(|o| !o.is_empty()));
     }
 }

@@ -5,47 +5,14 @@
 //! The output is sorted by `(i, j)` with `i < j`, independent of the number of threads: each thread
 //! handles a contiguous range of `i` and the ranges are concatenated in order.
 
-use super::contacts::reserve_headroom;
 use super::Vec3;
 use rayon::prelude::*;
 
-/// Buffers of [`build_pairs_into`], kept between rebuilds so that a rebuild in the steady state
-/// allocates nothing (a rebuild every few hundred steps of a settling packing otherwise
-/// allocated tens of MB each time).
-#[derive(Debug, Clone, Default)]
-pub struct Scratch {
-    cells: Vec<[usize; 3]>,
-    start: Vec<u32>,
-    fill: Vec<u32>,
-    sorted: Vec<u32>,
-    /// Per chunk of `CHUNK` consecutive spheres: its pairs, and a buffer of candidate `j`.
-    chunks: Vec<(Vec<(u32, u32)>, Vec<u32>)>,
-}
-
-/// Spheres per parallel task of the search (fixed, so the work split does not depend on the
-/// thread count; the output would not either way, as the chunks are concatenated in order).
-const CHUNK: usize = 1024;
-
 /// Pairs `(i, j)`, `i < j`, of spheres of different bodies with `|xi − xj| < ri + rj + skin`.
 pub fn build_pairs(pos: &[Vec3], radius: &[f64], body: &[u32], skin: f64) -> Vec<(u32, u32)> {
-    let mut out = Vec::new();
-    build_pairs_into(pos, radius, body, skin, &mut Scratch::default(), &mut out);
-    out
-}
-
-/// [`build_pairs`] into `out` (cleared first), with the buffers of `scratch`.
-pub fn build_pairs_into(
-    pos: &[Vec3],
-    radius: &[f64],
-    body: &[u32],
-    skin: f64,
-    scratch: &mut Scratch,
-    out: &mut Vec<(u32, u32)>,
-) {
-    out.clear();
     let n = pos.len();
     if n < 2 {
-        return;
+        return Vec::new();
     }
     let mut lo = pos[0];
     let mut hi = pos[0];
@@ -73,42 +40,28 @@ pub fn build_pairs_into(
     let ncell = dims[0] * dims[1] * dims[2];
     let flat = |c: [usize; 3]| (c[2] * dims[1] + c[1]) * dims[0] + c[0];
     // Counting sort of spheres into cells.
-    let Scratch {
-        cells,
-        start,
-        fill,
-        sorted,
-        chunks,
-    } = scratch;
-    cells.clear();
-    cells.extend(pos.iter().map(cell_of));
-    start.clear();
-    start.resize(ncell + 1, 0);
-    for c in cells.iter() {
+    let cells: Vec<[usize; 3]> = pos.iter().map(cell_of).collect();
+    let mut start = vec![0u32; ncell + 1];
+    for c in &cells {
         start[flat(*c) + 1] += 1;
     }
     for k in 0..ncell {
         start[k + 1] += start[k];
     }
-    fill.clone_from(start);
-    sorted.clear();
-    sorted.resize(n, 0);
+    let mut fill = start.clone();
+    let mut sorted = vec![0u32; n];
     for (i, c) in cells.iter().enumerate() {
         let f = flat(*c);
         sorted[fill[f] as usize] = i as u32;
         fill[f] += 1;
     }
-    let (cells, start, sorted) = (&*cells, &*start, &*sorted);
-    let nchunks = n.div_ceil(CHUNK);
-    if chunks.len() < nchunks {
-        chunks.resize_with(nchunks, Default::default);
-    }
-    chunks[..nchunks]
-        .par_iter_mut()
-        .enumerate()
-        .for_each(|(ci, (found, js))| {
-            found.clear();
-            for i in ci * CHUNK..((ci + 1) * CHUNK).min(n) {
+    let chunk = 1024;
+    let per_chunk: Vec<Vec<(u32, u32)>> = (0..n.div_ceil(chunk))
+        .into_par_iter()
+        .map(|ci| {
+            let mut out = Vec::new();
+            let mut js: Vec<u32> = Vec::new();
+            for i in ci * chunk..((ci + 1) * chunk).min(n) {
                 js.clear();
                 let c = cells[i];
                 let (xi, ri, bi) = (pos[i], radius[i], body[i]);
@@ -141,14 +94,17 @@ pub fn build_pairs_into(
                     }
                 }
                 js.sort_unstable();
-                found.extend(js.iter().map(|&j| (i as u32, j)));
+                out.extend(js.iter().map(|&j| (i as u32, j)));
             }
-        });
-    let total = chunks[..nchunks].iter().map(|c| c.0.len()).sum();
-    reserve_headroom(out, total);
-    for (found, _) in &chunks[..nchunks] {
-        out.extend_from_slice(found);
+            out
+        })
+        .collect();
+    let total = per_chunk.iter().map(Vec::len).sum();
+    let mut pairs = Vec::with_capacity(total);
+    for v in per_chunk {
+        pairs.extend(v);
     }
+    pairs
 }
 
 #[cfg(test)]

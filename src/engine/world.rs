@@ -1,6 +1,6 @@
 //! The simulated world and its time step.
 
-use super::contacts::{pair_state, Contribution, PairList, SphereIndex};
+use super::contacts::{Contribution, PairList, SphereIndex};
 use super::integrate::{self, KineticEnergy};
 use super::state::State;
 use super::wall::Wall;
@@ -110,21 +110,6 @@ pub struct World {
     built: bool,
     /// Which list entries each sphere sums (rebuilt with the lists; workspace, not state).
     index: SphereIndex,
-    /// Buffers of the list rebuild (workspace, not saved).
-    #[serde(skip)]
-    scratch: ListScratch,
-}
-
-/// Buffers reused by every list rebuild, so a rebuild in the steady state allocates nothing.
-#[derive(Debug, Clone, Default)]
-struct ListScratch {
-    grid: grid::Scratch,
-    pairs: Vec<(u32, u32)>,
-    wall_pairs: Vec<(u32, u32)>,
-    /// Spare history buffers, one per list (each list's old storage is swapped into its own, so
-    /// the capacities stay with the list they fit).
-    hist: Vec<contact::History>,
-    wall_hist: Vec<contact::History>,
 }
 
 /// Read-only view of what the contact kernels need.
@@ -153,17 +138,11 @@ impl<'a> Kin<'a> {
 }
 
 /// All sphere–sphere contacts of `list`, in parallel; each task writes only its own entry.
-///
-/// A pair that is neither bonded nor touching is dismissed from the positions, the radii and its
-/// state byte (`state`, see [`pair_state`]) alone: most candidates of a Verlet list are not
-/// touching, and for them the history is only loaded on the step they separate. The test is the
-/// same as [`sphere_sphere`]'s for an unbonded pair, so the result does not change.
 fn sphere_contacts(
     kin: &Kin,
     materials: &MaterialTable,
     list: &mut PairList,
     live: &mut [bool],
-    state: &mut [u8],
     dt: f64,
 ) {
     let PairList { pairs, hist, out } = list;
@@ -172,30 +151,10 @@ fn sphere_contacts(
         .zip(hist.par_iter_mut())
         .zip(out.par_iter_mut())
         .zip(live.par_iter_mut())
-        .zip(state.par_iter_mut())
         .with_min_len(1024)
-        .for_each(|((((&(i, j), h), o), l), st)| {
-            let (i, j) = (i as usize, j as usize);
-            if *st & pair_state::BONDED == 0 {
-                let sum = kin.radius[i] + kin.radius[j];
-                if (kin.pos[j] - kin.pos[i]).norm_squared() >= sum * sum {
-                    if *st & pair_state::ACTIVE != 0 {
-                        // Separated this step: as below, only a slot active until now can
-                        // hold an old contribution.
-                        h.active = false;
-                        *st = 0;
-                        if o.fn_mag != 0.0 {
-                            *o = Contribution::default();
-                            *l = false;
-                        }
-                    }
-                    return;
-                }
-            }
+        .for_each(|(((&(i, j), h), o), l)| {
             let was_active = h.active;
-            let c = sphere_sphere(kin, materials, i, j, h, dt);
-            *st = pair_state::of(h);
-            match c {
+            match sphere_sphere(kin, materials, i as usize, j as usize, h, dt) {
                 Some(c) => {
                     *o = c;
                     *l = !c.is_empty();
@@ -232,7 +191,6 @@ impl World {
             build_wall_disp: Vec::new(),
             built: false,
             index: SphereIndex::default(),
-            scratch: ListScratch::default(),
         }
     }
 
@@ -308,32 +266,21 @@ impl World {
     /// Rebuilds both candidate lists, carrying contact histories over.
     pub fn rebuild_lists(&mut self) {
         let sp = &self.state.spheres;
-        let ListScratch {
-            grid: gs,
-            pairs,
-            hist,
-            ..
-        } = &mut self.scratch;
-        grid::build_pairs_into(&sp.pos, &sp.radius, &sp.body, self.params.skin, gs, pairs);
-        self.contacts.replace(pairs, hist);
+        let pairs = grid::build_pairs(&sp.pos, &sp.radius, &sp.body, self.params.skin);
+        self.contacts.replace(pairs);
         self.mark_bonded_pairs();
         let skin = self.params.skin;
         let sp = &self.state.spheres;
         let walls = &self.walls;
-        let ListScratch {
-            wall_pairs,
-            wall_hist,
-            ..
-        } = &mut self.scratch;
-        wall_pairs.clear();
+        let mut wpairs = Vec::new();
         for s in 0..sp.len() {
             for (w, wall) in walls.iter().enumerate() {
                 if wall.geometry(&sp.pos[s], sp.radius[s], skin).is_some() {
-                    wall_pairs.push((s as u32, w as u32));
+                    wpairs.push((s as u32, w as u32));
                 }
             }
         }
-        self.wall_contacts.replace(wall_pairs, wall_hist);
+        self.wall_contacts.replace(wpairs);
         self.index.rebuild(
             sp.len(),
             &self.contacts.pairs,
@@ -342,11 +289,8 @@ impl World {
         );
         self.index
             .refresh_live(&self.contacts.out, &self.wall_contacts.out);
-        self.index.refresh_state(&self.contacts.hist);
         self.build_pos.clone_from(&sp.pos);
-        self.build_wall_disp.clear();
-        self.build_wall_disp
-            .extend(self.walls.iter().map(|w| w.displacement));
+        self.build_wall_disp = self.walls.iter().map(|w| w.displacement).collect();
         self.built = true;
         self.stats.rebuilds += 1;
     }
@@ -381,13 +325,12 @@ impl World {
     pub fn sphere_forces(&mut self) {
         self.check_index();
         let kin = Kin::of(&self.state);
-        let ix = &mut self.index;
+        let live = &mut self.index.ss_live;
         sphere_contacts(
             &kin,
             &self.materials,
             &mut self.contacts,
-            &mut ix.ss_live,
-            &mut ix.ss_state,
+            live,
             self.params.dt,
         );
     }
@@ -455,9 +398,6 @@ impl World {
                 if !b.intact {
                     if let Ok(k) = self.contacts.pairs.binary_search(p) {
                         self.contacts.hist[k].bond = None;
-                        if let Some(st) = self.index.ss_state.get_mut(k) {
-                            *st &= !pair_state::BONDED;
-                        }
                     }
                 }
             }
@@ -499,15 +439,8 @@ impl World {
         self.check_index();
         let kin = Kin::of(&self.state);
         let materials = &self.materials;
-        let ix = &mut self.index;
-        sphere_contacts(
-            &kin,
-            materials,
-            &mut self.contacts,
-            &mut ix.ss_live,
-            &mut ix.ss_state,
-            dt,
-        );
+        let live = &mut self.index.ss_live;
+        sphere_contacts(&kin, materials, &mut self.contacts, live, dt);
     }
 
     /// Re-indexes the lists if they were changed without a rebuild (set by hand), so the index
@@ -521,7 +454,6 @@ impl World {
             || ix.bd.len() != 2 * self.bonds.pairs.len()
             || ix.ss_live.len() != self.contacts.len()
             || ix.sw_live.len() != self.wall_contacts.len()
-            || ix.ss_state.len() != self.contacts.len()
         {
             self.index.rebuild(
                 n,
@@ -531,7 +463,6 @@ impl World {
             );
             self.index
                 .refresh_live(&self.contacts.out, &self.wall_contacts.out);
-            self.index.refresh_state(&self.contacts.hist);
         }
     }
 
@@ -929,68 +860,4 @@ fn bond_force(
         fn_mag: b.f_n,
         energy: f.energy,
     })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::engine::state::dof;
-    use crate::io::config;
-    use std::path::Path;
-
-    /// The kernel's per-pair state byte stays equal to the history it mirrors through contacts
-    /// that form, separate, and a fibre bond that breaks and leaves an ordinary contact behind
-    /// (the pull breaks the chain; the push then closes the broken pair again).
-    #[test]
-    fn pair_state_bytes_mirror_the_histories() {
-        let toml = r#"
-[simulation]
-steps = 1
-damping = 0.7
-gravity = [0, 0, 0]
-[bond]
-kn_bar = 9e8
-ks_bar = 9e8
-tensile_strength = 1e5
-cohesion = 1e5
-[[fibre]]
-material = "rubber"
-centre = [0, 0, 0]
-direction = [0, 0, 1]
-length = "4 mm"
-width = "1 mm"
-"#;
-        let mut w = config::from_str(toml, "fibre.toml", Path::new("."))
-            .unwrap_or_else(|e| panic!("{e}"))
-            .world;
-        w.state.bodies.blocked[0] = dof::ALL;
-        w.state.bodies.blocked[6] = dof::ALL;
-        let check = |w: &World, when: &str| {
-            assert_eq!(w.index.ss_state.len(), w.contacts.len(), "{when}");
-            for (k, h) in w.contacts.hist.iter().enumerate() {
-                assert_eq!(w.index.ss_state[k], pair_state::of(h), "pair {k} {when}");
-            }
-        };
-        let (mut separations, mut formations) = (0, 0);
-        for (v, steps) in [(5e-2, 3000), (-5e-2, 6000)] {
-            w.state.bodies.vel[6] = Vec3::new(0.0, 0.0, v);
-            for s in 0..steps {
-                let before: Vec<bool> = w.contacts.hist.iter().map(|h| h.active).collect();
-                w.step();
-                check(&w, &format!("after step {s} at v = {v}"));
-                if before.len() == w.contacts.len() {
-                    for (b, h) in before.iter().zip(&w.contacts.hist) {
-                        separations += usize::from(*b && !h.active);
-                        formations += usize::from(!*b && h.active);
-                    }
-                }
-            }
-        }
-        let (intact, all) = w.bonds_intact();
-        assert!(intact < all, "no bond broke ({intact} of {all} intact)");
-        assert!(
-            separations > 0 && formations > 0,
-            "contacts must both separate and form ({separations}, {formations})"
-        );
-    }
 }
