@@ -423,5 +423,10 @@ pub enum Command {
         /// speeds drift by tens of % within minutes; 3 or more gives a figure worth quoting.
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..=20))]
         repeat: u16,
+        /// Another sandrubber binary (e.g. built from the previous commit) timed right after ours
+        /// in every repetition on the same scenarios; prints this build / baseline per
+        /// repetition and the median, for the full step and the kernel floor.
+        #[arg(long, value_name = "BIN")]
+        baseline: Option<PathBuf>,
     },
 }

@@ -986,6 +986,7 @@ fn try_main(cli: Cli) -> Result<()> {
             cache,
             no_cache,
             repeat,
+            baseline,
         } => {
             let mut scenarios = Vec::new();
             for s in &scenario {
@@ -1007,6 +1008,7 @@ fn try_main(cli: Cli) -> Result<()> {
                 cache: (!no_cache).then_some(cache),
                 base: PathBuf::from("."),
                 repeat: repeat as usize,
+                baseline,
             };
             let report = bench::run(&opts, &mut |s| eprintln!("{s}"))?;
             println!("{report}");

@@ -17,7 +17,7 @@ use crate::physics::bond::parallel_bond::BondState;
 use crate::physics::contact::History;
 use scenarios::Scenario;
 use std::fmt::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// What to run.
@@ -41,6 +41,70 @@ pub struct Options {
     /// Repetitions, interleaved (each figure is the median; ratios are also given per
     /// repetition, measured side by side).
     pub repeat: usize,
+    /// Another build of sandrubber (e.g. of the previous commit) timed on the same scenario in
+    /// each repetition, right after ours: the ratio of two builds measured side by side, which a
+    /// change of the engine needs (two runs minutes apart on a shared machine differ by more
+    /// than most optimisations gain).
+    pub baseline: Option<PathBuf>,
+}
+
+/// The baseline build's rate and kernel floor for `threads`, read from its report.
+fn parse_baseline(report: &str, threads: usize) -> Option<(f64, f64)> {
+    let rate = report.lines().find_map(|l| {
+        let mut it = l.split_whitespace();
+        (it.next()? == "sandrubber" && it.next()?.parse::<usize>().ok()? == threads)
+            .then(|| it.next()?.parse::<f64>().ok())?
+    })?;
+    let prefix = format!("{threads} thread(s): kernel floor ");
+    let kernel = report.lines().find_map(|l| {
+        l.strip_prefix(&prefix)?
+            .split_whitespace()
+            .next()?
+            .parse::<f64>()
+            .ok()
+    })?;
+    Some((rate, kernel))
+}
+
+/// Times the baseline build on scenario `key` with `threads` (its own engine only).
+fn time_baseline(
+    bin: &Path,
+    key: char,
+    opts: &Options,
+    threads: usize,
+) -> anyhow::Result<(f64, f64)> {
+    let mut cmd = std::process::Command::new(bin);
+    cmd.args(["bench", "--ours-only", "--scenario"])
+        .arg(key.to_string())
+        .args(["--threads", &threads.to_string()])
+        .args(["--steps", &opts.steps.to_string()])
+        .args(["--spheres", &opts.spheres.to_string()]);
+    match &opts.cache {
+        Some(c) => cmd.arg("--cache").arg(c),
+        None => cmd.arg("--no-cache"),
+    };
+    let out = cmd
+        .current_dir(&opts.base)
+        .output()
+        .map_err(|e| anyhow::anyhow!("--baseline {}: cannot run it: {e}", bin.display()))?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    if !out.status.success() {
+        anyhow::bail!(
+            "--baseline {}: its bench failed ({}): {}",
+            bin.display(),
+            out.status,
+            String::from_utf8_lossy(&out.stderr)
+                .lines()
+                .last()
+                .unwrap_or("")
+        );
+    }
+    parse_baseline(&text, threads).ok_or_else(|| {
+        anyhow::anyhow!(
+            "--baseline {}: its report has no rate and kernel floor for {threads} thread(s) (expected a line 'sandrubber {threads} <rate> …' and '{threads} thread(s): kernel floor <rate> …')",
+            bin.display()
+        )
+    })
 }
 
 /// Seconds per stage over a run of steps.
@@ -389,6 +453,8 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
         type Ext = Vec<(String, usize, Result<external::ExternalTiming, String>)>;
         let mut reps_ext: Vec<Ext> = Vec::new();
         let mut reps_ours: Vec<Vec<OurTiming>> = Vec::new();
+        // Per repetition and thread count: the baseline build's (rate, kernel floor).
+        let mut reps_base: Vec<Vec<(f64, f64)>> = Vec::new();
         for r in 0..opts.repeat.max(1) {
             let tag = if opts.repeat > 1 {
                 format!(" (repetition {}/{})", r + 1, opts.repeat)
@@ -426,10 +492,19 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
                 }
             }
             let mut ours = Vec::new();
+            let mut base = Vec::new();
             for &t in &opts.threads {
                 log(format!("scenario {key}: ours on {t} thread(s){tag}"));
                 ours.push(time_ours(&sc, opts.steps, t, counting)?);
+                if let Some(bin) = &opts.baseline {
+                    log(format!(
+                        "scenario {key}: baseline {} on {t} thread(s){tag}",
+                        bin.display()
+                    ));
+                    base.push(time_baseline(bin, key, opts, t)?);
+                }
             }
+            reps_base.push(base);
             reps_ext.push(ext);
             reps_ours.push(ours);
         }
@@ -443,6 +518,32 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
                 Some(o.iter().map(|x| x.rate / l).collect())
             })
             .collect();
+        let mut baseline_lines = Vec::new();
+        if let Some(bin) = &opts.baseline {
+            for (k, &t) in opts.threads.iter().enumerate() {
+                let per = |f: &dyn Fn(usize) -> f64| -> (Vec<f64>, f64) {
+                    let mut v: Vec<f64> = (0..reps_base.len()).map(f).collect();
+                    let shown = v.clone();
+                    v.sort_by(f64::total_cmp);
+                    (shown, 0.5 * (v[(v.len() - 1) / 2] + v[v.len() / 2]))
+                };
+                let (full, full_med) = per(&|r| reps_ours[r][k].rate / reps_base[r][k].0);
+                let (kern, kern_med) = per(&|r| reps_ours[r][k].kernel_rate / reps_base[r][k].1);
+                let list = |v: &[f64]| {
+                    v.iter()
+                        .map(|x| format!("{x:.3}"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                };
+                baseline_lines.push(format!(
+                    "this build / baseline {} on {t} thread(s), side by side in each of {} repetitions: full step {} (median {full_med:.3}), kernel {} (median {kern_med:.3})",
+                    bin.display(),
+                    reps_base.len(),
+                    list(&full),
+                    list(&kern),
+                ));
+            }
+        }
         let (ext, ours) = median_timings(reps_ext, reps_ours);
         let l1 = liggghts_1p(&ext);
         let ratio = |x: f64| l1.map_or("—".to_string(), |l| format!("{:.2}", x / l));
@@ -509,6 +610,9 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
                 )
                 .ok();
             }
+        }
+        for l in &baseline_lines {
+            writeln!(rep, "{l}").ok();
         }
         if ours.len() > 1 {
             let (t, speedup) = (ours[1].threads, ours[1].rate / ours[0].rate);
@@ -670,4 +774,48 @@ pub fn load_average() -> String {
         .ok()
         .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
         .unwrap_or_else(|| "unknown".into())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The baseline's rate and kernel floor are read from the lines our own report writes for
+    /// that thread count (the same format strings as [`run`]), and a report without them is an
+    /// error, not a zero.
+    #[test]
+    fn baseline_figures_are_read_per_thread_count() {
+        let report = "scenario D: mini direct shear\n\
+            code                       threads  sphere-steps/s  / LIGGGHTS 1p    pairs/sph contacts/sph\n\
+            sandrubber                       1         1.227e7              —         1.04         0.58\n\
+            sandrubber                       2         1.202e7              —         1.04         0.58\n\
+            1 thread(s): kernel floor 3.028e7 sphere-steps/s, full step / kernel = 2.73; …\n\
+            2 thread(s): kernel floor 5.512e7 sphere-steps/s, full step / kernel = 4.59; …\n";
+        assert_eq!(parse_baseline(report, 1), Some((1.227e7, 3.028e7)));
+        assert_eq!(parse_baseline(report, 2), Some((1.202e7, 5.512e7)));
+        assert_eq!(parse_baseline(report, 4), None);
+        assert_eq!(parse_baseline("no table here", 1), None);
+    }
+
+    #[test]
+    fn a_missing_baseline_binary_is_named_in_the_error() {
+        let opts = Options {
+            scenarios: vec!['A'],
+            spheres: 100,
+            steps: 1,
+            yade_steps: 1,
+            threads: vec![1],
+            external: false,
+            cache: None,
+            base: PathBuf::from("."),
+            repeat: 1,
+            baseline: None,
+        };
+        let bin = Path::new("/nonexistent/sandrubber-baseline");
+        let e = time_baseline(bin, 'A', &opts, 1).unwrap_err().to_string();
+        assert!(
+            e.contains("--baseline") && e.contains("/nonexistent/sandrubber-baseline"),
+            "{e}"
+        );
+    }
 }
