@@ -48,6 +48,33 @@ pub struct Options {
     pub baseline: Option<PathBuf>,
 }
 
+/// Median of `v` (sorted in place).
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    0.5 * (v[(v.len() - 1) / 2] + v[v.len() / 2])
+}
+
+/// `v` as a comma-separated list with `digits` decimals.
+fn joined(v: &[f64], digits: usize) -> String {
+    v.iter()
+        .map(|x| format!("{x:.digits$}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Our row of the scenario table (what [`parse_baseline`] reads back from a baseline's report).
+fn our_row(threads: usize, rate: f64, ratio: &str, cand: f64, touch: f64) -> String {
+    format!(
+        "{:<26} {:>7} {:>15.3e} {:>14} {:>12.2} {:>12.2}",
+        "sandrubber", threads, rate, ratio, cand, touch
+    )
+}
+
+/// The start of the kernel-floor line of `threads` (read back by [`parse_baseline`]).
+fn kernel_lead(threads: usize, kernel_rate: f64) -> String {
+    format!("{threads} thread(s): kernel floor {kernel_rate:.3e} sphere-steps/s")
+}
+
 /// The baseline build's rate and kernel floor for `threads`, read from its report.
 fn parse_baseline(report: &str, threads: usize) -> Option<(f64, f64)> {
     let rate = report.lines().find_map(|l| {
@@ -521,26 +548,20 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
         let mut baseline_lines = Vec::new();
         if let Some(bin) = &opts.baseline {
             for (k, &t) in opts.threads.iter().enumerate() {
-                let per = |f: &dyn Fn(usize) -> f64| -> (Vec<f64>, f64) {
-                    let mut v: Vec<f64> = (0..reps_base.len()).map(f).collect();
-                    let shown = v.clone();
-                    v.sort_by(f64::total_cmp);
-                    (shown, 0.5 * (v[(v.len() - 1) / 2] + v[v.len() / 2]))
-                };
-                let (full, full_med) = per(&|r| reps_ours[r][k].rate / reps_base[r][k].0);
-                let (kern, kern_med) = per(&|r| reps_ours[r][k].kernel_rate / reps_base[r][k].1);
-                let list = |v: &[f64]| {
-                    v.iter()
-                        .map(|x| format!("{x:.3}"))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                };
+                let full: Vec<f64> = (0..reps_base.len())
+                    .map(|r| reps_ours[r][k].rate / reps_base[r][k].0)
+                    .collect();
+                let kern: Vec<f64> = (0..reps_base.len())
+                    .map(|r| reps_ours[r][k].kernel_rate / reps_base[r][k].1)
+                    .collect();
                 baseline_lines.push(format!(
-                    "this build / baseline {} on {t} thread(s), side by side in each of {} repetitions: full step {} (median {full_med:.3}), kernel {} (median {kern_med:.3})",
+                    "this build / baseline {} on {t} thread(s), side by side in each of {} repetitions: full step {} (median {:.3}), kernel {} (median {:.3})",
                     bin.display(),
                     reps_base.len(),
-                    list(&full),
-                    list(&kern),
+                    joined(&full, 3),
+                    median(&mut full.clone()),
+                    joined(&kern, 3),
+                    median(&mut kern.clone()),
                 ));
             }
         }
@@ -556,13 +577,8 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
         for o in &ours {
             writeln!(
                 rep,
-                "{:<26} {:>7} {:>15.3e} {:>14} {:>12.2} {:>12.2}",
-                "sandrubber",
-                o.threads,
-                o.rate,
-                ratio(o.rate),
-                cand,
-                touch
+                "{}",
+                our_row(o.threads, o.rate, &ratio(o.rate), cand, touch)
             )
             .ok();
         }
@@ -605,8 +621,8 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
                     "ours {} thread(s) / LIGGGHTS 1p, measured side by side in each of {} repetitions: {} (median {:.2})",
                     o.threads,
                     v.len(),
-                    v.iter().map(|x| format!("{x:.2}")).collect::<Vec<_>>().join(", "),
-                    0.5 * (v[(v.len() - 1) / 2] + v[v.len() / 2])
+                    joined(&v, 2),
+                    median(&mut v)
                 )
                 .ok();
             }
@@ -653,9 +669,8 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
             let pct = |x: f64| 100.0 * x / tot;
             writeln!(
                 rep,
-                "{} thread(s): kernel floor {:.3e} sphere-steps/s, full step / kernel = {:.2}; traffic floor at the copy bandwidth {:.3e}; stages over {} steps: lists {:.1} %, sphere contacts {:.1} %, walls {:.1} %, bonds {:.1} %, sums{} {:.1} %, integration {:.1} % (timed loop {:.3e} sphere-steps/s); {} list rebuilds in the {} timed steps; allocations: {}",
-                o.threads,
-                o.kernel_rate,
+                "{}, full step / kernel = {:.2}; traffic floor at the copy bandwidth {:.3e}; stages over {} steps: lists {:.1} %, sphere contacts {:.1} %, walls {:.1} %, bonds {:.1} %, sums{} {:.1} %, integration {:.1} % (timed loop {:.3e} sphere-steps/s); {} list rebuilds in the {} timed steps; allocations: {}",
+                kernel_lead(o.threads, o.kernel_rate),
                 o.kernel_rate / o.rate,
                 bw / bytes,
                 o.stage_steps,
@@ -780,21 +795,30 @@ pub fn load_average() -> String {
 mod tests {
     use super::*;
 
-    /// The baseline's rate and kernel floor are read from the lines our own report writes for
-    /// that thread count (the same format strings as [`run`]), and a report without them is an
-    /// error, not a zero.
+    /// The baseline's rate and kernel floor are read back from the lines the report writes for
+    /// that thread count (built here by the same functions as in [`run`], so a change of the
+    /// report's format that the reader cannot follow fails here), and a report without them is
+    /// an error, not a zero.
     #[test]
     fn baseline_figures_are_read_per_thread_count() {
-        let report = "scenario D: mini direct shear\n\
-            code                       threads  sphere-steps/s  / LIGGGHTS 1p    pairs/sph contacts/sph\n\
-            sandrubber                       1         1.227e7              —         1.04         0.58\n\
-            sandrubber                       2         1.202e7              —         1.04         0.58\n\
-            1 thread(s): kernel floor 3.028e7 sphere-steps/s, full step / kernel = 2.73; …\n\
-            2 thread(s): kernel floor 5.512e7 sphere-steps/s, full step / kernel = 4.59; …\n";
-        assert_eq!(parse_baseline(report, 1), Some((1.227e7, 3.028e7)));
-        assert_eq!(parse_baseline(report, 2), Some((1.202e7, 5.512e7)));
-        assert_eq!(parse_baseline(report, 4), None);
+        let report = [
+            "scenario D: mini direct shear".to_string(),
+            our_row(1, 1.227e7, "—", 1.04, 0.58),
+            our_row(2, 1.202e7, "0.91", 1.04, 0.58),
+            format!("{}, full step / kernel = 2.73; …", kernel_lead(1, 3.028e7)),
+            format!("{}, full step / kernel = 4.59; …", kernel_lead(2, 5.512e7)),
+        ]
+        .join("\n");
+        assert_eq!(parse_baseline(&report, 1), Some((1.227e7, 3.028e7)));
+        assert_eq!(parse_baseline(&report, 2), Some((1.202e7, 5.512e7)));
+        assert_eq!(parse_baseline(&report, 4), None);
         assert_eq!(parse_baseline("no table here", 1), None);
+    }
+
+    #[test]
+    fn the_median_of_an_even_count_is_the_mean_of_the_middle_two() {
+        assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&mut [4.0, 1.0, 3.0, 2.0]), 2.5);
     }
 
     #[test]

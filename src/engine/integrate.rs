@@ -187,7 +187,7 @@ pub fn advance_all(s: &Settings, b: &mut Bodies, ke: &mut Vec<KineticEnergy>) {
         ke.par_iter_mut(),
     )
         .into_par_iter()
-        .with_min_len(128)
+        .with_min_len(super::grain::BODIES)
         .enumerate()
         .for_each(|(k, (p, v, w, l, q, e))| {
             *e = advance_body(

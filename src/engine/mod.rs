@@ -18,3 +18,19 @@ pub mod world;
 pub type Vec3 = nalgebra::Vector3<f64>;
 /// Orientation of a body: rotates body (principal) axes into global axes.
 pub type Quat = nalgebra::UnitQuaternion<f64>;
+
+/// Smallest number of items a parallel task of the step takes (rayon `with_min_len`). Small
+/// enough that the mini shear (~1,900 spheres and candidate pairs) splits over 2 threads (with
+/// 1,024 its kernel was one task), large enough that a task outweighs its scheduling. Results
+/// do not depend on it: every slot is written by one task and the sums gather in list order.
+/// Measured with `sandrubber bench --baseline` (D on 2 threads: kernel 1.87×, step 1.10×).
+pub(crate) mod grain {
+    /// Pair lists (sphere–sphere, sphere–wall, bonds) and per-sphere sums.
+    pub const PAIRS: usize = 256;
+    /// Per-body loops (force sums, integration).
+    pub const BODIES: usize = 128;
+    /// Placing member spheres (a few loads and stores each).
+    pub const PLACE: usize = 512;
+    /// The rebuild test (one distance per sphere).
+    pub const REBUILD_TEST: usize = 1024;
+}

@@ -4,7 +4,7 @@ use super::contacts::{Contribution, PairList, SphereIndex};
 use super::integrate::{self, KineticEnergy};
 use super::state::State;
 use super::wall::Wall;
-use super::{grid, Vec3};
+use super::{grain, grid, Vec3};
 use crate::physics::bond::parallel_bond::{self as pbond, BondParams, BondState};
 use crate::physics::contact::{self, Geometry, PairLaw};
 use rayon::prelude::*;
@@ -151,7 +151,7 @@ fn sphere_contacts(
         .zip(hist.par_iter_mut())
         .zip(out.par_iter_mut())
         .zip(live.par_iter_mut())
-        .with_min_len(256)
+        .with_min_len(grain::PAIRS)
         .for_each(|(((&(i, j), h), o), l)| {
             let was_active = h.active;
             match sphere_sphere(kin, materials, i as usize, j as usize, h, dt) {
@@ -248,7 +248,7 @@ impl World {
             .spheres
             .pos
             .par_iter()
-            .with_min_len(1024)
+            .with_min_len(grain::REBUILD_TEST)
             .zip(self.build_pos.par_iter())
             .map(|(p, q)| (p - q).norm_squared())
             .reduce(|| 0.0, f64::max);
@@ -348,7 +348,7 @@ impl World {
             .zip(hist.par_iter_mut())
             .zip(out.par_iter_mut())
             .zip(self.index.sw_live.par_iter_mut())
-            .with_min_len(256)
+            .with_min_len(grain::PAIRS)
             .for_each(|(((&(s, w), h), o), l)| {
                 let was_active = h.active;
                 match sphere_wall(&kin, materials, &walls[w as usize], s as usize, h, dt) {
@@ -384,7 +384,7 @@ impl World {
                 .par_iter()
                 .zip(state.par_iter_mut())
                 .zip(out.par_iter_mut())
-                .with_min_len(256)
+                .with_min_len(grain::PAIRS)
                 .for_each(|((&(i, j), b), o)| {
                     *o = if b.intact {
                         bond_force(&kin, params, b, i as usize, j as usize, dt).unwrap_or_default()
@@ -479,7 +479,7 @@ impl World {
             .par_iter_mut()
             .zip(sp.torque.par_iter_mut())
             .enumerate()
-            .with_min_len(256)
+            .with_min_len(grain::PAIRS)
             .for_each(|(s, (f, t))| {
                 let mut fs = Vec3::zeros();
                 let mut ts = Vec3::zeros();
@@ -536,7 +536,7 @@ impl World {
             .zip(bd.torque.par_iter_mut())
             .zip(bd.members.par_iter())
             .zip(bd.pos.par_iter())
-            .with_min_len(128)
+            .with_min_len(grain::BODIES)
             .for_each(|(((f, t), &(first, n)), x)| {
                 if n == 1 {
                     *f = sforce[first as usize];
@@ -567,7 +567,7 @@ impl World {
             .zip(sp.vel.par_iter_mut())
             .zip(sp.body.par_iter())
             .zip(sp.local.par_iter())
-            .with_min_len(512)
+            .with_min_len(grain::PLACE)
             .for_each(|(((p, v), &b), l)| {
                 let b = b as usize;
                 if bd.members[b].1 == 1 {
