@@ -353,9 +353,11 @@ fn the_null_case_is_nothing_missing() {
 /// The other honest "nothing missing": the measurement differs from the model only by one of
 /// the model's own parameters (contact stiffness × 1.3, one stated plausible range), on the
 /// model's packings. The diagnosis must not blame a missing effect for a mis-set parameter, and
-/// the re-tuning must move it the right way. Measured (2026-12-15): χ² 1.16, absorbed 54 %,
-/// stiffness +0.16 — the ridge's shrinkage 1/(1 + |S|²) ≈ 0.5 of the true +0.3, since at micro
-/// scale a one-range change is itself about one packing spread (sand friction 0.62 gave χ² 0.28).
+/// the re-tuning must move it the right way. Measured (2026-12-15, its three specimens weighed as
+/// two samples against the seeds): model-form χ² 0.69 against a quantile of 17.3, absorbed 70 %,
+/// stiffness +0.21 — the ridge's shrinkage 1/(1 + |S|²) of the true +0.3, since at micro scale a
+/// one-range change is itself about one packing spread (earlier, weighed as one more specimen:
+/// χ² 1.16, +0.16; sand friction 0.62 gave χ² 0.28).
 const PARAM: (&str, f64) = ("stiffness_scale", 1.3);
 
 #[test]

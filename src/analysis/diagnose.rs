@@ -11,11 +11,12 @@
 //! specimens are independent: the covariance is block-diagonal).
 //!
 //! The steps ([`diagnose`]):
-//! 1. whitening: each component divided by the combined noise `σ = √(σp²·(1 + 1/n) + σm²)`, `σp`
-//!    the packing spread pooled over every configuration run on the same seeds (the deviations
-//!    of each run from its configuration's seed mean: `k·(n − 1)` degrees of freedom for `k`
-//!    configurations), `σm` the measured noise of a bin mean, `n` seeds (the model mean of `n`
-//!    packings against one more specimen);
+//! 1. whitening: each component divided by the combined noise `σ = √(σp²·(1/r + 1/n) + σm²)`,
+//!    `σp` the packing spread pooled over every configuration run on the same seeds (the
+//!    deviations of each run from its configuration's seed mean: `k·(n − 1)` degrees of freedom
+//!    for `k` configurations), `σm` the measured noise of a bin mean, `n` seeds and `r` the
+//!    measured specimens (the model mean of `n` packings against the mean of `r` specimens, each
+//!    with its packing luck; for one specimen `1 + 1/n`);
 //! 2. the re-tuning, a ridge (Tikhonov) least squares: `min_c |r − S c|² + |c|²`, `S` the
 //!    whitened responses of the named model parameters (finite differences seed by seed against
 //!    the baseline on the same packing: common random numbers) to a step equal to each
@@ -123,6 +124,8 @@ pub struct Inputs {
     /// Lengths of the stacked blocks (one per measurement); components of different blocks are
     /// independent.
     pub blocks: Vec<usize>,
+    /// Measured specimens (replicates) of each block.
+    pub replicates: Vec<usize>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -498,14 +501,23 @@ pub fn diagnose(inp: &Inputs, seed: u64) -> Diagnosis {
             }
         }
     }
-    let widen = 1.0 + 1.0 / n.max(1) as f64;
+    // The packing luck of the difference: the measured mean over r specimens and the model mean
+    // over n packings, σp²·(1/r + 1/n) (one specimen: one more draw, 1 + 1/n).
+    let luck: Vec<f64> = block
+        .iter()
+        .map(|&b| {
+            let r = inp.replicates.get(b).copied().unwrap_or(1).max(1);
+            1.0 / r as f64 + 1.0 / n.max(1) as f64
+        })
+        .collect();
     let msd = DVector::from_column_slice(&inp.measured_sd);
     let sigma = DVector::from_fn(d, |i, _| {
-        (cov[(i, i)] * widen + msd[i] * msd[i]).sqrt().max(1e-300)
+        (cov[(i, i)] * luck[i] + msd[i] * msd[i]).sqrt().max(1e-300)
     });
     let w = DMatrix::from_fn(d, d, |i, j| {
         let m = if i == j { msd[i] * msd[i] } else { 0.0 };
-        (cov[(i, j)] * widen + m) / (sigma[i] * sigma[j])
+        // Within a block both components carry the same weight.
+        (cov[(i, j)] * luck[i] + m) / (sigma[i] * sigma[j])
     });
     let all: Vec<usize> = (0..n).collect();
     let e = evaluate(inp, &sigma, &all, &DVector::zeros(d));
@@ -698,6 +710,7 @@ mod tests {
                 })
                 .collect(),
             blocks: vec![d],
+            replicates: vec![1],
         }
     }
 
@@ -735,6 +748,23 @@ mod tests {
         let dg = diagnose(&inputs(&shift), 1);
         assert!(dg.nothing_missing, "{}", dg.verdict());
         assert!(dg.absorbed_share > 0.9);
+    }
+
+    /// Three measured specimens are a mean with its own packing luck σp²/3, not one more draw
+    /// σp²: with the measured noise negligible (0.01 against a packing spread of ~0.15) the whole
+    /// χ² grows by (1 + 1/n)/(1/3 + 1/n) = 2.14 for n = 4 seeds (to the noise's ~1 % share).
+    #[test]
+    fn replicates_narrow_the_packing_term() {
+        let shift: Vec<f64> = (0..8).map(|i| 0.3 * i as f64).collect();
+        let one = diagnose(&inputs(&shift), 1);
+        let mut three = inputs(&shift);
+        three.replicates = vec![3];
+        let three = diagnose(&three, 1);
+        let ratio = three.chi2_total / one.chi2_total;
+        assert!(
+            (ratio / (1.25 / (1.0 / 3.0 + 0.25)) - 1.0).abs() < 0.02,
+            "{ratio}"
+        );
     }
 
     #[test]

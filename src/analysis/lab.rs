@@ -209,9 +209,8 @@ pub struct Band {
     pub sd_dv: Vec<f64>,
 }
 
-/// The band of several curves resampled on `grid`; `floor` = (σ_τ, σ_v) added in quadrature
-/// (the stated measurement noise; zero for simulations).
-pub fn band(curves: &[Curve], grid: &[f64], floor: (f64, f64)) -> Band {
+/// The band of several curves resampled on `grid`: their mean and sample standard deviation.
+pub fn band(curves: &[Curve], grid: &[f64]) -> Band {
     let rs: Vec<Curve> = curves.iter().map(|c| resample(c, grid)).collect();
     let mut mean = Curve {
         dh: grid.to_vec(),
@@ -223,8 +222,8 @@ pub fn band(curves: &[Curve], grid: &[f64], floor: (f64, f64)) -> Band {
         let (mv, s2) = mean_std(&rs.iter().map(|c| c.dv[k]).collect::<Vec<_>>());
         mean.tau.push(mt);
         mean.dv.push(mv);
-        st.push((s1 * s1 + floor.0 * floor.0).sqrt());
-        sv.push((s2 * s2 + floor.1 * floor.1).sqrt());
+        st.push(s1);
+        sv.push(s2);
     }
     Band {
         mean,
@@ -242,7 +241,8 @@ pub struct FeatureRow {
     pub measured_sd: f64,
     pub simulated: f64,
     pub simulated_sd: f64,
-    /// (simulated − measured) / √(σm² + σs²), `σs` the model band of one run (see [`compare`]).
+    /// (simulated − measured) / √(σm² + σs²), the two σ as [`weights`] gives them (see
+    /// [`compare`]).
     pub z: f64,
     pub fails: bool,
 }
@@ -270,15 +270,55 @@ pub struct Comparison {
     pub features: Vec<FeatureRow>,
     /// The curve error over the whole grid.
     pub overall: PhaseRow,
-    /// |z| above this is outside the noise ([`z_threshold`] of the number of packings).
+    /// |z| above this is outside the noise ([`Weights::threshold`]).
     pub threshold: f64,
+    /// Measured replicates (specimens) and model packings compared.
+    pub replicates: usize,
+    pub runs: usize,
     pub phases: Vec<PhaseRow>,
 }
 
-/// How many combined standard deviations make a difference "outside the noise" for a model band
-/// from `n` packings: the two-sided 95 % quantile of Student's t with `n − 1` degrees of freedom
-/// (the measurement is one more draw from the spread estimated from `n` runs: a prediction
-/// interval), 1.96 for many runs; 2 with a single run (no spread: the measured noise alone).
+/// How a comparison of `r` measured specimens with the mean of `n` model packings weighs the two
+/// spreads: the difference of the two means has the variance
+/// `σ_lab²·measured² + σ_model²·model²`, `σ_lab` and `σ_model` the spreads of one specimen and of one
+/// run.
+/// - `r ≥ 2`: the lab's spread is estimated from its replicates (each replicate holds its specimen's
+///   luck and the lab noise), so the two means are two samples: `measured = 1/√r`, `model = 1/√n`;
+///   the quantile is Student's t with `min(r, n) − 1` degrees of freedom (the lower bound of
+///   Welch–Satterthwaite's).
+/// - `r = 1`: one specimen has no spread to estimate; its packing luck is taken to be the model's
+///   (the specimen is one more draw from the packings: a prediction interval), so
+///   `σ_lab = stated noise`, `measured = 1` and `model = √(1 + 1/n)`, with `n − 1` degrees of
+///   freedom.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Weights {
+    pub measured: f64,
+    pub model: f64,
+    /// The 95 % two-sided quantile of |z| (see [`t95`]).
+    pub threshold: f64,
+}
+
+/// [`Weights`] of `r` measured specimens against `n` packings.
+pub fn weights(r: usize, n: usize) -> Weights {
+    let nf = n.max(1) as f64;
+    if r >= 2 {
+        Weights {
+            measured: 1.0 / (r as f64).sqrt(),
+            model: 1.0 / nf.sqrt(),
+            threshold: z_threshold(r.min(n)),
+        }
+    } else {
+        Weights {
+            measured: 1.0,
+            model: (1.0 + 1.0 / nf).sqrt(),
+            threshold: z_threshold(n),
+        }
+    }
+}
+
+/// How many combined standard deviations make a difference "outside the noise" when the smaller
+/// sample has `n` members: the two-sided 95 % quantile of Student's t with `n − 1` degrees of
+/// freedom, 1.96 for many; 2 with a single run (no spread: the measured noise alone).
 pub fn z_threshold(n: usize) -> f64 {
     const T975: [(usize, f64); 14] = [
         (1, 12.71),
@@ -336,6 +376,12 @@ pub fn feature_noise(c: &Curve, sd_tau: f64, sd_dv: f64) -> [f64; 8] {
 
 /// Compares measured replicates (`noise` = stated σ of τ and of the vertical displacement) with
 /// simulated curves over several packings. The grid spans the displacement both cover, 60 points.
+///
+/// The bands of the result are the standard deviations that enter the z, weighted as
+/// [`weights`] says: for several replicates the uncertainty of each mean (the measured spread per
+/// point the larger of the replicates' and the stated noise, so two replicates that agree by
+/// chance do not make a band narrower than the instrument); for one specimen its stated noise and
+/// the model band of one more run.
 pub fn compare(measured: &[Curve], noise: (f64, f64), simulated: &[Curve]) -> Comparison {
     let end = measured
         .iter()
@@ -352,14 +398,24 @@ pub fn compare(measured: &[Curve], noise: (f64, f64), simulated: &[Curve]) -> Co
     let grid: Vec<f64> = (0..npts)
         .map(|k| start + (end - start) * k as f64 / (npts - 1) as f64)
         .collect();
-    let mb = band(measured, &grid, noise);
-    let mut sb = band(simulated, &grid, (0.0, 0.0));
-    let threshold = z_threshold(simulated.len());
-    // The model band of one more run (what the measurement is compared with): the spread of a
-    // single run plus the uncertainty of the mean of `n`, σ·√(1 + 1/n).
-    let widen = (1.0 + 1.0 / simulated.len().max(1) as f64).sqrt();
-    sb.sd_tau.iter_mut().for_each(|s| *s *= widen);
-    sb.sd_dv.iter_mut().for_each(|s| *s *= widen);
+    let r = measured.len();
+    let w = weights(r, simulated.len());
+    let threshold = w.threshold;
+    let per_specimen = |spread: f64, noise: f64| {
+        if r >= 2 {
+            spread.max(noise)
+        } else {
+            noise
+        }
+    };
+    let mut mb = band(measured, &grid);
+    for (s, v) in mb.sd_tau.iter_mut().zip(mb.sd_dv.iter_mut()) {
+        *s = per_specimen(*s, noise.0) * w.measured;
+        *v = per_specimen(*v, noise.1) * w.measured;
+    }
+    let mut sb = band(simulated, &grid);
+    sb.sd_tau.iter_mut().for_each(|s| *s *= w.model);
+    sb.sd_dv.iter_mut().for_each(|s| *s *= w.model);
     // Features: measured from the mean curve, its spread from the replicates and the noise.
     let fm = features(&mb.mean).values();
     let fn_ = feature_noise(&mb.mean, noise.0, noise.1);
@@ -374,9 +430,9 @@ pub fn compare(measured: &[Curve], noise: (f64, f64), simulated: &[Curve]) -> Co
     let mut frows = Vec::new();
     for (j, &(name, unit)) in FEATURES.iter().enumerate() {
         let (_, rep_sd) = mean_std(&rep.iter().map(|f| f[j]).collect::<Vec<_>>());
-        let msd = (rep_sd * rep_sd + fn_[j] * fn_[j]).sqrt();
+        let msd = per_specimen(rep_sd, fn_[j]) * w.measured;
         let (sm, ssd) = mean_std(&sims.iter().map(|f| f[j]).collect::<Vec<_>>());
-        let ssd = ssd * widen;
+        let ssd = ssd * w.model;
         let comb = (msd * msd + ssd * ssd).sqrt();
         let z = if comb > 0.0 {
             (sm - fm[j]) / comb
@@ -439,6 +495,8 @@ pub fn compare(measured: &[Curve], noise: (f64, f64), simulated: &[Curve]) -> Co
         features: frows,
         overall,
         threshold,
+        replicates: r,
+        runs: simulated.len(),
         phases,
     }
 }
@@ -524,6 +582,49 @@ mod tests {
                 .fails
         );
         assert!(cmp.phases.iter().all(|p| p.fails));
+    }
+
+    /// Replicates are a sample of their own: the bands are the σ of each mean (replicate spread
+    /// over √r, packing spread over √n), with t at min(r, n) − 1 degrees of freedom; one
+    /// specimen gets its noise against the model band of one more run, t at n − 1. Constant
+    /// offsets keep every σ exact on the grid (to float round-off).
+    #[test]
+    fn replicates_are_weighed_as_a_second_sample() {
+        let c = synthetic();
+        let shifted = |d: f64| {
+            let mut s = c.clone();
+            s.tau.iter_mut().for_each(|t| *t += d);
+            s
+        };
+        // Sample sd of (−a, 0, a) is a; of five offsets (−2b, −b, 0, b, 2b) it is b·√2.5.
+        let (a, b) = (4e3, 2e3);
+        let reps: Vec<Curve> = [-a, 0.0, a].iter().map(|&d| shifted(d)).collect();
+        let sims: Vec<Curve> = [-2.0, -1.0, 0.0, 1.0, 2.0]
+            .iter()
+            .map(|&k| shifted(1e4 + k * b))
+            .collect();
+        let noise = (1e3, 1e-6);
+        let two = compare(&reps, noise, &sims);
+        let (sm, ss) = (a / 3f64.sqrt(), b * 2.5f64.sqrt() / 5f64.sqrt());
+        for k in 0..two.grid.len() {
+            assert!((two.measured.sd_tau[k] / sm - 1.0).abs() < 1e-9);
+            assert!((two.simulated.sd_tau[k] / ss - 1.0).abs() < 1e-9);
+        }
+        assert_eq!(two.threshold, 4.30);
+        let peak = two.features.iter().find(|f| f.name == "peak_tau").unwrap();
+        assert!((peak.z - 1e4 / (sm * sm + ss * ss).sqrt()).abs() < 1e-6 * peak.z);
+        // Replicates that agree closer than the instrument are held at its noise.
+        let tight: Vec<Curve> = [-1.0, 0.0, 1.0].iter().map(|&d| shifted(d)).collect();
+        let t = compare(&tight, noise, &sims);
+        assert!((t.measured.sd_tau[0] / (1e3 / 3f64.sqrt()) - 1.0).abs() < 1e-9);
+        // One specimen.
+        let one = compare(&reps[1..2], noise, &sims);
+        let widened = b * 2.5f64.sqrt() * (1.2f64).sqrt();
+        for k in 0..one.grid.len() {
+            assert!((one.measured.sd_tau[k] / 1e3 - 1.0).abs() < 1e-12);
+            assert!((one.simulated.sd_tau[k] / widened - 1.0).abs() < 1e-9);
+        }
+        assert_eq!(one.threshold, 2.78);
     }
 
     #[test]

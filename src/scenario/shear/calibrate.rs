@@ -4,8 +4,8 @@
 //! Objective (the *curve error*): the whitened RMS of measured − model mean over τ and the
 //! vertical displacement jointly, `√(mean over both curves and the grid of [(τ̄ − τm)/στ]² and
 //! [(v̄ − vm)/σv]²)`, stacked over the measurements; `τ̄`, `v̄` the model's mean over the seeds, `σ` the combined
-//! noise of the *uncalibrated* model's comparison (measured noise and replicate spread, packing
-//! spread of one more run), held fixed so that the objective does not move its own yardstick,
+//! noise of the *uncalibrated* model's comparison (its two bands, weighted by the number of
+//! replicates as `compare` weighs them, `analysis::lab::weights`), held fixed so that the objective does not move its own yardstick,
 //! and pooled over the grid: one `στ` and one `σv` per measurement (the root mean square of the
 //! pointwise bands). A pointwise spread of three seeds is no yardstick: where they agree by
 //! chance it is near zero, that point dominates the error, and the minimum moves with it.
@@ -13,7 +13,9 @@
 //! Uncertainty of the recovered value, one parameter (Brent): the spread of per-seed fits. Each
 //! evaluation keeps the curve error of every seed's curve alone; each seed's minimum (the
 //! parabola through its three lowest evaluations, kept inside the evaluated range) stands for
-//! the fit one more specimen would give. σ = their standard deviation × √(1 + 1/n); the stated
+//! the fit a specimen would give. σ = their standard deviation × √(1/r + 1/n), `r` the measured
+//! specimens (replicates; the fewest over the measurements), `n` the seeds: the measured mean and
+//! the model mean each carry their packings' luck (one specimen: √(1 + 1/n)); the stated
 //! uncertainty is the 95 % interval `± t(n−1)·σ` (Student, as in `compare`). No extra runs.
 //! Several parameters (Nelder–Mead): linearised per-seed fits `δp_s = (JᵀJ)⁻¹Jᵀ r_s` around the
 //! optimum (`J` by finite differences), same σ and interval.
@@ -83,6 +85,8 @@ struct Target {
     grid: Vec<f64>,
     sd_tau: Vec<f64>,
     sd_dv: Vec<f64>,
+    /// Measured replicates (specimens).
+    replicates: usize,
 }
 
 impl Problem<'_> {
@@ -344,6 +348,7 @@ pub fn calibrate(ms: &[Measurement], plan: &CalPlan) -> Result<Calibration, Stri
             sd_dv: comb(&cmp.measured.sd_dv, &cmp.simulated.sd_dv),
             measured: cmp.measured.clone(),
             grid: cmp.grid.clone(),
+            replicates: curves.len(),
         });
         before.push(cmp);
     }
@@ -417,10 +422,20 @@ pub fn calibrate(ms: &[Measurement], plan: &CalPlan) -> Result<Calibration, Stri
     } else {
         problem.linearised_shifts(&best, &at)?
     };
-    let widen = (1.0 + 1.0 / n as f64).sqrt();
+    // Each seed's fit carries its packing's luck; the measured specimens carry theirs, so the
+    // spread of one fit enters as √(1/r + 1/n) (r the fewest replicates of the measurements: one
+    // specimen is one more draw, √(1 + 1/n)).
+    let r = problem
+        .targets
+        .iter()
+        .map(|t| t.replicates)
+        .min()
+        .unwrap_or(1)
+        .max(1);
+    let luck = (1.0 / r as f64 + 1.0 / n as f64).sqrt();
     let sd: Vec<f64> = shifts
         .iter()
-        .map(|v| crate::analysis::lab::mean_std(v).1 * widen)
+        .map(|v| crate::analysis::lab::mean_std(v).1 * luck)
         .collect();
     let t = crate::analysis::lab::z_threshold(n);
     let ci95 = sd.iter().map(|s| s * t).collect();
@@ -428,16 +443,16 @@ pub fn calibrate(ms: &[Measurement], plan: &CalPlan) -> Result<Calibration, Stri
     for ((e, _), v) in plan.params.iter().zip(&best) {
         config.set_effect(plan.registry, e.name, *v)?;
     }
-    // The calibrated band on the grid of the "before" comparison (same σ widening as there).
-    let widen_band = (1.0 + 1.0 / n as f64).sqrt();
+    // The calibrated band on the grid of the "before" comparison (weighted as there).
     let after = problem
         .targets
         .iter()
         .zip(&at)
         .map(|(t, cs)| {
-            let mut b = crate::analysis::lab::band(cs, &t.grid, (0.0, 0.0));
-            b.sd_tau.iter_mut().for_each(|s| *s *= widen_band);
-            b.sd_dv.iter_mut().for_each(|s| *s *= widen_band);
+            let w = crate::analysis::lab::weights(t.replicates, n).model;
+            let mut b = crate::analysis::lab::band(cs, &t.grid);
+            b.sd_tau.iter_mut().for_each(|s| *s *= w);
+            b.sd_dv.iter_mut().for_each(|s| *s *= w);
             b
         })
         .collect();

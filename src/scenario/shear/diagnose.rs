@@ -280,6 +280,7 @@ pub fn diagnose(ms: &[Measurement], plan: &Plan) -> Result<Outcome, String> {
     let mut measured_sd = Vec::new();
     let mut per_variant: Vec<Vec<Vec<f64>>> = vec![vec![Vec::new(); n]; variants.len()];
     let mut blocks = Vec::new();
+    let mut replicates = Vec::new();
     let mut feature_changes = vec![Vec::new(); plan.candidates.len()];
     let mut baseline = Vec::new();
     let mut configs = Vec::new();
@@ -307,6 +308,7 @@ pub fn diagnose(ms: &[Measurement], plan: &Plan) -> Result<Outcome, String> {
         let grid = cmp.grid.clone();
         let sig_m = dg::signature(&cmp.measured.mean, &grid);
         blocks.push(sig_m.len());
+        replicates.push(curves.len());
         measured.extend(sig_m);
         let rows = curves
             .iter()
@@ -376,6 +378,7 @@ pub fn diagnose(ms: &[Measurement], plan: &Plan) -> Result<Outcome, String> {
             })
             .collect(),
         blocks,
+        replicates,
     };
     Ok(Outcome {
         diagnosis: dg::diagnose(&inputs, plan.seeds[0]),

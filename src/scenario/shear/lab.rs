@@ -314,12 +314,21 @@ pub fn write_report(dir: &Path, m: &Measurement, r: &Report) -> Result<String, S
     let mut t = String::new();
     let _ = writeln!(
         t,
-        "{} against model '{}' over seeds {:?} (±σ: one standard deviation; z = (model − measured)/combined σ; outside the noise: |z| > {:.2}, Student's t 95 % for {} runs)",
+        "{} against model '{}' over seeds {:?} ({}; z = (model − measured)/√(σ² + σ²); outside the noise: |z| > {:.2}, Student's t 95 % for {} − 1 degrees of freedom)",
         m.manifest.display(),
         r.config.name,
         r.seeds,
+        if c.replicates >= 2 {
+            format!("{} replicates: ±σ of each mean", c.replicates)
+        } else {
+            "one specimen: ±σ its stated noise and the model's spread of one more run".to_string()
+        },
         c.threshold,
-        r.seeds.len()
+        if c.replicates >= 2 {
+            c.replicates.min(c.runs)
+        } else {
+            c.runs
+        }
     );
     let _ = writeln!(
         t,
@@ -432,7 +441,7 @@ pub fn write_report(dir: &Path, m: &Measurement, r: &Report) -> Result<String, S
 /// The peak and residual Mohr–Coulomb envelopes (c, φ) of several measurements at different
 /// normal stresses, measured against the model: the measured uncertainty by 256 draws of the
 /// measured features within their σ (seeded), the model's as the spread of the envelopes fitted
-/// seed by seed. Writes `envelopes.csv` into `dir`; returns the table.
+/// seed by seed, weighted by the replicate count as the features are (`analysis::lab::weights`). Writes `envelopes.csv` into `dir`; returns the table.
 pub fn write_envelopes(dir: &Path, runs: &[(f64, Report)]) -> Result<String, String> {
     use rand::{Rng, SeedableRng};
     use std::fmt::Write;
@@ -486,12 +495,20 @@ pub fn write_envelopes(dir: &Path, runs: &[(f64, Report)]) -> Result<String, Str
                 sp.push(p);
             }
         }
+        // The model's envelope spread weighted as the features' (the measured draws already are).
+        let reps = runs
+            .iter()
+            .map(|r| r.1.comparison.replicates)
+            .min()
+            .unwrap_or(1);
+        let w = lab::weights(reps, nseeds);
         for (par, unit, m0, ms, ss) in [("c", "Pa", c0, &cs, &sc), ("phi", "deg", p0, &ps, &sp)] {
             let (_, msd) = lab::mean_std(ms);
             let (sm, ssd) = lab::mean_std(ss);
+            let ssd = ssd * w.model;
             let comb = (msd * msd + ssd * ssd).sqrt();
             let z = if comb > 0.0 { (sm - m0) / comb } else { 0.0 };
-            let fails = z.abs() > lab::z_threshold(nseeds);
+            let fails = z.abs() > w.threshold;
             let k = if unit == "Pa" { 1e-3 } else { 1.0 };
             let u = if unit == "Pa" { "kPa" } else { "°" };
             let _ = writeln!(
