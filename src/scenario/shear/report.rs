@@ -266,13 +266,20 @@ pub fn summary_text(s: &Summary) -> String {
         s.strong_share_final[2],
         s.anisotropy_final
     );
+    // A specimen without fibres has no bending angle (the mean over none is NaN in the data).
+    let bending =
+        if s.fibre_bending_angle_start_deg.is_nan() && s.fibre_bending_angle_end_deg.is_nan() {
+            "no fibres".to_string()
+        } else {
+            format!(
+                "fibre mean bending angle {:.2}° → {:.2}°",
+                s.fibre_bending_angle_start_deg, s.fibre_bending_angle_end_deg
+            )
+        };
     let _ = writeln!(
         t,
-        "coordination {:.3} → {:.3}; fibre mean bending angle {:.2}° → {:.2}°",
-        s.coordination_start,
-        s.coordination_end,
-        s.fibre_bending_angle_start_deg,
-        s.fibre_bending_angle_end_deg
+        "coordination {:.3} → {:.3}; {bending}",
+        s.coordination_start, s.coordination_end
     );
     if p.bonds > 0 && (p.bonds_intact < p.bonds || s.bonds_intact_end < p.bonds) {
         let _ = writeln!(
