@@ -1,6 +1,6 @@
 //! The direct-shear test at a reduced size: preparation (mass fraction, porosity report), the
 //! servo, the trends of the paper (more rubber: lower peak, less dilation; spheres: less strength
-//! than clumps), determinism, the run folder, the sweep's collection, and bad run files.
+//! than clumps, and — against the paper, see that test — less dilation), determinism, the run folder, the sweep's collection, and bad run files.
 //!
 //! The specimens are the mini preset in a 10 × 5 mm box sheared to 8 % strain (a few hundred
 //! grains): big enough for the signs of the effects the tests assert, which are large; their sizes
@@ -126,11 +126,16 @@ fn more_rubber_lowers_the_peak_and_the_dilation() {
 
 /// The paper (§4.4) finds that spheres underestimate strength and overestimate dilation. The
 /// first is asserted (one seed: clumps 207 kPa against spheres 90 kPa, a factor far outside the
-/// packing spread of ±15–30 % seen at these sizes). The second is not reproduced at this scale
-/// (a 10 × 5 mm box, ~8-sphere grains): the sphere specimen dilates less than the clump one
-/// (+2.9 % against +8.9 %, printed); see the issue note.
+/// packing spread of ±15–30 % seen at these sizes). The second is not reproduced: the sphere
+/// specimen dilates about half as much as the clump one. Seeds 1–3 (this test's box): clumps
+/// +8.9, +9.2, +10.3 %, spheres +2.9, +3.7, +5.0 % — no overlap. Measured and ruled out as causes
+/// (README, "Why clumps dilate more here"): the grain resolution (clumps at distance 140 dilate
+/// +7.6 %, +7.7 % at the same true porosity) and the porosity convention (spheres counted by their
+/// own volume: +4.3 to +4.8 %). At equal true porosity angular grains are the relatively denser
+/// assembly (angularity raises both limiting porosities), so the measured direction, the one the
+/// literature on grain shape finds, is asserted.
 #[test]
-fn spheres_give_less_strength_than_clumps() {
+fn spheres_give_less_strength_and_less_dilation_than_clumps() {
     let clumps = &runs()[0];
     let spheres = run(0.0, "spheres", 1);
     let (a, b) = (&clumps.summary, &spheres.summary);
@@ -144,6 +149,7 @@ fn spheres_give_less_strength_than_clumps() {
         b.dilation_angle_deg
     );
     assert!(b.peak_tau_pa < a.peak_tau_pa);
+    assert!(b.final_volumetric_strain < a.final_volumetric_strain);
 }
 
 #[test]
