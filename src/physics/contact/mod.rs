@@ -171,7 +171,7 @@ pub struct ContactForce {
 /// Order of operations as in YADE's `Law2_ScGeom_FrictPhys_CundallStrack`: the shear force is
 /// first rotated with the contact (the small-rotation update of ScGeom, `Fs −= Fs × (n_old × n)`,
 /// then `Fs −= Fs × (½dt (ω1+ω2)·n) n`), then incremented by `−ks·v_t·dt`, then capped.
-#[inline]
+#[inline(always)]
 pub fn update(
     law: &PairLaw,
     h: &mut History,
