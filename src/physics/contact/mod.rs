@@ -171,6 +171,9 @@ pub struct ContactForce {
 /// Order of operations as in YADE's `Law2_ScGeom_FrictPhys_CundallStrack`: the shear force is
 /// first rotated with the contact (the small-rotation update of ScGeom, `Fs −= Fs × (n_old × n)`,
 /// then `Fs −= Fs × (½dt (ω1+ω2)·n) n`), then incremented by `−ks·v_t·dt`, then capped.
+///
+/// Always inlined: called out of line, the `Geometry` the kernel has just built goes through the
+/// stack and its reloads stall (measured: the kernel 1.2–1.6× slower on the sphere packing).
 #[inline(always)]
 pub fn update(
     law: &PairLaw,
