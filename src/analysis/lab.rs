@@ -294,7 +294,7 @@ pub struct Comparison {
 pub struct Weights {
     pub measured: f64,
     pub model: f64,
-    /// The 95 % two-sided quantile of |z| (see [`t95`]).
+    /// The 95 % two-sided quantile of |z| (see [`z_threshold`]).
     pub threshold: f64,
 }
 
