@@ -173,7 +173,9 @@ pub struct ContactForce {
 /// then `Fs −= Fs × (½dt (ω1+ω2)·n) n`), then incremented by `−ks·v_t·dt`, then capped.
 ///
 /// Always inlined: called out of line, the `Geometry` the kernel has just built goes through the
-/// stack and its reloads stall (measured: the kernel 1.2–1.6× slower on the sphere packing).
+/// stack and is reloaded (perf's top sample of the kernel sat on those reloads). Inlined, the
+/// kernel on the sphere packing was 1.02–1.59× the out-of-line one (medians of five side-by-side
+/// runs on a noisy host), never slower; the arithmetic is the same.
 #[inline(always)]
 pub fn update(
     law: &PairLaw,
