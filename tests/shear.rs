@@ -1,6 +1,7 @@
 //! The direct-shear test at a reduced size: preparation (mass fraction, porosity report), the
 //! servo, the trends of the paper (more rubber: lower peak, less dilation; spheres: less strength
-//! than clumps, and — against the paper, see that test — less dilation), determinism, the run folder, the sweep's collection, and bad run files.
+//! than clumps, and — against the paper, see that test — less dilation), determinism, the run
+//! folder, the sweep's collection, and bad run files.
 //!
 //! The specimens are the mini preset in a 10 × 5 mm box sheared to 8 % strain (a few hundred
 //! grains): big enough for the signs of the effects the tests assert, which are large; their sizes

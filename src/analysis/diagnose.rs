@@ -501,14 +501,10 @@ pub fn diagnose(inp: &Inputs, seed: u64) -> Diagnosis {
             }
         }
     }
-    // The packing luck of the difference: the measured mean over r specimens and the model mean
-    // over n packings, σp²·(1/r + 1/n) (one specimen: one more draw, 1 + 1/n).
+    // The packing luck of the difference: σp²·(1/r + 1/n) per block.
     let luck: Vec<f64> = block
         .iter()
-        .map(|&b| {
-            let r = inp.replicates.get(b).copied().unwrap_or(1).max(1);
-            1.0 / r as f64 + 1.0 / n.max(1) as f64
-        })
+        .map(|&b| super::lab::packing_luck(inp.replicates.get(b).copied().unwrap_or(1), n))
         .collect();
     let msd = DVector::from_column_slice(&inp.measured_sd);
     let sigma = DVector::from_fn(d, |i, _| {

@@ -272,9 +272,9 @@ pub struct Comparison {
     pub overall: PhaseRow,
     /// |z| above this is outside the noise ([`Weights::threshold`]).
     pub threshold: f64,
-    /// Measured replicates (specimens) and model packings compared.
+    /// Measured replicates (specimens) compared, and the degrees of freedom of `threshold`.
     pub replicates: usize,
-    pub runs: usize,
+    pub dof: usize,
     pub phases: Vec<PhaseRow>,
 }
 
@@ -294,6 +294,8 @@ pub struct Comparison {
 pub struct Weights {
     pub measured: f64,
     pub model: f64,
+    /// Degrees of freedom of the quantile.
+    pub dof: usize,
     /// The 95 % two-sided quantile of |z| (see [`z_threshold`]).
     pub threshold: f64,
 }
@@ -301,19 +303,25 @@ pub struct Weights {
 /// [`Weights`] of `r` measured specimens against `n` packings.
 pub fn weights(r: usize, n: usize) -> Weights {
     let nf = n.max(1) as f64;
-    if r >= 2 {
-        Weights {
-            measured: 1.0 / (r as f64).sqrt(),
-            model: 1.0 / nf.sqrt(),
-            threshold: z_threshold(r.min(n)),
-        }
+    let (measured, model, smaller) = if r >= 2 {
+        (1.0 / (r as f64).sqrt(), 1.0 / nf.sqrt(), r.min(n))
     } else {
-        Weights {
-            measured: 1.0,
-            model: (1.0 + 1.0 / nf).sqrt(),
-            threshold: z_threshold(n),
-        }
+        (1.0, (1.0 + 1.0 / nf).sqrt(), n)
+    };
+    Weights {
+        measured,
+        model,
+        dof: smaller.saturating_sub(1),
+        threshold: z_threshold(smaller),
     }
+}
+
+/// The packing luck of the difference between the mean of `r` measured specimens and the model
+/// mean of `n` packings, in units of one packing's variance, when both are taken to scatter as
+/// the model's packings do: `1/r + 1/n` (one specimen: one more draw, `1 + 1/n`). The diagnosis
+/// whitens by it and the calibration widens its per-seed spread by its root.
+pub fn packing_luck(r: usize, n: usize) -> f64 {
+    1.0 / r.max(1) as f64 + 1.0 / n.max(1) as f64
 }
 
 /// How many combined standard deviations make a difference "outside the noise" when the smaller
@@ -400,7 +408,6 @@ pub fn compare(measured: &[Curve], noise: (f64, f64), simulated: &[Curve]) -> Co
         .collect();
     let r = measured.len();
     let w = weights(r, simulated.len());
-    let threshold = w.threshold;
     let per_specimen = |spread: f64, noise: f64| {
         if r >= 2 {
             spread.max(noise)
@@ -449,7 +456,7 @@ pub fn compare(measured: &[Curve], noise: (f64, f64), simulated: &[Curve]) -> Co
             simulated: sm,
             simulated_sd: ssd,
             z,
-            fails: z.is_nan() || z.abs() > threshold,
+            fails: z.is_nan() || z.abs() > w.threshold,
         });
     }
     let row = |phase: Phase, r: std::ops::Range<usize>| {
@@ -479,11 +486,11 @@ pub fn compare(measured: &[Curve], noise: (f64, f64), simulated: &[Curve]) -> Co
             z_tau,
             rms_dv: (sv / n).sqrt(),
             z_dv,
-            fails: !empty && (z_tau > threshold || z_dv > threshold),
+            fails: !empty && (z_tau > w.threshold || z_dv > w.threshold),
         }
     };
     let mut overall = row(Phase::PrePeak, 0..grid.len());
-    overall.fails = overall.z_tau > threshold || overall.z_dv > threshold;
+    overall.fails = overall.z_tau > w.threshold || overall.z_dv > w.threshold;
     let phases = phases(&mb.mean)
         .into_iter()
         .map(|(p, r)| row(p, r))
@@ -494,9 +501,9 @@ pub fn compare(measured: &[Curve], noise: (f64, f64), simulated: &[Curve]) -> Co
         simulated: sb,
         features: frows,
         overall,
-        threshold,
+        threshold: w.threshold,
         replicates: r,
-        runs: simulated.len(),
+        dof: w.dof,
         phases,
     }
 }
@@ -610,7 +617,7 @@ mod tests {
             assert!((two.measured.sd_tau[k] / sm - 1.0).abs() < 1e-9);
             assert!((two.simulated.sd_tau[k] / ss - 1.0).abs() < 1e-9);
         }
-        assert_eq!(two.threshold, 4.30);
+        assert_eq!((two.threshold, two.dof), (4.30, 2));
         let peak = two.features.iter().find(|f| f.name == "peak_tau").unwrap();
         assert!((peak.z - 1e4 / (sm * sm + ss * ss).sqrt()).abs() < 1e-6 * peak.z);
         // Replicates that agree closer than the instrument are held at its noise.
@@ -624,7 +631,7 @@ mod tests {
             assert!((one.measured.sd_tau[k] / 1e3 - 1.0).abs() < 1e-12);
             assert!((one.simulated.sd_tau[k] / widened - 1.0).abs() < 1e-9);
         }
-        assert_eq!(one.threshold, 2.78);
+        assert_eq!((one.threshold, one.dof), (2.78, 4));
     }
 
     #[test]

@@ -70,9 +70,14 @@ fn our_row(threads: usize, rate: f64, ratio: &str, cand: f64, touch: f64) -> Str
     )
 }
 
+/// The words before the rate on the kernel-floor line of `threads`.
+fn kernel_prefix(threads: usize) -> String {
+    format!("{threads} thread(s): kernel floor ")
+}
+
 /// The start of the kernel-floor line of `threads` (read back by [`parse_baseline`]).
 fn kernel_lead(threads: usize, kernel_rate: f64) -> String {
-    format!("{threads} thread(s): kernel floor {kernel_rate:.3e} sphere-steps/s")
+    format!("{}{kernel_rate:.3e} sphere-steps/s", kernel_prefix(threads))
 }
 
 /// The baseline build's rate and kernel floor for `threads`, read from its report.
@@ -82,7 +87,7 @@ fn parse_baseline(report: &str, threads: usize) -> Option<(f64, f64)> {
         (it.next()? == "sandrubber" && it.next()?.parse::<usize>().ok()? == threads)
             .then(|| it.next()?.parse::<f64>().ok())?
     })?;
-    let prefix = format!("{threads} thread(s): kernel floor ");
+    let prefix = kernel_prefix(threads);
     let kernel = report.lines().find_map(|l| {
         l.strip_prefix(&prefix)?
             .split_whitespace()

@@ -1,7 +1,7 @@
 //! The overlay plot of a measurement against the model: τ and the vertical displacement against
-//! the horizontal displacement, the measured and the simulated band (mean ± 2σ, each σ the term it
-//! contributes to the comparison's z: `analysis::lab::weights`), failing phases shaded. Same conventions as
-//! [`crate::io::plot`]: embedded font, atomic PNG, an error instead of a panic.
+//! the horizontal displacement, the measured and the simulated band (mean ± 2σ, each σ the term
+//! it contributes to the comparison's z: `analysis::lab::weights`), failing phases shaded. Same
+//! conventions as [`crate::io::plot`]: embedded font, atomic PNG, an error instead of a panic.
 
 use super::plot::{palette, write_rendered, PlotError, HEIGHT, WIDTH};
 use crate::analysis::lab::{Band, Comparison};

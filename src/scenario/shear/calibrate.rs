@@ -5,8 +5,8 @@
 //! vertical displacement jointly, `√(mean over both curves and the grid of [(τ̄ − τm)/στ]² and
 //! [(v̄ − vm)/σv]²)`, stacked over the measurements; `τ̄`, `v̄` the model's mean over the seeds, `σ` the combined
 //! noise of the *uncalibrated* model's comparison (its two bands, weighted by the number of
-//! replicates as `compare` weighs them, `analysis::lab::weights`), held fixed so that the objective does not move its own yardstick,
-//! and pooled over the grid: one `στ` and one `σv` per measurement (the root mean square of the
+//! replicates as `compare` weighs them, `analysis::lab::weights`), held fixed so that the
+//! objective does not move its own yardstick, and pooled over the grid: one `στ` and one `σv` per measurement (the root mean square of the
 //! pointwise bands). A pointwise spread of three seeds is no yardstick: where they agree by
 //! chance it is near zero, that point dominates the error, and the minimum moves with it.
 //!
@@ -430,9 +430,8 @@ pub fn calibrate(ms: &[Measurement], plan: &CalPlan) -> Result<Calibration, Stri
         .iter()
         .map(|t| t.replicates)
         .min()
-        .unwrap_or(1)
-        .max(1);
-    let luck = (1.0 / r as f64 + 1.0 / n as f64).sqrt();
+        .unwrap_or(1);
+    let luck = crate::analysis::lab::packing_luck(r, n).sqrt();
     let sd: Vec<f64> = shifts
         .iter()
         .map(|v| crate::analysis::lab::mean_std(v).1 * luck)

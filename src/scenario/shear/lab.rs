@@ -314,7 +314,7 @@ pub fn write_report(dir: &Path, m: &Measurement, r: &Report) -> Result<String, S
     let mut t = String::new();
     let _ = writeln!(
         t,
-        "{} against model '{}' over seeds {:?} ({}; z = (model − measured)/√(σ² + σ²); outside the noise: |z| > {:.2}, Student's t 95 % for {} − 1 degrees of freedom)",
+        "{} against model '{}' over seeds {:?} ({}; z = (model − measured)/√(σ² + σ²); outside the noise: |z| > {:.2}, Student's t 95 % for {} degrees of freedom)",
         m.manifest.display(),
         r.config.name,
         r.seeds,
@@ -324,11 +324,7 @@ pub fn write_report(dir: &Path, m: &Measurement, r: &Report) -> Result<String, S
             "one specimen: ±σ its stated noise and the model's spread of one more run".to_string()
         },
         c.threshold,
-        if c.replicates >= 2 {
-            c.replicates.min(c.runs)
-        } else {
-            c.runs
-        }
+        c.dof
     );
     let _ = writeln!(
         t,
@@ -441,7 +437,8 @@ pub fn write_report(dir: &Path, m: &Measurement, r: &Report) -> Result<String, S
 /// The peak and residual Mohr–Coulomb envelopes (c, φ) of several measurements at different
 /// normal stresses, measured against the model: the measured uncertainty by 256 draws of the
 /// measured features within their σ (seeded), the model's as the spread of the envelopes fitted
-/// seed by seed, weighted by the replicate count as the features are (`analysis::lab::weights`). Writes `envelopes.csv` into `dir`; returns the table.
+/// seed by seed, weighted by the replicate count as the features are (`analysis::lab::weights`).
+/// Writes `envelopes.csv` into `dir`; returns the table.
 pub fn write_envelopes(dir: &Path, runs: &[(f64, Report)]) -> Result<String, String> {
     use rand::{Rng, SeedableRng};
     use std::fmt::Write;
