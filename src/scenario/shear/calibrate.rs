@@ -10,15 +10,21 @@
 //! pointwise bands). A pointwise spread of three seeds is no yardstick: where they agree by
 //! chance it is near zero, that point dominates the error, and the minimum moves with it.
 //!
-//! Uncertainty of the recovered value, one parameter (Brent): the spread of per-seed fits. Each
-//! evaluation keeps the curve error of every seed's curve alone; each seed's minimum (the
-//! parabola through its three lowest evaluations, kept inside the evaluated range) stands for
-//! the fit a specimen would give. σ = their standard deviation × √(1/r + 1/n), `r` the measured
-//! specimens (replicates; the fewest over the measurements), `n` the seeds: the measured mean and
-//! the model mean each carry their packings' luck (one specimen: √(1 + 1/n)); the stated
-//! uncertainty is the 95 % interval `± t(n−1)·σ` (Student, as in `compare`). No extra runs.
-//! Several parameters (Nelder–Mead): linearised per-seed fits `δp_s = (JᵀJ)⁻¹Jᵀ r_s` around the
-//! optimum (`J` by finite differences), same σ and interval.
+//! Uncertainty of the recovered value: two independent parts, their 95 % half-widths added in
+//! quadrature. No extra runs.
+//! - **Packings.** One parameter (Brent): the spread of per-seed fits. Each evaluation keeps the
+//!   curve error of every seed's curve alone; each seed's minimum (the vertex of the
+//!   least-squares parabola of its squared error over the evaluations nearest the best, kept
+//!   inside the evaluated range) stands for the fit a specimen would give. σ = their standard
+//!   deviation × √(1/r + 1/n), `r` the measured specimens (replicates; the fewest over the
+//!   measurements), `n` the seeds: the measured mean and the model mean each carry their
+//!   packings' luck (one specimen: √(1 + 1/n)); the 95 % half-width is `t(n−1)·σ` (Student, as
+//!   in `compare`). Several parameters (Nelder–Mead): linearised per-seed fits
+//!   `δp_s = (JᵀJ)⁻¹Jᵀ r_s` around the optimum (`J` by finite differences), same σ.
+//! - **Search.** The curve error is rough (a packing's response to a small change of a
+//!   parameter is chaotic), so its lowest evaluation is partly luck: how far the smooth minimum
+//!   may lie from it ([`Search`]). Several parameters: the Gauss–Newton step to the linearised
+//!   minimum.
 
 use super::config::ShearConfig;
 use super::diagnose::{run_batch, Log};
@@ -59,8 +65,14 @@ pub struct Calibration {
     pub values: Vec<f64>,
     /// σ of each value (linearised per-seed fits).
     pub sd: Vec<f64>,
-    /// Half-width of the 95 % interval, `t(n−1)·σ`.
+    /// Half-width of the 95 % interval: the packing part `t(n−1)·σ` and the search part in
+    /// quadrature.
     pub ci95: Vec<f64>,
+    /// The packing part of `ci95`, `t(n−1)·σ`.
+    pub packing95: Vec<f64>,
+    /// The search part of `ci95` (see [`Search`]; several parameters: the Gauss–Newton step
+    /// from the best point to the linearised minimum).
+    pub search: Vec<Search>,
     pub history: Vec<Eval>,
     pub error_before: f64,
     pub error_after: f64,
@@ -192,8 +204,14 @@ impl Problem<'_> {
 }
 
 impl Problem<'_> {
-    /// Linearised per-seed fits around `best` (several parameters): the shift of each seed.
-    fn linearised_shifts(&self, best: &[f64], at: &[Vec<Curve>]) -> Result<Vec<Vec<f64>>, String> {
+    /// Linearised per-seed fits around `best` (several parameters): the shift of each seed, and
+    /// the Gauss–Newton step from `best` to the minimum of the linearised mean curve error (how
+    /// far the minimiser stopped from it: the search part of the uncertainty).
+    fn linearised_shifts(
+        &self,
+        best: &[f64],
+        at: &[Vec<Curve>],
+    ) -> Result<(Vec<Vec<f64>>, Vec<f64>), String> {
         let n = self.plan.seeds.len();
         let best = best.to_vec();
         let r0 = self.residual(at, None);
@@ -231,54 +249,199 @@ impl Problem<'_> {
                 shifts[k].push(dp[k]);
             }
         }
-        Ok(shifts)
+        let step = -(&inv * (jac.transpose() * nalgebra::DVector::from_column_slice(&r0)));
+        Ok((shifts, step.iter().copied().collect()))
     }
 }
 
+/// Evaluations the local quadratics are fitted to: the ones nearest the best evaluated point (in
+/// the search coordinate). Three fix a parabola; three more give the roughness of the objective
+/// around it (3 degrees of freedom) without reaching far: Brent spends most of its evaluations
+/// near the minimum, and beyond a few brackets' tolerance the squared error is no parabola.
+const WINDOW: usize = 6;
+
+/// A least-squares parabola `y ≈ a + b·u + c·u²` through points `(u, y)`.
+#[derive(Debug, Clone, Copy)]
+struct Parabola {
+    /// Where it is lowest (only meaningful when `curvature > 0`).
+    vertex: f64,
+    curvature: f64,
+    /// Standard error of the vertex from the scatter about the parabola (delta method);
+    /// `None` with three points (no degrees of freedom left).
+    vertex_sd: Option<f64>,
+    /// Residual degrees of freedom, `points − 3`.
+    dof: usize,
+}
+
+/// The least-squares parabola through `pts` (at least three distinct `u`), or `None`.
+/// Centred and scaled to the points' spread, so the normal equations stay well conditioned.
+fn parabola(pts: &[(f64, f64)]) -> Option<Parabola> {
+    let m = pts.len();
+    if m < 3 {
+        return None;
+    }
+    let mean = pts.iter().map(|p| p.0).sum::<f64>() / m as f64;
+    let scale = pts.iter().map(|p| (p.0 - mean).abs()).fold(0.0, f64::max);
+    if scale <= 0.0 {
+        return None;
+    }
+    let x = nalgebra::DMatrix::from_fn(m, 3, |i, k| ((pts[i].0 - mean) / scale).powi(k as i32));
+    let y = nalgebra::DVector::from_iterator(m, pts.iter().map(|p| p.1));
+    let inv = (x.transpose() * &x).try_inverse()?;
+    let beta = &inv * (x.transpose() * &y);
+    let (b, c) = (beta[1], beta[2]);
+    let dof = m - 3;
+    let vertex_sd = (dof > 0 && c != 0.0).then(|| {
+        let rss = (&y - &x * &beta).norm_squared();
+        let g = nalgebra::DVector::from_vec(vec![0.0, -0.5 / c, 0.5 * b / (c * c)]);
+        let var = (g.transpose() * &inv * &g)[(0, 0)] * rss / dof as f64;
+        var.max(0.0).sqrt() * scale
+    });
+    Some(Parabola {
+        vertex: mean - 0.5 * b / c * scale,
+        curvature: c / (scale * scale),
+        vertex_sd,
+        dof,
+    })
+}
+
+/// The evaluations of a one-parameter history nearest its best (the lowest curve error), at
+/// most [`WINDOW`] of them at distinct values, in the search coordinate (`fwd`): `(u, index)`,
+/// the best first.
+fn window(history: &[Eval], fwd: impl Fn(f64) -> f64) -> Vec<(f64, usize)> {
+    let Some(best) =
+        (0..history.len()).min_by(|&a, &b| history[a].error.total_cmp(&history[b].error))
+    else {
+        return Vec::new();
+    };
+    let ub = fwd(history[best].values[0]);
+    let mut pts: Vec<(f64, usize)> = (0..history.len())
+        .map(|k| (fwd(history[k].values[0]), k))
+        .collect();
+    // The best first (distance 0, ties to the best itself), then by distance; one per value.
+    pts.sort_by(|a, b| {
+        (a.0 - ub)
+            .abs()
+            .total_cmp(&(b.0 - ub).abs())
+            .then_with(|| (a.1 != best).cmp(&(b.1 != best)))
+    });
+    let mut out: Vec<(f64, usize)> = Vec::with_capacity(WINDOW);
+    for p in pts {
+        if out.len() == WINDOW {
+            break;
+        }
+        if out
+            .iter()
+            .all(|q| (q.0 - p.0).abs() > 1e-12 * q.0.abs().max(1e-300))
+        {
+            out.push(p);
+        }
+    }
+    out
+}
+
+/// The range of the evaluated values in the search coordinate.
+fn evaluated_range(history: &[Eval], fwd: impl Fn(f64) -> f64) -> (f64, f64) {
+    history
+        .iter()
+        .map(|e| fwd(e.values[0]))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), u| {
+            (lo.min(u), hi.max(u))
+        })
+}
+
 /// Per-seed fits of one parameter from the history: each seed's minimum, the vertex of the
-/// parabola through its three lowest evaluations (distinct values), kept within the evaluated
-/// range; the evaluated minimum when the parabola opens downwards. Returns one list (one
-/// parameter) of the seeds' minima. With `log`, the parabolas are fitted in the logarithm of
-/// the value (the scale Brent searched), and the minima are returned as values.
+/// least-squares parabola of its squared curve error over the [`window`] of evaluations (the
+/// squared error is a parabola where the curves respond linearly to the parameter), kept within
+/// the evaluated range; the seed's lowest evaluation in the window when the parabola does not
+/// open upwards. Returns one list (one parameter) of the seeds' minima. With `log`, the
+/// parabolas are fitted in the logarithm of the value (the scale Brent searched), and the
+/// minima are returned as values.
 fn per_seed_fits(history: &[Eval], n: usize, log: bool) -> Vec<Vec<f64>> {
     let fwd = |x: f64| if log { x.ln() } else { x };
     let back = |x: f64| if log { x.exp() } else { x };
+    let (lo, hi) = evaluated_range(history, fwd);
+    let win = window(history, fwd);
     let mut out = Vec::with_capacity(n);
-    let lo = history
-        .iter()
-        .map(|e| fwd(e.values[0]))
-        .fold(f64::INFINITY, f64::min);
-    let hi = history
-        .iter()
-        .map(|e| fwd(e.values[0]))
-        .fold(f64::NEG_INFINITY, f64::max);
     for s in 0..n {
-        let mut pts: Vec<(f64, f64)> = history
+        let pts: Vec<(f64, f64)> = win
             .iter()
-            .filter_map(|e| e.per_seed.get(s).map(|v| (fwd(e.values[0]), *v)))
+            .filter_map(|&(u, k)| history[k].per_seed.get(s).map(|e| (u, e * e)))
             .collect();
-        pts.sort_by(|a, b| a.1.total_cmp(&b.1));
-        pts.dedup_by(|a, b| (a.0 - b.0).abs() <= 1e-12 * a.0.abs().max(1e-300));
-        let Some(&(x0, _)) = pts.first() else {
+        let Some(lowest) = pts.iter().min_by(|a, b| a.1.total_cmp(&b.1)).map(|p| p.0) else {
             continue;
         };
-        let v = if pts.len() >= 3 {
-            let ((a, fa), (b, fb), (c, fc)) = (pts[0], pts[1], pts[2]);
-            let num = (b - a).powi(2) * (fb - fc) - (b - c).powi(2) * (fb - fa);
-            let den = (b - a) * (fb - fc) - (b - c) * (fb - fa);
-            // Curvature sign: the parabola's leading coefficient.
-            let k = ((fc - fa) / (c - a) - (fb - fa) / (b - a)) / (c - b);
-            if den.abs() > 0.0 && k > 0.0 {
-                (b - 0.5 * num / den).clamp(lo, hi)
-            } else {
-                x0
-            }
-        } else {
-            x0
+        let v = match parabola(&pts) {
+            Some(q) if q.curvature > 0.0 => q.vertex.clamp(lo, hi),
+            _ => lowest,
         };
         out.push(back(v));
     }
     vec![out]
+}
+
+/// How far the smooth minimum of the curve error may lie from the best evaluated value, one
+/// parameter: the second part of the recovered value's uncertainty, besides the packings'.
+///
+/// A packing's response to a small change of a parameter is chaotic, so the curve error is rough
+/// (at mini scale 296.9, 300.5 and 304.9 kPa of cohesion gave 1.18, 0.54, 0.89), and the lowest
+/// evaluation is partly luck. The least-squares parabola of the squared error over the
+/// [`window`] locates the smooth minimum with a standard error from its scatter about the
+/// parabola; the 95 % half-width about the best value is `|best − vertex| + t(dof)·σ_vertex`
+/// (the interval of the smooth minimum, seen from the value reported), at most the evaluated
+/// range. With no scatter to measure (three evaluations) or no upward curvature, the window's
+/// reach. In value units; with `log`, the upper side `best·(e^h − 1)`.
+#[derive(Debug, Clone, Copy)]
+pub struct Search {
+    /// The 95 % half-width.
+    pub half_width: f64,
+    /// The smooth minimum, when the parabola located one.
+    pub vertex: Option<f64>,
+    /// Evaluations in the window.
+    pub evaluations: usize,
+}
+
+fn search_term(history: &[Eval], log: bool) -> Search {
+    let fwd = |x: f64| if log { x.ln() } else { x };
+    let win = window(history, fwd);
+    let Some(&(ub, best)) = win.first() else {
+        return Search {
+            half_width: 0.0,
+            vertex: None,
+            evaluations: 0,
+        };
+    };
+    let (lo, hi) = evaluated_range(history, fwd);
+    let (wlo, whi) = win
+        .iter()
+        .fold((ub, ub), |(a, b), p| (a.min(p.0), b.max(p.0)));
+    let reach = (ub - wlo).max(whi - ub);
+    let pts: Vec<(f64, f64)> = win
+        .iter()
+        .map(|&(u, k)| (u, history[k].error * history[k].error))
+        .collect();
+    let (h, vertex) = match parabola(&pts) {
+        Some(Parabola {
+            vertex,
+            curvature,
+            vertex_sd: Some(sd),
+            dof,
+        }) if curvature > 0.0 => {
+            let v = vertex.clamp(wlo, whi);
+            let t = crate::analysis::lab::z_threshold(dof + 1);
+            (
+                ((ub - v).abs() + t * sd).min((ub - lo).max(hi - ub)),
+                Some(v),
+            )
+        }
+        _ => (reach, None),
+    };
+    let bv = history[best].values[0];
+    Search {
+        half_width: if log { bv * h.exp_m1() } else { h },
+        vertex: vertex.map(|v| if log { v.exp() } else { v }),
+        evaluations: win.len(),
+    }
 }
 
 /// The several-parameter problem for Nelder–Mead.
@@ -417,10 +580,20 @@ pub fn calibrate(ms: &[Measurement], plan: &CalPlan) -> Result<Calibration, Stri
         .unwrap_or(best);
     let at = problem.curves(&best)?;
     let error_after = Problem::error_of(&problem.residual(&at, None));
-    let shifts = if best.len() == 1 {
-        per_seed_fits(&problem.history.borrow(), n, log)
+    let (shifts, search) = if best.len() == 1 {
+        let h = problem.history.borrow();
+        (per_seed_fits(&h, n, log), vec![search_term(&h, log)])
     } else {
-        problem.linearised_shifts(&best, &at)?
+        let (shifts, step) = problem.linearised_shifts(&best, &at)?;
+        let search = step
+            .iter()
+            .map(|d| Search {
+                half_width: d.abs(),
+                vertex: None,
+                evaluations: 0,
+            })
+            .collect();
+        (shifts, search)
     };
     // Each seed's fit carries its packing's luck; the measured specimens carry theirs, so the
     // spread of one fit enters as √(1/r + 1/n) (r the fewest replicates of the measurements: one
@@ -437,7 +610,14 @@ pub fn calibrate(ms: &[Measurement], plan: &CalPlan) -> Result<Calibration, Stri
         .map(|v| crate::analysis::lab::mean_std(v).1 * luck)
         .collect();
     let t = crate::analysis::lab::z_threshold(n);
-    let ci95 = sd.iter().map(|s| s * t).collect();
+    let packing95: Vec<f64> = sd.iter().map(|s| s * t).collect();
+    // The two parts are independent (the packings' luck, the roughness of the objective and
+    // where the search stopped): their 95 % half-widths add in quadrature.
+    let ci95 = packing95
+        .iter()
+        .zip(&search)
+        .map(|(p, s)| p.hypot(s.half_width))
+        .collect();
     let mut config = plan.model.clone();
     for ((e, _), v) in plan.params.iter().zip(&best) {
         config.set_effect(plan.registry, e.name, *v)?;
@@ -461,6 +641,8 @@ pub fn calibrate(ms: &[Measurement], plan: &CalPlan) -> Result<Calibration, Stri
         values: best,
         sd,
         ci95,
+        packing95,
+        search,
         history,
         error_before,
         error_after,
@@ -504,10 +686,20 @@ pub fn write_outputs(
 ) -> Result<String, String> {
     use std::fmt::Write;
     let io = |e: crate::io::atomic::IoError| e.to_string();
-    let mut csv = format!("evaluation,{},curve_error\n", cal.names.join(","));
+    // Each seed's own curve error too: the roughness of the objective, and what the per-seed
+    // fits were made from, are then in the file.
+    let seeds = cal.history.first().map_or(0, |e| e.per_seed.len());
+    let seed_cols: String = (1..=seeds)
+        .map(|s| format!(",curve_error_seed{s}"))
+        .collect();
+    let mut csv = format!(
+        "evaluation,{},curve_error{seed_cols}\n",
+        cal.names.join(",")
+    );
     for (k, e) in cal.history.iter().enumerate() {
         let vals: Vec<String> = e.values.iter().map(|v| format!("{v:e}")).collect();
-        let _ = writeln!(csv, "{},{},{:e}", k + 1, vals.join(","), e.error);
+        let per: String = e.per_seed.iter().map(|v| format!(",{v:e}")).collect();
+        let _ = writeln!(csv, "{},{},{:e}{per}", k + 1, vals.join(","), e.error);
     }
     crate::io::atomic::write_atomic(&dir.join("calibrate_history.csv"), csv.as_bytes())
         .map_err(io)?;
@@ -556,17 +748,31 @@ pub fn write_outputs(
         .map_err(io)?;
     let mut t = String::new();
     for (k, name) in cal.names.iter().enumerate() {
+        let s = &cal.search[k];
+        let search = match (cal.names.len(), s.vertex) {
+            (1, Some(v)) => format!(
+                "the parabola of the curve error over the {} evaluations nearest the best, smooth minimum {v:.4e}",
+                s.evaluations
+            ),
+            (1, None) => format!(
+                "the reach of the {} evaluations nearest the best (no parabola located the minimum)",
+                s.evaluations
+            ),
+            _ => "the Gauss–Newton step to the linearised minimum".to_string(),
+        };
         let _ = writeln!(
             t,
-            "{name} = {:.5e} ± {:.2e} (1σ; 95 %: ± {:.2e}; σ from {})",
+            "{name} = {:.5e} ± {:.2e} (95 %): packing ± {:.2e} (1σ {:.2e}, from {}) ⊕ search ± {:.2e} (from {search})",
             cal.values[k],
-            cal.sd[k],
             cal.ci95[k],
+            cal.packing95[k],
+            cal.sd[k],
             if cal.names.len() == 1 {
                 "the spread of per-seed fits"
             } else {
                 "linearised per-seed fits"
-            }
+            },
+            s.half_width,
         );
     }
     let _ = writeln!(
@@ -583,26 +789,27 @@ pub fn write_outputs(
 
 #[cfg(test)]
 mod tests {
-    use super::{per_seed_fits, Eval};
+    use super::{per_seed_fits, search_term, Eval};
 
-    /// Per-seed curve errors that are exact parabolas — in the value, or in its logarithm —
-    /// give each seed's vertex to float rounding (1e-9 relative), whatever order the
-    /// evaluations came in.
+    /// Per-seed squared curve errors that are exact parabolas — in the value, or in its
+    /// logarithm — give each seed's vertex to float rounding (1e-9 relative), whatever order
+    /// the evaluations came in.
     #[test]
     fn per_seed_fits_find_each_seed_vertex_on_its_scale() {
         let minima = [0.12, 0.15, 0.17];
         let at = |x: f64, log: bool| -> Eval {
             let u = if log { x.ln() } else { x };
+            let per_seed: Vec<f64> = minima
+                .iter()
+                .map(|&m| {
+                    let um = if log { f64::ln(m) } else { m };
+                    (1.0 + 3.0 * (u - um).powi(2)).sqrt()
+                })
+                .collect();
             Eval {
                 values: vec![x],
-                error: 0.0,
-                per_seed: minima
-                    .iter()
-                    .map(|&m| {
-                        let um = if log { f64::ln(m) } else { m };
-                        1.0 + 3.0 * (u - um).powi(2)
-                    })
-                    .collect(),
+                error: (per_seed.iter().map(|e| e * e).sum::<f64>() / 3.0).sqrt(),
+                per_seed,
             }
         };
         for log in [false, true] {
@@ -613,6 +820,108 @@ mod tests {
             let fits = per_seed_fits(&h, 3, log);
             for (f, m) in fits[0].iter().zip(minima) {
                 assert!((f - m).abs() <= 1e-9 * m, "log {log}: {f} vs {m}");
+            }
+        }
+    }
+
+    /// A rough objective: the squared curve error a parabola `0.3 + 36 (u − u0)²` on the
+    /// bracket (0, 1) plus independent noise of sd `rough` at every evaluation (the chaotic
+    /// part), searched by Brent as `calibrate` does (3 % tolerance, 6 iterations). Over 300
+    /// objectives with random `u0`, the search half-width must cover the smooth minimum in about
+    /// 95 % of them: at least 90 % (a binomial 95 % of 300 trials spans ±2.5 %, and the delta
+    /// method with 3 degrees of freedom is approximate) and at most 99.7 % (an interval that
+    /// always covers is too wide to say anything). The lowest evaluation alone, or its
+    /// distance to the parabola's vertex alone, covers far less often (checked, so the test
+    /// fails if the search term is dropped). Without roughness the half-width shrinks to the
+    /// optimiser's resolution.
+    #[test]
+    fn search_interval_covers_the_smooth_minimum_of_a_rough_objective() {
+        use argmin::core::{CostFunction, Executor};
+        use rand::{Rng, SeedableRng};
+        struct Rough {
+            u0: f64,
+            rough: f64,
+            rng: std::cell::RefCell<rand_pcg::Pcg64>,
+            history: std::cell::RefCell<Vec<Eval>>,
+        }
+        impl CostFunction for Rough {
+            type Param = f64;
+            type Output = f64;
+            fn cost(&self, u: &f64) -> Result<f64, argmin::core::Error> {
+                let mut rng = self.rng.borrow_mut();
+                // Box–Muller: a standard normal from two uniforms.
+                let (a, b): (f64, f64) = (rng.gen_range(1e-12..1.0), rng.gen());
+                let xi = (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos();
+                let e2 = 0.3 + 36.0 * (u - self.u0).powi(2) + self.rough * xi;
+                let e = e2.max(1e-6).sqrt();
+                self.history.borrow_mut().push(Eval {
+                    values: vec![*u],
+                    error: e,
+                    per_seed: vec![e],
+                });
+                Ok(e)
+            }
+        }
+        let mut draw = rand_pcg::Pcg64::seed_from_u64(7);
+        for rough in [0.0, 0.1, 0.3] {
+            let (mut covered, mut best_only, mut vertex_only, mut widths) = (0, 0, 0, Vec::new());
+            let trials = 300;
+            for trial in 0..trials {
+                let u0 = draw.gen_range(0.15..0.85);
+                let problem = Rough {
+                    u0,
+                    rough,
+                    rng: std::cell::RefCell::new(rand_pcg::Pcg64::seed_from_u64(trial)),
+                    history: Default::default(),
+                };
+                let solver =
+                    argmin::solver::brent::BrentOpt::new(0.0, 1.0).set_tolerance(1e-8, 0.03);
+                let problem = Executor::new(problem, solver)
+                    .configure(|s| s.max_iters(6))
+                    .run()
+                    .unwrap()
+                    .problem
+                    .problem
+                    .unwrap();
+                let h = problem.history.into_inner();
+                let s = search_term(&h, false);
+                let best = h
+                    .iter()
+                    .min_by(|a, b| a.error.total_cmp(&b.error))
+                    .unwrap()
+                    .values[0];
+                let off = (best - u0).abs();
+                covered += usize::from(off <= s.half_width);
+                best_only += usize::from(off <= 0.03);
+                let v = s.vertex.unwrap_or(best);
+                vertex_only += usize::from(off <= (best - v).abs());
+                widths.push(s.half_width);
+            }
+            widths.sort_by(f64::total_cmp);
+            let cover = covered as f64 / trials as f64;
+            let median = widths[trials as usize / 2];
+            eprintln!(
+                "roughness {rough}: coverage {cover:.3}, median half-width {median:.4}, \
+                 tolerance alone {:.3}, vertex offset alone {:.3}",
+                best_only as f64 / trials as f64,
+                vertex_only as f64 / trials as f64
+            );
+            if rough == 0.0 {
+                // Exact parabola: the vertex is the minimum, and the half-width is the offset
+                // of the best evaluation from it (Brent's resolution, ≤ its 3 % tolerance
+                // plus rounding).
+                assert!(cover >= 0.99, "coverage {cover}");
+                assert!(median <= 0.03, "median half-width {median}");
+            } else {
+                assert!(
+                    (0.90..=0.997).contains(&cover),
+                    "roughness {rough}: coverage {cover}"
+                );
+                assert!(
+                    (best_only as f64) < 0.8 * covered as f64
+                        && (vertex_only as f64) < 0.8 * covered as f64,
+                    "roughness {rough}: the search term adds nothing ({best_only}, {vertex_only} of {covered})"
+                );
             }
         }
     }
