@@ -1,6 +1,7 @@
 //! `diagnose` and `calibrate` at micro scale (`scenarios/shear_micro.toml`; the acceptance asks
 //! for mini scale, the tests use micro to fit CI: ~10 s per run on an idle core, 30–60 s on a
-//! loaded one). All cases share the same model runs (baseline, re-tunable parameters,
+//! loaded one). The same cases at mini scale (`scenarios/shear_mini_spheres.toml`) are the
+//! ignored `mini_*` tests at the end. All cases share the same model runs (baseline, re-tunable parameters,
 //! candidates at their two probes on seeds 1–3) through one persistent cache
 //! (`target/tmp/diagnose-cache`, keyed by the SHA-256 of each run description) and one diagnosis
 //! per measurement, computed once (OnceLock).
@@ -64,13 +65,39 @@ fn tmp() -> PathBuf {
     std::env::temp_dir().join(format!("sandrubber-diagnose-{}", std::process::id()))
 }
 
-/// The run cache, kept across test runs (runs are keyed by the SHA-256 of their description).
-fn cache_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("diagnose-cache")
+/// The specimen size the loop runs at: micro in CI; mini, the acceptance's scale, in the
+/// ignored `mini_*` tests (`cargo test --release --test diagnose -- --ignored mini_`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Scale {
+    Micro,
+    Mini,
 }
 
-fn model() -> config::ShearConfig {
-    config::load(&root().join("scenarios/shear_micro.toml")).unwrap()
+impl Scale {
+    /// The model's run file.
+    fn file(self) -> &'static str {
+        match self {
+            Scale::Micro => "scenarios/shear_micro.toml",
+            Scale::Mini => "scenarios/shear_mini_spheres.toml",
+        }
+    }
+
+    /// The run cache, kept across test runs (runs are keyed by the SHA-256 of their
+    /// description; one folder per scale only to keep them apart when cleaning).
+    fn cache_dir(self) -> PathBuf {
+        PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(match self {
+            Scale::Micro => "diagnose-cache",
+            Scale::Mini => "diagnose-mini-cache",
+        })
+    }
+
+    fn index(self) -> usize {
+        self as usize
+    }
+}
+
+fn model(scale: Scale) -> config::ShearConfig {
+    config::load(&root().join(scale.file())).unwrap()
 }
 
 fn effect(name: &str) -> &'static Effect {
@@ -85,11 +112,11 @@ fn log(s: &str) {
     eprintln!("{s}");
 }
 
-fn plan(m: &config::ShearConfig) -> dgn::Plan<'_> {
+fn plan(scale: Scale, m: &config::ShearConfig) -> dgn::Plan<'_> {
     static BASE: OnceLock<PathBuf> = OnceLock::new();
-    static CACHE: OnceLock<PathBuf> = OnceLock::new();
+    static CACHE: [OnceLock<PathBuf>; 2] = [const { OnceLock::new() }; 2];
     let base = BASE.get_or_init(|| root().join("scenarios"));
-    let cache = CACHE.get_or_init(cache_dir);
+    let cache = CACHE[scale.index()].get_or_init(|| scale.cache_dir());
     dgn::Plan {
         model: m,
         registry: effects::builtin(),
@@ -102,9 +129,9 @@ fn plan(m: &config::ShearConfig) -> dgn::Plan<'_> {
     }
 }
 
-fn model_static() -> &'static config::ShearConfig {
-    static M: OnceLock<config::ShearConfig> = OnceLock::new();
-    M.get_or_init(model)
+fn model_static(scale: Scale) -> &'static config::ShearConfig {
+    static M: [OnceLock<config::ShearConfig>; 2] = [const { OnceLock::new() }; 2];
+    M[scale.index()].get_or_init(|| model(scale))
 }
 
 /// Noise: 1 kPa on τ and 2 µm on the vertical displacement, a good lab's resolution.
@@ -117,27 +144,29 @@ const NOISE: Noise = Noise {
 /// A synthetic measurement on the packings `specimens` with `hidden` switched on, and its
 /// diagnosis against `candidates` (effect, upper probe).
 fn case(
+    scale: Scale,
     k: usize,
     hidden: Option<(&str, f64)>,
     specimens: &[u64],
     candidates: &[(&str, f64)],
 ) -> (Measurement, dgn::Outcome) {
-    case_of(model_static(), k, hidden, specimens, candidates)
+    case_of(scale, model_static(scale), k, hidden, specimens, candidates)
 }
 
 /// [`case`] with the measurement made by `truth` (the model, or the model with one of its own
 /// parameters changed).
 fn case_of(
+    scale: Scale,
     truth: &config::ShearConfig,
     k: usize,
     hidden: Option<(&str, f64)>,
     specimens: &[u64],
     candidates: &[(&str, f64)],
 ) -> (Measurement, dgn::Outcome) {
-    let m = model_static();
-    let mut p = plan(m);
+    let m = model_static(scale);
+    let mut p = plan(scale, m);
     p.candidates = candidates.iter().map(|c| (effect(c.0), c.1)).collect();
-    let dir = tmp().join(format!("meas-{k}"));
+    let dir = tmp().join(format!("meas-{scale:?}-{k}"));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let manifest = lab::synth(
@@ -182,17 +211,20 @@ fn case_of(
 
 /// Per case (the hidden ones of [`CASES`] on the model's own packings, then the null on an
 /// independent specimen): computed once, on first use.
-fn shared(k: usize) -> &'static (Measurement, dgn::Outcome) {
-    static S: [OnceLock<(Measurement, dgn::Outcome)>; CASES.len() + 1] =
-        [const { OnceLock::new() }; CASES.len() + 1];
-    S[k].get_or_init(|| {
+fn shared(scale: Scale, k: usize) -> &'static (Measurement, dgn::Outcome) {
+    static S: [[OnceLock<(Measurement, dgn::Outcome)>; CASES.len() + 1]; 2] =
+        [const { [const { OnceLock::new() }; CASES.len() + 1] }; 2];
+    S[scale.index()][k].get_or_init(|| {
         let t0 = std::time::Instant::now();
         let cands: Vec<(&str, f64)> = CASES.iter().map(|c| (c.0, c.2)).collect();
         let r = match CASES.get(k) {
-            Some(c) => case(k, Some((c.0, c.1)), &SEEDS, &cands),
-            None => case(k, None, &[INDEPENDENT_SEED], &cands),
+            Some(c) => case(scale, k, Some((c.0, c.1)), &SEEDS, &cands),
+            None => case(scale, k, None, &[INDEPENDENT_SEED], &cands),
         };
-        eprintln!("case {k}: diagnosis {:.0} s", t0.elapsed().as_secs_f64());
+        eprintln!(
+            "{scale:?} case {k}: diagnosis {:.0} s",
+            t0.elapsed().as_secs_f64()
+        );
         r
     })
 }
@@ -223,8 +255,16 @@ fn ranked_first(out: &dgn::Outcome, name: &str, hidden: f64) {
 /// bootstrap sd (at least ± 20 %, within the effect's range; the fallback interval when the fit
 /// is 0): the curve
 /// error (whitened RMS) falls by ≥ 80 %, and the recovered value lies within its stated 95 %
-/// interval (t(n−1) × the spread of per-seed fits) of the hidden one.
-fn calibrates(k: usize, meas: &Measurement, out: &dgn::Outcome, c: (&str, f64, f64, (f64, f64))) {
+/// interval (the packing part, t(n−1) × the spread of per-seed fits, and the search part in
+/// quadrature; the search part is the bracket where the evaluations do not locate the minimum,
+/// which the summary says) of the hidden one.
+fn calibrates(
+    scale: Scale,
+    k: usize,
+    meas: &Measurement,
+    out: &dgn::Outcome,
+    c: (&str, f64, f64, (f64, f64)),
+) {
     let (name, hidden, probe, fallback) = c;
     let e = effect(name);
     let row = out
@@ -246,8 +286,8 @@ fn calibrates(k: usize, meas: &Measurement, out: &dgn::Outcome, c: (&str, f64, f
     } else {
         fallback
     };
-    let m = model_static();
-    let p = plan(m);
+    let m = model_static(scale);
+    let p = plan(scale, m);
     let plan = cal::CalPlan {
         model: m,
         registry: effects::builtin(),
@@ -260,9 +300,9 @@ fn calibrates(k: usize, meas: &Measurement, out: &dgn::Outcome, c: (&str, f64, f
         log: &log,
     };
     let c = cal::calibrate(std::slice::from_ref(meas), &plan).unwrap();
-    let dir = tmp().join(format!("cal-{k}"));
+    let dir = tmp().join(format!("cal-{scale:?}-{k}"));
     std::fs::create_dir_all(&dir).unwrap();
-    let text = std::fs::read_to_string(root().join("scenarios/shear_micro.toml")).unwrap();
+    let text = std::fs::read_to_string(root().join(scale.file())).unwrap();
     let summary = cal::write_outputs(&dir, &text, &m.name, &c).unwrap();
     eprintln!("{name} hidden {hidden:e}, bracket {bracket:?}: {summary}");
     for f in [
@@ -296,23 +336,23 @@ fn calibrates(k: usize, meas: &Measurement, out: &dgn::Outcome, c: (&str, f64, f
 
 #[test]
 fn rolling_resistance_is_found_and_calibrated() {
-    let (meas, out) = shared(0);
+    let (meas, out) = shared(Scale::Micro, 0);
     ranked_first(out, CASES[0].0, CASES[0].1);
-    calibrates(0, meas, out, CASES[0]);
+    calibrates(Scale::Micro, 0, meas, out, CASES[0]);
 }
 
 #[test]
 fn cohesion_is_found_and_calibrated() {
-    let (meas, out) = shared(1);
+    let (meas, out) = shared(Scale::Micro, 1);
     ranked_first(out, CASES[1].0, CASES[1].1);
-    calibrates(1, meas, out, CASES[1]);
+    calibrates(Scale::Micro, 1, meas, out, CASES[1]);
 }
 
 #[test]
 fn wall_friction_is_found_and_calibrated() {
-    let (meas, out) = shared(2);
+    let (meas, out) = shared(Scale::Micro, 2);
     ranked_first(out, CASES[2].0, CASES[2].1);
-    calibrates(2, meas, out, CASES[2]);
+    calibrates(Scale::Micro, 2, meas, out, CASES[2]);
 }
 
 #[test]
@@ -320,9 +360,15 @@ fn wall_friction_is_found_and_calibrated() {
 fn viscous_damping_is_found_and_calibrated() {
     let mut cands: Vec<(&str, f64)> = CASES.iter().map(|c| (c.0, c.2)).collect();
     cands.push((WEAK_CASE.0, WEAK_CASE.2));
-    let (meas, out) = case(8, Some((WEAK_CASE.0, WEAK_CASE.1)), &SEEDS, &cands);
+    let (meas, out) = case(
+        Scale::Micro,
+        8,
+        Some((WEAK_CASE.0, WEAK_CASE.1)),
+        &SEEDS,
+        &cands,
+    );
     ranked_first(&out, WEAK_CASE.0, WEAK_CASE.1);
-    calibrates(8, &meas, &out, WEAK_CASE);
+    calibrates(Scale::Micro, 8, &meas, &out, WEAK_CASE);
 }
 
 /// Rolling resistance hidden in one independent specimen (packing 11): what packing noise
@@ -332,14 +378,24 @@ fn viscous_damping_is_found_and_calibrated() {
 fn rolling_resistance_on_another_specimen() {
     let c = CASES[0];
     let cands: Vec<(&str, f64)> = CASES.iter().map(|c| (c.0, c.2)).collect();
-    let (meas, out) = case(9, Some((c.0, c.1)), &[INDEPENDENT_SEED], &cands);
+    let (meas, out) = case(
+        Scale::Micro,
+        9,
+        Some((c.0, c.1)),
+        &[INDEPENDENT_SEED],
+        &cands,
+    );
     ranked_first(&out, c.0, c.1);
-    calibrates(9, &meas, &out, c);
+    calibrates(Scale::Micro, 9, &meas, &out, c);
 }
 
 #[test]
 fn the_null_case_is_nothing_missing() {
-    let (_, out) = shared(CASES.len());
+    null_case(Scale::Micro);
+}
+
+fn null_case(scale: Scale) {
+    let (_, out) = shared(scale, CASES.len());
     let d = &out.diagnosis;
     assert!(d.nothing_missing, "{}", d.verdict());
     assert!(d.verdict().starts_with("nothing missing"));
@@ -362,12 +418,12 @@ const PARAM: (&str, f64) = ("stiffness_scale", 1.3);
 
 #[test]
 fn a_mis_set_parameter_is_absorbed_by_re_tuning() {
-    let mut truth = model();
+    let mut truth = model(Scale::Micro);
     truth
         .set_effect(effects::builtin(), PARAM.0, PARAM.1)
         .unwrap();
     let cands: Vec<(&str, f64)> = CASES.iter().map(|c| (c.0, c.2)).collect();
-    let (_, out) = case_of(&truth, 7, None, &SEEDS, &cands);
+    let (_, out) = case_of(Scale::Micro, &truth, 7, None, &SEEDS, &cands);
     let d = &out.diagnosis;
     assert!(d.nothing_missing, "{}", d.verdict());
     let f = d.retune.iter().find(|r| r.name == PARAM.0).unwrap();
@@ -382,4 +438,40 @@ fn a_mis_set_parameter_is_absorbed_by_re_tuning() {
     // towards 0 by 1/(1 + |S|²), so its size is reported, not asserted).
     assert!(d.absorbed_share > 0.5, "{}", d.verdict());
     assert!(f.change > 0.0, "{f:?}");
+}
+
+// The acceptance's scale: the mini preset's box (12 × 6 mm, 239 grains and 20 fibres) with
+// sphere grains, the same candidates, probes, seeds, noise and calibration rule as at micro.
+// Ignored in CI (about 45–60 s per run: the 27 shared diagnosis runs take ~17 min on 2 cores,
+// each calibration 6–15 min), run with
+// `cargo test --release --test diagnose -- --ignored mini_ --test-threads 1`.
+
+#[test]
+#[ignore = "mini scale, ~25 min per case on 2 cores; figures in the README's mini table"]
+fn mini_rolling_resistance_is_found_and_calibrated() {
+    let (meas, out) = shared(Scale::Mini, 0);
+    ranked_first(out, CASES[0].0, CASES[0].1);
+    calibrates(Scale::Mini, 0, meas, out, CASES[0]);
+}
+
+#[test]
+#[ignore = "mini scale, ~25 min per case on 2 cores; figures in the README's mini table"]
+fn mini_cohesion_is_found_and_calibrated() {
+    let (meas, out) = shared(Scale::Mini, 1);
+    ranked_first(out, CASES[1].0, CASES[1].1);
+    calibrates(Scale::Mini, 1, meas, out, CASES[1]);
+}
+
+#[test]
+#[ignore = "mini scale, ~25 min per case on 2 cores; figures in the README's mini table"]
+fn mini_wall_friction_is_found_and_calibrated() {
+    let (meas, out) = shared(Scale::Mini, 2);
+    ranked_first(out, CASES[2].0, CASES[2].1);
+    calibrates(Scale::Mini, 2, meas, out, CASES[2]);
+}
+
+#[test]
+#[ignore = "mini scale, ~17 min on 2 cores; figures in the README's mini table"]
+fn mini_null_case_is_nothing_missing() {
+    null_case(Scale::Mini);
 }

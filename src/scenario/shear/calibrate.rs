@@ -14,7 +14,7 @@
 //! quadrature. No extra runs.
 //! - **Packings.** One parameter (Brent): the spread of per-seed fits. Each evaluation keeps the
 //!   curve error of every seed's curve alone; each seed's minimum (the vertex of the
-//!   least-squares parabola of its squared error over the evaluations nearest the best, kept
+//!   least-squares parabola of its squared error over all the evaluations, kept
 //!   inside the evaluated range) stands for the fit a specimen would give. σ = their standard
 //!   deviation × √(1/r + 1/n), `r` the measured specimens (replicates; the fewest over the
 //!   measurements), `n` the seeds: the measured mean and the model mean each carry their
@@ -254,23 +254,17 @@ impl Problem<'_> {
     }
 }
 
-/// Evaluations the local quadratics are fitted to: the ones nearest the best evaluated point (in
-/// the search coordinate). Three fix a parabola; three more give the roughness of the objective
-/// around it (3 degrees of freedom) without reaching far: Brent spends most of its evaluations
-/// near the minimum, and beyond a few brackets' tolerance the squared error is no parabola.
-const WINDOW: usize = 6;
-
 /// A least-squares parabola `y ≈ a + b·u + c·u²` through points `(u, y)`.
 #[derive(Debug, Clone, Copy)]
 struct Parabola {
     /// Where it is lowest (only meaningful when `curvature > 0`).
     vertex: f64,
     curvature: f64,
-    /// Standard error of the vertex from the scatter about the parabola (delta method);
-    /// `None` with three points (no degrees of freedom left).
-    vertex_sd: Option<f64>,
-    /// Residual degrees of freedom, `points − 3`.
-    dof: usize,
+    /// Fieller's 95 % interval of the vertex from the scatter about the parabola: the `u` where
+    /// the slope `b + 2cu` is within `t(dof)` standard errors of zero. `None` when that set is
+    /// unbounded — the curvature is not above `t(dof)` of its own standard error — or with three
+    /// points (no degrees of freedom left).
+    interval: Option<(f64, f64)>,
 }
 
 /// The least-squares parabola through `pts` (at least three distinct `u`), or `None`.
@@ -291,23 +285,39 @@ fn parabola(pts: &[(f64, f64)]) -> Option<Parabola> {
     let beta = &inv * (x.transpose() * &y);
     let (b, c) = (beta[1], beta[2]);
     let dof = m - 3;
-    let vertex_sd = (dof > 0 && c != 0.0).then(|| {
-        let rss = (&y - &x * &beta).norm_squared();
-        let g = nalgebra::DVector::from_vec(vec![0.0, -0.5 / c, 0.5 * b / (c * c)]);
-        let var = (g.transpose() * &inv * &g)[(0, 0)] * rss / dof as f64;
-        var.max(0.0).sqrt() * scale
-    });
+    // Fieller: (b + 2cw)² ≤ t²·var(b + 2cw) in the scaled coordinate w, a quadratic
+    // A w² + B w + C ≤ 0 with a bounded solution exactly when A > 0.
+    let interval = (dof > 0)
+        .then(|| {
+            // A scatter below the rounding of the errors is no measurement of roughness (an
+            // exact parabola): floored at 1e-12 of the largest.
+            let floor = 1e-12 * y.amax();
+            let s2 = ((&y - &x * &beta).norm_squared() / dof as f64).max(floor * floor);
+            let t2 = crate::analysis::lab::z_threshold(dof + 1).powi(2);
+            let (vbb, vbc, vcc) = (s2 * inv[(1, 1)], s2 * inv[(1, 2)], s2 * inv[(2, 2)]);
+            let a = 4.0 * (c * c - t2 * vcc);
+            let bq = 4.0 * (b * c - t2 * vbc);
+            let cq = b * b - t2 * vbb;
+            let disc = bq * bq - 4.0 * a * cq;
+            (a > 0.0 && c > 0.0 && disc >= 0.0).then(|| {
+                let r = disc.sqrt();
+                let (w1, w2) = ((-bq - r) / (2.0 * a), (-bq + r) / (2.0 * a));
+                (mean + scale * w1, mean + scale * w2)
+            })
+        })
+        .flatten();
     Some(Parabola {
         vertex: mean - 0.5 * b / c * scale,
         curvature: c / (scale * scale),
-        vertex_sd,
-        dof,
+        interval,
     })
 }
 
-/// The evaluations of a one-parameter history nearest its best (the lowest curve error), at
-/// most [`WINDOW`] of them at distinct values, in the search coordinate (`fwd`): `(u, index)`,
-/// the best first.
+/// The evaluations of a one-parameter history at distinct values, in the search coordinate
+/// (`fwd`): `(u, index)`, the best (the lowest curve error) first, then by distance from it.
+/// All of them enter the parabolas: Brent's first evaluations span the bracket and anchor the
+/// curvature, its last ones cluster near the lowest (measured at micro: without the farthest of
+/// seven the rolling-resistance parabola was no longer significantly curved).
 fn window(history: &[Eval], fwd: impl Fn(f64) -> f64) -> Vec<(f64, usize)> {
     let Some(best) =
         (0..history.len()).min_by(|&a, &b| history[a].error.total_cmp(&history[b].error))
@@ -325,11 +335,8 @@ fn window(history: &[Eval], fwd: impl Fn(f64) -> f64) -> Vec<(f64, usize)> {
             .total_cmp(&(b.0 - ub).abs())
             .then_with(|| (a.1 != best).cmp(&(b.1 != best)))
     });
-    let mut out: Vec<(f64, usize)> = Vec::with_capacity(WINDOW);
+    let mut out: Vec<(f64, usize)> = Vec::new();
     for p in pts {
-        if out.len() == WINDOW {
-            break;
-        }
         if out
             .iter()
             .all(|q| (q.0 - p.0).abs() > 1e-12 * q.0.abs().max(1e-300))
@@ -351,9 +358,9 @@ fn evaluated_range(history: &[Eval], fwd: impl Fn(f64) -> f64) -> (f64, f64) {
 }
 
 /// Per-seed fits of one parameter from the history: each seed's minimum, the vertex of the
-/// least-squares parabola of its squared curve error over the [`window`] of evaluations (the
+/// least-squares parabola of its squared curve error over the evaluations ([`window`]; the
 /// squared error is a parabola where the curves respond linearly to the parameter), kept within
-/// the evaluated range; the seed's lowest evaluation in the window when the parabola does not
+/// the evaluated range; the seed's lowest evaluation when the parabola does not
 /// open upwards. Returns one list (one parameter) of the seeds' minima. With `log`, the
 /// parabolas are fitted in the logarithm of the value (the scale Brent searched), and the
 /// minima are returned as values.
@@ -385,61 +392,86 @@ fn per_seed_fits(history: &[Eval], n: usize, log: bool) -> Vec<Vec<f64>> {
 ///
 /// A packing's response to a small change of a parameter is chaotic, so the curve error is rough
 /// (at mini scale 296.9, 300.5 and 304.9 kPa of cohesion gave 1.18, 0.54, 0.89), and the lowest
-/// evaluation is partly luck. The least-squares parabola of the squared error over the
-/// [`window`] locates the smooth minimum with a standard error from its scatter about the
-/// parabola; the 95 % half-width about the best value is `|best − vertex| + t(dof)·σ_vertex`
-/// (the interval of the smooth minimum, seen from the value reported), at most the evaluated
-/// range. With no scatter to measure (three evaluations) or no upward curvature, the window's
-/// reach. In value units; with `log`, the upper side `best·(e^h − 1)`.
+/// evaluation is partly luck. The least-squares parabola of the squared error over all the
+/// evaluations ([`window`]) locates the smooth minimum with a standard error from its scatter about the
+/// parabola: Fieller's 95 % interval of its vertex (with `t(dof)`), within the bracket. When
+/// the parabola does not locate a minimum — Fieller's set is unbounded when the curvature is not
+/// above `t(dof)` of its own standard error (the roughness hides the trend), or three
+/// evaluations only — the minimum may be anywhere in the bracket, and the interval is the
+/// bracket. The half-width is the larger side of the interval in value
+/// units (with `log` the search coordinate is the logarithm, so the sides differ).
 #[derive(Debug, Clone, Copy)]
 pub struct Search {
     /// The 95 % half-width.
     pub half_width: f64,
     /// The smooth minimum, when the parabola located one.
     pub vertex: Option<f64>,
-    /// Evaluations in the window.
+    /// Evaluations the parabola was fitted to.
     pub evaluations: usize,
 }
 
-fn search_term(history: &[Eval], log: bool) -> Search {
+/// Fractions of the bracket (in the search coordinate) evaluated after Brent when its
+/// evaluations do not locate the minimum: near its two ends and at its centre. Brent's own
+/// points crowd around its lowest evaluation, where a parabola's curvature is least determined;
+/// points far apart fix it. On the simulated rough objective of the tests (roughness sd 1, a
+/// third of the parabola's rise over a third of the bracket) they raise the share of objectives
+/// whose minimum is located from a few per cent to 100 %, and cut the median half-width from the
+/// bracket's 0.62 to 0.15, the coverage at 93 %. (At 1/6, 1/2, 5/6 and kept a tenth of the
+/// bracket from every evaluation: 91 % located, 0.20.)
+const DESIGN: [f64; 3] = [0.1, 0.5, 0.9];
+
+/// The design points to evaluate (values), one parameter: none when the evaluations already
+/// locate the minimum ([`search_term`] finds a parabola), else those of [`DESIGN`] farther than
+/// Brent's tolerance (3 % of the bracket) from every evaluation. At most three more
+/// evaluations, once.
+fn design_points(history: &[Eval], log: bool, bracket: (f64, f64)) -> Vec<f64> {
+    if search_term(history, log, bracket).vertex.is_some() {
+        return Vec::new();
+    }
     let fwd = |x: f64| if log { x.ln() } else { x };
+    let back = |u: f64| if log { u.exp() } else { u };
+    let (lo, hi) = (fwd(bracket.0), fwd(bracket.1));
+    DESIGN
+        .iter()
+        .map(|f| lo + f * (hi - lo))
+        .filter(|u| {
+            history
+                .iter()
+                .all(|e| (fwd(e.values[0]) - u).abs() > 0.03 * (hi - lo))
+        })
+        .map(back)
+        .collect()
+}
+
+fn search_term(history: &[Eval], log: bool, bracket: (f64, f64)) -> Search {
+    let fwd = |x: f64| if log { x.ln() } else { x };
+    let back = |u: f64| if log { u.exp() } else { u };
     let win = window(history, fwd);
-    let Some(&(ub, best)) = win.first() else {
+    let Some(&(_, best)) = win.first() else {
         return Search {
             half_width: 0.0,
             vertex: None,
             evaluations: 0,
         };
     };
-    let (lo, hi) = evaluated_range(history, fwd);
-    let (wlo, whi) = win
-        .iter()
-        .fold((ub, ub), |(a, b), p| (a.min(p.0), b.max(p.0)));
-    let reach = (ub - wlo).max(whi - ub);
+    let (blo, bhi) = (fwd(bracket.0), fwd(bracket.1));
     let pts: Vec<(f64, f64)> = win
         .iter()
         .map(|&(u, k)| (u, history[k].error * history[k].error))
         .collect();
-    let (h, vertex) = match parabola(&pts) {
+    // The interval of the smooth minimum in the search coordinate, within the bracket.
+    let (from, to, vertex) = match parabola(&pts) {
         Some(Parabola {
             vertex,
-            curvature,
-            vertex_sd: Some(sd),
-            dof,
-        }) if curvature > 0.0 => {
-            let v = vertex.clamp(wlo, whi);
-            let t = crate::analysis::lab::z_threshold(dof + 1);
-            (
-                ((ub - v).abs() + t * sd).min((ub - lo).max(hi - ub)),
-                Some(v),
-            )
-        }
-        _ => (reach, None),
+            interval: Some((a, b)),
+            ..
+        }) => (a.max(blo), b.min(bhi), Some(vertex.clamp(blo, bhi))),
+        _ => (blo, bhi, None),
     };
     let bv = history[best].values[0];
     Search {
-        half_width: if log { bv * h.exp_m1() } else { h },
-        vertex: vertex.map(|v| if log { v.exp() } else { v }),
+        half_width: (bv - back(from)).max(back(to) - bv).max(0.0),
+        vertex: vertex.map(back),
         evaluations: win.len(),
     }
 }
@@ -570,6 +602,14 @@ pub fn calibrate(ms: &[Measurement], plan: &CalPlan) -> Result<Calibration, Stri
                 .ok_or("calibration: no evaluation succeeded")?,
         )
     };
+    // Where Brent's evaluations do not locate the minimum, the design points spread over the
+    // bracket give the parabola its leverage (see `design_points`).
+    if plan.params.len() == 1 {
+        let extra = design_points(&problem.history.borrow(), log, plan.params[0].1);
+        for v in extra {
+            problem.evaluate(&[v])?;
+        }
+    }
     // The best evaluated point (the minimiser's best, or an earlier better one).
     let best = problem
         .history
@@ -582,7 +622,10 @@ pub fn calibrate(ms: &[Measurement], plan: &CalPlan) -> Result<Calibration, Stri
     let error_after = Problem::error_of(&problem.residual(&at, None));
     let (shifts, search) = if best.len() == 1 {
         let h = problem.history.borrow();
-        (per_seed_fits(&h, n, log), vec![search_term(&h, log)])
+        (
+            per_seed_fits(&h, n, log),
+            vec![search_term(&h, log, plan.params[0].1)],
+        )
     } else {
         let (shifts, step) = problem.linearised_shifts(&best, &at)?;
         let search = step
@@ -751,11 +794,11 @@ pub fn write_outputs(
         let s = &cal.search[k];
         let search = match (cal.names.len(), s.vertex) {
             (1, Some(v)) => format!(
-                "the parabola of the curve error over the {} evaluations nearest the best, smooth minimum {v:.4e}",
+                "Fieller's interval of the minimum of the parabola through the curve error of the {} evaluations, at {v:.4e}",
                 s.evaluations
             ),
             (1, None) => format!(
-                "the reach of the {} evaluations nearest the best (no parabola located the minimum)",
+                "the bracket: the {} evaluations' roughness hides the parabola's curvature, so they do not locate the minimum; more seeds (a smoother mean) or more evaluations would",
                 s.evaluations
             ),
             _ => "the Gauss–Newton step to the linearised minimum".to_string(),
@@ -829,11 +872,15 @@ mod tests {
     /// part), searched by Brent as `calibrate` does (3 % tolerance, 6 iterations). Over 300
     /// objectives with random `u0`, the search half-width must cover the smooth minimum in about
     /// 95 % of them: at least 90 % (a binomial 95 % of 300 trials spans ±2.5 %, and the delta
-    /// method with 3 degrees of freedom is approximate) and at most 99.7 % (an interval that
-    /// always covers is too wide to say anything). The lowest evaluation alone, or its
-    /// distance to the parabola's vertex alone, covers far less often (checked, so the test
-    /// fails if the search term is dropped). Without roughness the half-width shrinks to the
-    /// optimiser's resolution.
+    /// method with 3 degrees of freedom is approximate) and at most 99.7 % where the parabola is
+    /// located (an interval that always covers says nothing). The lowest evaluation's tolerance
+    /// alone, or its distance to the parabola's vertex alone, covers far less often (checked, so
+    /// the test fails if the search term is dropped). Without roughness the half-width shrinks
+    /// to the optimiser's resolution. Measured (with the design points): coverage 1.000, 0.990,
+    /// 0.960, 0.933, 0.923 at roughness 0, 0.1, 0.3, 1, 3 (a third and all of the parabola's
+    /// rise over a third of the bracket for the last two); minimum located in 100 % of the
+    /// objectives at 0.1 to 1, 63 % at 3; elsewhere the interval is the bracket. The evaluated range instead of
+    /// the bracket missed the minimum a quarter of the time at roughness 3.
     #[test]
     fn search_interval_covers_the_smooth_minimum_of_a_rough_objective() {
         use argmin::core::{CostFunction, Executor};
@@ -863,8 +910,9 @@ mod tests {
             }
         }
         let mut draw = rand_pcg::Pcg64::seed_from_u64(7);
-        for rough in [0.0, 0.1, 0.3] {
+        for rough in [0.0, 0.1, 0.3, 1.0, 3.0] {
             let (mut covered, mut best_only, mut vertex_only, mut widths) = (0, 0, 0, Vec::new());
+            let mut located = 0;
             let trials = 300;
             for trial in 0..trials {
                 let u0 = draw.gen_range(0.15..0.85);
@@ -883,15 +931,27 @@ mod tests {
                     .problem
                     .problem
                     .unwrap();
+                // The design points, evaluated as `calibrate` evaluates them.
+                let extra = super::design_points(&problem.history.borrow(), false, (0.0, 1.0));
+                for u in extra {
+                    problem.cost(&u).unwrap();
+                }
+                located += usize::from(
+                    search_term(&problem.history.borrow(), false, (0.0, 1.0))
+                        .vertex
+                        .is_some(),
+                );
                 let h = problem.history.into_inner();
-                let s = search_term(&h, false);
+                let s = search_term(&h, false, (0.0, 1.0));
                 let best = h
                     .iter()
                     .min_by(|a, b| a.error.total_cmp(&b.error))
                     .unwrap()
                     .values[0];
                 let off = (best - u0).abs();
-                covered += usize::from(off <= s.half_width);
+                // 1e-12: float rounding of the interval's ends (an exact parabola puts the
+                // smooth minimum on them).
+                covered += usize::from(off <= s.half_width + 1e-12);
                 best_only += usize::from(off <= 0.03);
                 let v = s.vertex.unwrap_or(best);
                 vertex_only += usize::from(off <= (best - v).abs());
@@ -902,7 +962,8 @@ mod tests {
             let median = widths[trials as usize / 2];
             eprintln!(
                 "roughness {rough}: coverage {cover:.3}, median half-width {median:.4}, \
-                 tolerance alone {:.3}, vertex offset alone {:.3}",
+                 located {:.3}, tolerance alone {:.3}, vertex offset alone {:.3}",
+                located as f64 / trials as f64,
                 best_only as f64 / trials as f64,
                 vertex_only as f64 / trials as f64
             );
