@@ -283,6 +283,8 @@ width = "1 mm"
         broke,
         "the fibre did not break (peak {peak} N, load {load} N)"
     );
+    // The broken bonds' pairs are ordinary contacts again, in both parts of their history.
+    assert!(w.contacts.gates_agree());
     eprintln!("bond breakage: peak {peak:.6e} N vs σt·πR̄² = {load:.6e} N");
     assert!(
         (peak / load - 1.0).abs() < 1e-2,

@@ -11,7 +11,7 @@ pub mod alloc;
 pub mod external;
 pub mod scenarios;
 
-use crate::engine::contacts::Contribution;
+use crate::engine::contacts::{Contribution, Gate};
 use crate::engine::world::World;
 use crate::physics::bond::parallel_bond::BondState;
 use crate::physics::contact::History;
@@ -334,19 +334,22 @@ fn traffic(w: &World) -> (f64, String) {
     let pairs = w.contacts.len() as f64;
     let touching = w.contacts.active() as f64;
     let wpairs = w.wall_contacts.len() as f64;
+    let wtouching = w.wall_contacts.active() as f64;
     let bonds = w.bonds.pairs.len() as f64;
-    let (h, c, bs) = (
+    let (g, h, c, bs) = (
+        size_of::<Gate>() as f64,
         size_of::<History>() as f64,
         size_of::<Contribution>() as f64,
         size_of::<BondState>() as f64,
     );
     let v3 = 24.0;
-    // Contact kernel: per candidate pair the pair, its history (read; written back if touching)
-    // and the output's fn_mag (read), the output written if touching; per sphere the gathered
-    // position, velocity, radius, body, material and the body's ω.
+    // Contact kernel: per candidate pair the pair and its gate (read); if touching its gate
+    // written back, its history read and written back and its output written (a pair leaving
+    // contact, a few per step, is left out); per sphere the gathered position, velocity,
+    // radius, body, material and the body's ω.
     let kernel =
-        pairs * (8.0 + h + 8.0) + touching * (h + c) + ns * (v3 + v3 + 8.0 + 4.0 + 2.0 + v3);
-    let walls = wpairs * (8.0 + h + 8.0);
+        pairs * (8.0 + g) + touching * (g + 2.0 * h + c) + ns * (v3 + v3 + 8.0 + 4.0 + 2.0 + v3);
+    let walls = wpairs * (8.0 + g) + wtouching * (g + 2.0 * h + c);
     let bond = bonds * (8.0 + 2.0 * bs + c);
     // Sums: per sphere its index entries (4 B, two per pair) and their live flags (1 B), the
     // outputs of touching pairs (read by both spheres), wall entries, the index starts; sphere
@@ -363,7 +366,7 @@ fn traffic(w: &World) -> (f64, String) {
         + ns * (4.0 + v3 + 2.0 * v3 + 2.0 * v3);
     let total = kernel + walls + bond + sums + integ;
     let text = format!(
-        "memory traffic per sphere-step (data layout): {:.0} B in all = kernel {:.0} + walls {:.0} + bonds {:.0} + sums {:.0} + integration {:.0} (History {h:.0} B, Contribution {c:.0} B per pair; {:.2} candidate and {:.2} touching pairs per sphere)",
+        "memory traffic per sphere-step (data layout): {:.0} B in all = kernel {:.0} + walls {:.0} + bonds {:.0} + sums {:.0} + integration {:.0} (gate {g:.0} B, History {h:.0} B, Contribution {c:.0} B per pair; {:.2} candidate and {:.2} touching pairs per sphere)",
         total / ns,
         kernel / ns,
         walls / ns,
@@ -736,7 +739,10 @@ pub fn memory_bytes(w: &World) -> usize {
         + size_of_val(&bd.members[..])
         + bd.len() * std::mem::size_of::<crate::engine::integrate::KineticEnergy>();
     let lists = |l: &crate::engine::contacts::PairList| {
-        size_of_val(&l.pairs[..]) + size_of_val(&l.hist[..]) + size_of_val(&l.out[..])
+        size_of_val(&l.pairs[..])
+            + size_of_val(l.gates())
+            + size_of_val(&l.hist[..])
+            + size_of_val(&l.out[..])
     };
     // The per-sphere index: one u32 per entry (two per pair) plus the starts.
     let index = 4 * (2 * w.contacts.len() + w.wall_contacts.len() + 2 * w.bonds.pairs.len())

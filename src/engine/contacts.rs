@@ -1,8 +1,10 @@
 //! Contact lists. Each candidate pair of the Verlet list carries its contact history (the shear
 //! spring lives here), so a contact persists across steps and across list rebuilds.
 
-use super::Vec3;
+use super::{grain, Vec3};
+use crate::physics::bond::parallel_bond::LinearPart;
 use crate::physics::contact::History;
+use rayon::prelude::*;
 
 /// What one contact contributes this step (zero when not touching).
 #[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
@@ -29,11 +31,68 @@ impl Contribution {
     }
 }
 
+/// The hot part of a pair's history: what the contact kernels read for every candidate, touching
+/// or not. That is whether the pair touched at the last step and, for two bonded spheres, the
+/// gate `sphere_sphere` applies before its distance test (the reference overlap and
+/// [`LinearPart`], what [`LinearPart::contact_terms`] takes). The rest of the history (the
+/// contact's parameters, shear spring, normal, rolling moment) is read only while the pair
+/// touches or was touching.
+///
+/// Why apart: on the settled packing of bench scenario A (20,000 spheres) there are 8.2
+/// candidates per sphere and 83 % of them do not touch; for those the kernel needs 2 fields of
+/// the 120 B of a [`History`], yet reading them from one array of histories streamed all of it
+/// through the caches (19.8 MB a step on A), and perf showed the kernel limited by that stream.
+/// A gate is 16 B, four to a cache line (2.6 MB a step on A; the bench's traffic model for the
+/// kernel went from 1,527 to 794 B per sphere-step). Measured with `sandrubber bench --baseline`
+/// against the one array (this layout / that one, medians of side-by-side repetitions on a
+/// shared 2-core host whose repetitions spread 0.6–1.6×): scenario A on 1 thread, kernel 1.08×,
+/// 1.15× and 1.13× in three runs of 7 repetitions (faster in all 21), full step 1.01×, 1.15×
+/// and 1.11× (1.04× over the 21 pooled); A on 2 threads, kernel 1.85×, full step 0.98×;
+/// scenario D, kernel 1.15× (1 thread) and 1.02× (2 threads), full step 1.03× and 0.98×. The
+/// kernel is half of A's step and a third of D's: the step gains a few % on A on 1 thread, and
+/// no gain of the step was measurable on 2 threads or on D. The split needs the prefetch of
+/// [`PairList::evaluate`]: without it the kernel was slower than with the one array.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Gate {
+    /// Overlap of the two spheres when they were bonded (0 when `part` is `None`).
+    pub reference: f64,
+    /// How the linear contact acts between the two bonded spheres; `None` for ordinary pairs.
+    pub part: Option<LinearPart>,
+    /// True while the pair touches.
+    pub active: bool,
+}
+
+const _: () = assert!(std::mem::size_of::<Gate>() == 16);
+
+impl Gate {
+    /// The gate of a history (its `active` and `bond`).
+    pub fn of(h: &History) -> Gate {
+        let (reference, part) = match h.bond {
+            Some((r, p)) => (r, Some(p)),
+            None => (0.0, None),
+        };
+        Gate {
+            reference,
+            part,
+            active: h.active,
+        }
+    }
+}
+
 /// Candidate pairs with their histories and this step's contributions, sorted by `(a, b)`.
+///
+/// A pair's history is held in two arrays: its hot part [`Gate`] in `gate`, read for every
+/// candidate at every step, and the whole [`History`] in `hist`, which the kernels read and write
+/// only for pairs that touch or were touching. `hist[k].active` and `hist[k].bond` stay what
+/// every other reader of a contact uses (outputs, analyses, servo, health checks), so `gate[k]`
+/// repeats them: the kernels write both when a pair comes into or leaves contact, and bonds are
+/// set through [`Self::set_bond`]. Nothing else writes those two fields.
 #[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct PairList {
     /// Sphere–sphere: `(i, j)` sphere indices, `i < j`. Sphere–wall: `(sphere, wall)`.
     pub pairs: Vec<(u32, u32)>,
+    /// `Gate::of(&hist[k])` for every pair (see [`Gate`]).
+    gate: Vec<Gate>,
     pub hist: Vec<History>,
     pub out: Vec<Contribution>,
 }
@@ -49,6 +108,7 @@ impl PairList {
     /// Replaces the candidate list, carrying over the history of pairs present in both.
     /// Both lists are sorted, so this is a linear merge.
     pub fn replace(&mut self, new_pairs: Vec<(u32, u32)>) {
+        let mut gate = Vec::with_capacity(new_pairs.len());
         let mut hist = Vec::with_capacity(new_pairs.len());
         let mut k = 0;
         for p in &new_pairs {
@@ -56,21 +116,151 @@ impl PairList {
                 k += 1;
             }
             if k < self.pairs.len() && self.pairs[k] == *p {
+                gate.push(self.gate[k]);
                 hist.push(self.hist[k]);
             } else {
+                gate.push(Gate::default());
                 hist.push(History::default());
             }
         }
         self.out.clear();
         self.out.resize(new_pairs.len(), Contribution::default());
         self.pairs = new_pairs;
+        self.gate = gate;
         self.hist = hist;
     }
 
     /// Number of pairs in contact.
     pub fn active(&self) -> usize {
-        self.hist.iter().filter(|h| h.active).count()
+        self.gate.iter().filter(|g| g.active).count()
     }
+
+    /// Sets the bond of pair `k` (`None` for an ordinary pair), in its history and its gate.
+    pub fn set_bond(&mut self, k: usize, bond: Option<(f64, LinearPart)>) {
+        self.hist[k].bond = bond;
+        self.gate[k] = Gate::of(&self.hist[k]);
+    }
+
+    /// Runs a contact kernel over every pair, in parallel: `kernel(pair, gate, history)` returns
+    /// the pair's contribution when it touches, else `None` (it must then leave the history
+    /// alone unless `gate.active`, and clear `active` in both). Each task writes only its own
+    /// entries: the output slot and its live flag (`live[k]`, see [`SphereIndex`]).
+    ///
+    /// A candidate that neither touches nor touched costs the read of its pair and its gate.
+    /// The histories and output slots of the pairs that touched at the last step are fetched
+    /// into the cache [`AHEAD`] pairs before they are reached: they are one pair in six on
+    /// scenario A, ~700 B apart, and the hardware prefetch that brought them in while the whole
+    /// history array was streamed no longer does. Without this, the split layout's kernel was
+    /// 0.87× the one array's (median of 5 side-by-side repetitions; 0.89× over 3 with the two
+    /// builds' order swapped), and perf put 28 % and 10 % of the kernel's samples on the first
+    /// loads of a touching pair's history in `contact::update` (cache misses); with it, 5 % and
+    /// 3 %. Which pairs touch depends only on the pair, so chunking and prefetching change no
+    /// result.
+    pub(super) fn evaluate<F>(&mut self, live: &mut [bool], kernel: F)
+    where
+        F: Fn((u32, u32), &mut Gate, &mut History) -> Option<Contribution> + Sync,
+    {
+        let PairList {
+            pairs,
+            gate,
+            hist,
+            out,
+        } = self;
+        let len = pairs.len();
+        assert!(
+            gate.len() == len && hist.len() == len && out.len() == len && live.len() == len,
+            "pair list arrays of unequal lengths"
+        );
+        let n = grain::PAIRS;
+        pairs
+            .par_chunks(n)
+            .zip(gate.par_chunks_mut(n))
+            .zip(hist.par_chunks_mut(n))
+            .zip(out.par_chunks_mut(n))
+            .zip(live.par_chunks_mut(n))
+            .for_each(|((((pairs, gate), hist), out), live)| {
+                let n = pairs.len();
+                let (gate, hist, out, live) = (
+                    &mut gate[..n],
+                    &mut hist[..n],
+                    &mut out[..n],
+                    &mut live[..n],
+                );
+                let fetch = |k: usize, gate: &[Gate], hist: &[History], out: &[Contribution]| {
+                    if k < n && gate[k].active {
+                        prefetch(&hist[k]);
+                        prefetch(&out[k]);
+                    }
+                };
+                for k in 0..AHEAD {
+                    fetch(k, gate, hist, out);
+                }
+                for k in 0..n {
+                    fetch(k + AHEAD, gate, hist, out);
+                    let was_active = gate[k].active;
+                    match kernel(pairs[k], &mut gate[k], &mut hist[k]) {
+                        Some(c) => {
+                            out[k] = c;
+                            live[k] = !c.is_empty();
+                        }
+                        // Not touching: write only if the slot still holds an old contact, so
+                        // far candidate pairs cost no store. A slot whose history was inactive
+                        // already holds fn_mag = 0 (a contribution is only stored by a contact
+                        // that became active, and deactivation clears it), so only a slot
+                        // active until now needs the read.
+                        None if was_active && out[k].fn_mag != 0.0 => {
+                            out[k] = Contribution::default();
+                            live[k] = false;
+                        }
+                        None => {}
+                    }
+                }
+            });
+    }
+
+    /// The hot parts of the histories, `gates()[k]` for pair `k`.
+    pub fn gates(&self) -> &[Gate] {
+        &self.gate
+    }
+
+    /// True when every gate is its history's (the two copies of `active` and `bond` agree).
+    pub fn gates_agree(&self) -> bool {
+        self.gate.len() == self.hist.len()
+            && self
+                .gate
+                .iter()
+                .zip(&self.hist)
+                .all(|(g, h)| *g == Gate::of(h))
+    }
+}
+
+/// How many pairs ahead [`PairList::evaluate`] fetches the history and output slot of a pair that
+/// was touching: a candidate takes ~14 ns on average on scenario A (1 thread), so 8 ahead is
+/// ~110 ns of work, about a memory latency. 4 and 16 were no better (each against 8, 5
+/// side-by-side repetitions: 4 kernel 1.11× but full step 0.82×, 16 kernel 0.88×).
+const AHEAD: usize = 8;
+
+/// Asks for the cache lines of `x` to be loaded (a hint: no effect on any value).
+#[inline(always)]
+fn prefetch<T>(x: &T) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let p = (x as *const T).cast::<i8>();
+        let size = std::mem::size_of::<T>();
+        // SAFETY: `_mm_prefetch` needs SSE, which every x86_64 processor has (it is in the
+        // target's baseline); a prefetch reads nothing into the program and never faults.
+        unsafe {
+            let mut at = 0;
+            while at < size {
+                _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(at));
+                at += 64;
+            }
+            _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(size - 1));
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = x;
 }
 
 /// For every sphere, the entries of the pair lists it takes part in, in list order: the
@@ -149,6 +339,53 @@ impl SphereIndex {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::physics::contact::ContactParams;
+
+    fn touching(kn: f64) -> History {
+        History {
+            active: true,
+            params: ContactParams {
+                kn,
+                ks: kn,
+                mu: 0.5,
+            },
+            shear: Vec3::new(kn, 0.0, 0.0),
+            ..Default::default()
+        }
+    }
+
+    /// A rebuild keeps both parts of the history of the pairs still listed, and gives new pairs
+    /// an empty one; bonds set through `set_bond` reach the gate.
+    #[test]
+    fn replace_and_set_bond_keep_gate_and_history_together() {
+        let mut l = PairList::default();
+        l.replace(vec![(0, 1), (0, 2), (1, 2)]);
+        l.hist[0] = touching(1.0);
+        l.gate[0].active = true;
+        l.hist[2] = touching(3.0);
+        l.gate[2].active = true;
+        l.set_bond(2, Some((1e-5, LinearPart::Bilateral)));
+        assert!(l.gates_agree());
+        assert_eq!(l.gates()[2].part, Some(LinearPart::Bilateral));
+        assert_eq!(l.gates()[2].reference, 1e-5);
+        l.replace(vec![(0, 1), (0, 3), (1, 2), (2, 3)]);
+        assert!(l.gates_agree());
+        assert_eq!(l.hist[0], touching(1.0));
+        assert_eq!(l.hist[1], History::default());
+        assert_eq!(l.hist[2].bond, Some((1e-5, LinearPart::Bilateral)));
+        assert_eq!(l.hist[2].params.kn, 3.0);
+        assert_eq!(l.hist[3], History::default());
+        assert_eq!(l.active(), 2);
+        l.set_bond(2, None);
+        assert!(l.gates_agree());
+        assert_eq!(
+            l.gates()[2],
+            Gate {
+                active: true,
+                ..Gate::default()
+            }
+        );
+    }
 
     /// The index lists, for every sphere, exactly the entries a serial pass over the lists
     /// meets for it, in that order.

@@ -1,6 +1,6 @@
 //! The simulated world and its time step.
 
-use super::contacts::{Contribution, PairList, SphereIndex};
+use super::contacts::{Contribution, Gate, PairList, SphereIndex};
 use super::integrate::{self, KineticEnergy};
 use super::state::State;
 use super::wall::Wall;
@@ -137,7 +137,7 @@ impl<'a> Kin<'a> {
     }
 }
 
-/// All sphere–sphere contacts of `list`, in parallel; each task writes only its own entry.
+/// All sphere–sphere contacts of `list`, in parallel (see [`PairList::evaluate`]).
 fn sphere_contacts(
     kin: &Kin,
     materials: &MaterialTable,
@@ -145,31 +145,9 @@ fn sphere_contacts(
     live: &mut [bool],
     dt: f64,
 ) {
-    let PairList { pairs, hist, out } = list;
-    pairs
-        .par_iter()
-        .zip(hist.par_iter_mut())
-        .zip(out.par_iter_mut())
-        .zip(live.par_iter_mut())
-        .with_min_len(grain::PAIRS)
-        .for_each(|(((&(i, j), h), o), l)| {
-            let was_active = h.active;
-            match sphere_sphere(kin, materials, i as usize, j as usize, h, dt) {
-                Some(c) => {
-                    *o = c;
-                    *l = !c.is_empty();
-                }
-                // Not touching: write only if the slot still holds an old contact, so far
-                // candidate pairs cost no store. A slot whose history was inactive already holds
-                // fn_mag = 0 (a contribution is only stored by a contact that became active, and
-                // deactivation clears it), so only a slot active until now needs the read.
-                None if was_active && o.fn_mag != 0.0 => {
-                    *o = Contribution::default();
-                    *l = false;
-                }
-                None => {}
-            }
-        });
+    list.evaluate(live, |(i, j), g, h| {
+        sphere_sphere(kin, materials, i as usize, j as usize, g, h, dt)
+    });
 }
 
 impl World {
@@ -232,7 +210,8 @@ impl World {
         let part = self.bonds.params.linear_part;
         for (p, b) in self.bonds.pairs.iter().zip(&self.bonds.state) {
             if let Ok(k) = self.contacts.pairs.binary_search(p) {
-                self.contacts.hist[k].bond = b.intact.then_some((b.reference_overlap, part));
+                self.contacts
+                    .set_bond(k, b.intact.then_some((b.reference_overlap, part)));
             }
         }
     }
@@ -342,28 +321,9 @@ impl World {
         let kin = Kin::of(&self.state);
         let materials = &self.materials;
         let walls = &self.walls;
-        let PairList { pairs, hist, out } = &mut self.wall_contacts;
-        pairs
-            .par_iter()
-            .zip(hist.par_iter_mut())
-            .zip(out.par_iter_mut())
-            .zip(self.index.sw_live.par_iter_mut())
-            .with_min_len(grain::PAIRS)
-            .for_each(|(((&(s, w), h), o), l)| {
-                let was_active = h.active;
-                match sphere_wall(&kin, materials, &walls[w as usize], s as usize, h, dt) {
-                    Some(c) => {
-                        *o = c;
-                        *l = !c.is_empty();
-                    }
-                    // Not touching: as for sphere pairs, only a slot active until now can
-                    // hold an old contribution.
-                    None if was_active && o.fn_mag != 0.0 => {
-                        *o = Contribution::default();
-                        *l = false;
-                    }
-                    None => {}
-                }
+        self.wall_contacts
+            .evaluate(&mut self.index.sw_live, |(s, w), g, h| {
+                sphere_wall(&kin, materials, &walls[w as usize], s as usize, g, h, dt)
             });
     }
 
@@ -397,7 +357,7 @@ impl World {
             for (p, b) in self.bonds.pairs.iter().zip(&self.bonds.state) {
                 if !b.intact {
                     if let Ok(k) = self.contacts.pairs.binary_search(p) {
-                        self.contacts.hist[k].bond = None;
+                        self.contacts.set_bond(k, None);
                     }
                 }
             }
@@ -711,12 +671,15 @@ impl World {
     }
 }
 
+/// One sphere pair: the gate `gate` decides whether the pair touches, the history `h` (with the
+/// same `active` and `bond`) is read and written only if it does or did.
 #[inline]
 fn sphere_sphere(
     k: &Kin,
     m: &MaterialTable,
     i: usize,
     j: usize,
+    gate: &mut Gate,
     h: &mut contact::History,
     dt: f64,
 ) -> Option<Contribution> {
@@ -725,12 +688,14 @@ fn sphere_sphere(
     let d = xj - xi;
     let dist_sq = d.norm_squared();
     let sum = ri + rj;
-    let (reference, tension) = match h.bond {
+    // `gate.part`/`gate.reference` are `h.bond`.
+    let (reference, tension) = match gate.part {
         None => (0.0, false),
-        Some((r, part)) => part.contact_terms(r)?,
+        Some(part) => part.contact_terms(gate.reference)?,
     };
     if !tension && dist_sq >= (sum - reference) * (sum - reference) {
-        if h.active {
+        if gate.active {
+            gate.active = false;
             h.active = false;
         }
         return None;
@@ -762,6 +727,7 @@ fn sphere_sphere(
         },
     };
     let f = contact::update(law, h, &g, dt, ri, Some(rj));
+    gate.active = true;
     Some(Contribution {
         force: f.force,
         torque1: ci.cross(&f.force) + f.moment,
@@ -772,24 +738,29 @@ fn sphere_sphere(
     })
 }
 
+/// One sphere and a wall; as [`sphere_sphere`], the history `h` is read and written only if the
+/// sphere touches the wall or did (`gate.active`).
 #[inline]
 fn sphere_wall(
     k: &Kin,
     m: &MaterialTable,
     wall: &Wall,
     s: usize,
+    gate: &mut Gate,
     h: &mut contact::History,
     dt: f64,
 ) -> Option<Contribution> {
     let (x, r) = (k.pos[s], k.radius[s]);
     let Some(geo) = wall.geometry(&x, r, 0.0) else {
-        if h.active {
+        if gate.active {
+            gate.active = false;
             h.active = false;
         }
         return None;
     };
     if geo.overlap <= 0.0 {
-        if h.active {
+        if gate.active {
+            gate.active = false;
             h.active = false;
         }
         return None;
@@ -813,6 +784,7 @@ fn sphere_wall(
         mass: k.mass[b],
     };
     let f = contact::update(law, h, &g, dt, r, None);
+    gate.active = true;
     Some(Contribution {
         force: f.force,
         torque1: cs.cross(&f.force) + f.moment,

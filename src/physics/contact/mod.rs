@@ -72,7 +72,9 @@ pub struct ContactParams {
     pub mu: f64,
 }
 
-/// State carried by a contact from step to step.
+/// State carried by a contact from step to step. In a pair list, `active` and `bond` are
+/// repeated in the pair's [`crate::engine::contacts::Gate`], the part the kernels read for every
+/// candidate; the list keeps the two equal.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct History {
     /// True while the spheres overlap.
