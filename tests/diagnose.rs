@@ -334,25 +334,26 @@ fn calibrates(
     );
 }
 
+/// Case `k` of [`CASES`] at `scale`: [`ranked_first`], then [`calibrates`].
+fn found_and_calibrated(scale: Scale, k: usize) {
+    let (meas, out) = shared(scale, k);
+    ranked_first(out, CASES[k].0, CASES[k].1);
+    calibrates(scale, k, meas, out, CASES[k]);
+}
+
 #[test]
 fn rolling_resistance_is_found_and_calibrated() {
-    let (meas, out) = shared(Scale::Micro, 0);
-    ranked_first(out, CASES[0].0, CASES[0].1);
-    calibrates(Scale::Micro, 0, meas, out, CASES[0]);
+    found_and_calibrated(Scale::Micro, 0);
 }
 
 #[test]
 fn cohesion_is_found_and_calibrated() {
-    let (meas, out) = shared(Scale::Micro, 1);
-    ranked_first(out, CASES[1].0, CASES[1].1);
-    calibrates(Scale::Micro, 1, meas, out, CASES[1]);
+    found_and_calibrated(Scale::Micro, 1);
 }
 
 #[test]
 fn wall_friction_is_found_and_calibrated() {
-    let (meas, out) = shared(Scale::Micro, 2);
-    ranked_first(out, CASES[2].0, CASES[2].1);
-    calibrates(Scale::Micro, 2, meas, out, CASES[2]);
+    found_and_calibrated(Scale::Micro, 2);
 }
 
 #[test]
@@ -449,25 +450,19 @@ fn a_mis_set_parameter_is_absorbed_by_re_tuning() {
 #[test]
 #[ignore = "mini scale, ~25 min per case on 2 cores; figures in the README's mini table"]
 fn mini_rolling_resistance_is_found_and_calibrated() {
-    let (meas, out) = shared(Scale::Mini, 0);
-    ranked_first(out, CASES[0].0, CASES[0].1);
-    calibrates(Scale::Mini, 0, meas, out, CASES[0]);
+    found_and_calibrated(Scale::Mini, 0);
 }
 
 #[test]
 #[ignore = "mini scale, ~25 min per case on 2 cores; figures in the README's mini table"]
 fn mini_cohesion_is_found_and_calibrated() {
-    let (meas, out) = shared(Scale::Mini, 1);
-    ranked_first(out, CASES[1].0, CASES[1].1);
-    calibrates(Scale::Mini, 1, meas, out, CASES[1]);
+    found_and_calibrated(Scale::Mini, 1);
 }
 
 #[test]
 #[ignore = "mini scale, ~25 min per case on 2 cores; figures in the README's mini table"]
 fn mini_wall_friction_is_found_and_calibrated() {
-    let (meas, out) = shared(Scale::Mini, 2);
-    ranked_first(out, CASES[2].0, CASES[2].1);
-    calibrates(Scale::Mini, 2, meas, out, CASES[2]);
+    found_and_calibrated(Scale::Mini, 2);
 }
 
 #[test]

@@ -65,6 +65,16 @@ pub struct Gate {
 const _: () = assert!(std::mem::size_of::<Gate>() == 16);
 
 impl Gate {
+    /// The pair does not touch this step: clears `active` in the gate and its history `h` (a
+    /// pair that did not touch before leaves both alone, so far candidates cost no store).
+    #[inline]
+    pub fn leave(&mut self, h: &mut History) {
+        if self.active {
+            self.active = false;
+            h.active = false;
+        }
+    }
+
     /// The gate of a history (its `active` and `bond`).
     pub fn of(h: &History) -> Gate {
         let (reference, part) = match h.bond {

@@ -694,10 +694,7 @@ fn sphere_sphere(
         Some(part) => part.contact_terms(gate.reference)?,
     };
     if !tension && dist_sq >= (sum - reference) * (sum - reference) {
-        if gate.active {
-            gate.active = false;
-            h.active = false;
-        }
+        gate.leave(h);
         return None;
     }
     let dist = dist_sq.sqrt();
@@ -751,20 +748,10 @@ fn sphere_wall(
     dt: f64,
 ) -> Option<Contribution> {
     let (x, r) = (k.pos[s], k.radius[s]);
-    let Some(geo) = wall.geometry(&x, r, 0.0) else {
-        if gate.active {
-            gate.active = false;
-            h.active = false;
-        }
+    let Some(geo) = wall.geometry(&x, r, 0.0).filter(|g| g.overlap > 0.0) else {
+        gate.leave(h);
         return None;
     };
-    if geo.overlap <= 0.0 {
-        if gate.active {
-            gate.active = false;
-            h.active = false;
-        }
-        return None;
-    }
     let n = geo.normal;
     let c = x + n * (r - 0.5 * geo.overlap);
     let b = k.body[s] as usize;

@@ -314,11 +314,11 @@ fn parabola(pts: &[(f64, f64)]) -> Option<Parabola> {
 }
 
 /// The evaluations of a one-parameter history at distinct values, in the search coordinate
-/// (`fwd`): `(u, index)`, the best (the lowest curve error) first, then by distance from it.
-/// All of them enter the parabolas: Brent's first evaluations span the bracket and anchor the
+/// (`fwd`): `(u, index)`, the best (the lowest curve error) first, then by distance from it (a
+/// fixed order, so the parabolas' sums are added in one order). All of them enter the parabolas: Brent's first evaluations span the bracket and anchor the
 /// curvature, its last ones cluster near the lowest (measured at micro: without the farthest of
 /// seven the rolling-resistance parabola was no longer significantly curved).
-fn window(history: &[Eval], fwd: impl Fn(f64) -> f64) -> Vec<(f64, usize)> {
+fn distinct_evaluations(history: &[Eval], fwd: impl Fn(f64) -> f64) -> Vec<(f64, usize)> {
     let Some(best) =
         (0..history.len()).min_by(|&a, &b| history[a].error.total_cmp(&history[b].error))
     else {
@@ -358,7 +358,7 @@ fn evaluated_range(history: &[Eval], fwd: impl Fn(f64) -> f64) -> (f64, f64) {
 }
 
 /// Per-seed fits of one parameter from the history: each seed's minimum, the vertex of the
-/// least-squares parabola of its squared curve error over the evaluations ([`window`]; the
+/// least-squares parabola of its squared curve error over the evaluations ([`distinct_evaluations`]; the
 /// squared error is a parabola where the curves respond linearly to the parameter), kept within
 /// the evaluated range; the seed's lowest evaluation when the parabola does not
 /// open upwards. Returns one list (one parameter) of the seeds' minima. With `log`, the
@@ -368,10 +368,10 @@ fn per_seed_fits(history: &[Eval], n: usize, log: bool) -> Vec<Vec<f64>> {
     let fwd = |x: f64| if log { x.ln() } else { x };
     let back = |x: f64| if log { x.exp() } else { x };
     let (lo, hi) = evaluated_range(history, fwd);
-    let win = window(history, fwd);
+    let evals = distinct_evaluations(history, fwd);
     let mut out = Vec::with_capacity(n);
     for s in 0..n {
-        let pts: Vec<(f64, f64)> = win
+        let pts: Vec<(f64, f64)> = evals
             .iter()
             .filter_map(|&(u, k)| history[k].per_seed.get(s).map(|e| (u, e * e)))
             .collect();
@@ -393,7 +393,7 @@ fn per_seed_fits(history: &[Eval], n: usize, log: bool) -> Vec<Vec<f64>> {
 /// A packing's response to a small change of a parameter is chaotic, so the curve error is rough
 /// (at mini scale 296.9, 300.5 and 304.9 kPa of cohesion gave 1.18, 0.54, 0.89), and the lowest
 /// evaluation is partly luck. The least-squares parabola of the squared error over all the
-/// evaluations ([`window`]) locates the smooth minimum with a standard error from its scatter about the
+/// evaluations ([`distinct_evaluations`]) locates the smooth minimum with a standard error from its scatter about the
 /// parabola: Fieller's 95 % interval of its vertex (with `t(dof)`), within the bracket. When
 /// the parabola does not locate a minimum — Fieller's set is unbounded when the curvature is not
 /// above `t(dof)` of its own standard error (the roughness hides the trend), or three
@@ -446,8 +446,8 @@ fn design_points(history: &[Eval], log: bool, bracket: (f64, f64)) -> Vec<f64> {
 fn search_term(history: &[Eval], log: bool, bracket: (f64, f64)) -> Search {
     let fwd = |x: f64| if log { x.ln() } else { x };
     let back = |u: f64| if log { u.exp() } else { u };
-    let win = window(history, fwd);
-    let Some(&(_, best)) = win.first() else {
+    let evals = distinct_evaluations(history, fwd);
+    let Some(&(_, best)) = evals.first() else {
         return Search {
             half_width: 0.0,
             vertex: None,
@@ -455,7 +455,7 @@ fn search_term(history: &[Eval], log: bool, bracket: (f64, f64)) -> Search {
         };
     };
     let (blo, bhi) = (fwd(bracket.0), fwd(bracket.1));
-    let pts: Vec<(f64, f64)> = win
+    let pts: Vec<(f64, f64)> = evals
         .iter()
         .map(|&(u, k)| (u, history[k].error * history[k].error))
         .collect();
@@ -472,7 +472,7 @@ fn search_term(history: &[Eval], log: bool, bracket: (f64, f64)) -> Search {
     Search {
         half_width: (bv - back(from)).max(back(to) - bv).max(0.0),
         vertex: vertex.map(back),
-        evaluations: win.len(),
+        evaluations: evals.len(),
     }
 }
 
