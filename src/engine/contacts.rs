@@ -189,43 +189,36 @@ impl PairList {
             .zip(out.par_chunks_mut(n))
             .zip(live.par_chunks_mut(n))
             .for_each(|((((pairs, gate), hist), out), live)| {
-                let n = pairs.len();
-                let (gate, hist, out, live) = (
-                    &mut gate[..n],
-                    &mut hist[..n],
-                    &mut out[..n],
-                    &mut live[..n],
-                );
-                let fetch = |k: usize, gate: &[Gate], hist: &[History], out: &[Contribution]| {
-                    if k < n && gate[k].active {
-                        prefetch(&hist[k]);
-                        prefetch(&out[k]);
-                    }
-                };
-                for k in 0..AHEAD {
-                    fetch(k, gate, hist, out);
-                }
-                for k in 0..n {
-                    fetch(k + AHEAD, gate, hist, out);
-                    let was_active = gate[k].active;
-                    match kernel(pairs[k], &mut gate[k], &mut hist[k]) {
-                        Some(c) => {
-                            out[k] = c;
-                            live[k] = !c.is_empty();
-                        }
-                        // Not touching: write only if the slot still holds an old contact, so
-                        // far candidate pairs cost no store. A slot whose history was inactive
-                        // already holds fn_mag = 0 (a contribution is only stored by a contact
-                        // that became active, and deactivation clears it), so only a slot
-                        // active until now needs the read.
-                        None if was_active && out[k].fn_mag != 0.0 => {
-                            out[k] = Contribution::default();
-                            live[k] = false;
-                        }
-                        None => {}
-                    }
-                }
+                run(pairs, gate, hist, out, live, &kernel, |_, _| {});
             });
+    }
+
+    /// As [`Self::evaluate`], on the calling thread, in list order, handing every non-empty
+    /// contribution to `sink` as it is made (with its pair): the serial path that adds the
+    /// forces to the spheres while the contribution is still in registers (see
+    /// `World::sphere_forces`). Same kernel, same outputs and live flags as [`Self::evaluate`].
+    pub(super) fn evaluate_serial<F, S>(&mut self, live: &mut [bool], kernel: F, sink: S)
+    where
+        F: Fn((u32, u32), &mut Gate, &mut History) -> Option<Contribution>,
+        S: FnMut((u32, u32), &Contribution),
+    {
+        let len = self.pairs.len();
+        assert!(
+            self.gate.len() == len
+                && self.hist.len() == len
+                && self.out.len() == len
+                && live.len() == len,
+            "pair list arrays of unequal lengths"
+        );
+        run(
+            &self.pairs,
+            &mut self.gate,
+            &mut self.hist,
+            &mut self.out,
+            live,
+            &kernel,
+            sink,
+        );
     }
 
     /// The hot parts of the histories, `gates()[k]` for pair `k`.
@@ -241,6 +234,64 @@ impl PairList {
                 .iter()
                 .zip(&self.hist)
                 .all(|(g, h)| *g == Gate::of(h))
+    }
+}
+
+/// The kernel loop of [`PairList::evaluate`] over one run of consecutive pairs (a chunk, or the
+/// whole list on the serial path); `sink` gets each non-empty contribution.
+#[inline(always)]
+fn run<F, S>(
+    pairs: &[(u32, u32)],
+    gate: &mut [Gate],
+    hist: &mut [History],
+    out: &mut [Contribution],
+    live: &mut [bool],
+    kernel: &F,
+    mut sink: S,
+) where
+    F: Fn((u32, u32), &mut Gate, &mut History) -> Option<Contribution>,
+    S: FnMut((u32, u32), &Contribution),
+{
+    let n = pairs.len();
+    let (gate, hist, out, live) = (
+        &mut gate[..n],
+        &mut hist[..n],
+        &mut out[..n],
+        &mut live[..n],
+    );
+    let fetch = |k: usize, gate: &[Gate], hist: &[History], out: &[Contribution]| {
+        if k < n && gate[k].active {
+            prefetch(&hist[k]);
+            prefetch(&out[k]);
+        }
+    };
+    for k in 0..AHEAD {
+        fetch(k, gate, hist, out);
+    }
+    for k in 0..n {
+        fetch(k + AHEAD, gate, hist, out);
+        let was_active = gate[k].active;
+        match kernel(pairs[k], &mut gate[k], &mut hist[k]) {
+            Some(c) => {
+                out[k] = c;
+                live[k] = !c.is_empty();
+                if live[k] {
+                    sink(pairs[k], &c);
+                }
+            }
+            // Not touching: write only if the slot still holds an old contact, so far
+            // candidate pairs cost no store. A slot whose history was inactive is already
+            // empty (a contribution is only stored by a contact that became active, and
+            // deactivation clears it), so only a slot active until now needs the read. (The
+            // test is `is_empty`, not `fn_mag != 0`: a contact that left with zero normal force
+            // but a shear force, as a bonded pair exactly at its reference overlap, would
+            // otherwise stay live with last step's force.)
+            None if was_active && !out[k].is_empty() => {
+                out[k] = Contribution::default();
+                live[k] = false;
+            }
+            None => {}
+        }
     }
 }
 

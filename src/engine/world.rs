@@ -110,6 +110,21 @@ pub struct World {
     built: bool,
     /// Which list entries each sphere sums (rebuilt with the lists; workspace, not state).
     index: SphereIndex,
+    /// How far this step's sums were already made by the serial kernels (see
+    /// [`Self::sphere_forces`]): [`Scattered::None`] makes [`Self::sum_forces`] gather them.
+    #[serde(skip)]
+    scattered: Scattered,
+}
+
+/// Which of this step's per-sphere sums the serial kernels have already added up.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+enum Scattered {
+    #[default]
+    None,
+    /// The sphere–sphere contributions.
+    Spheres,
+    /// The sphere–sphere and then the sphere–wall contributions.
+    SpheresAndWalls,
 }
 
 /// Read-only view of what the contact kernels need.
@@ -124,6 +139,25 @@ struct Kin<'a> {
 }
 
 impl<'a> Kin<'a> {
+    /// The kernels' view of `st` beside its per-sphere force and torque sums, which the serial
+    /// kernels write.
+    fn with_sums(st: &'a mut State) -> (Self, &'a mut [Vec3], &'a mut [Vec3]) {
+        let (sp, bd) = (&mut st.spheres, &st.bodies);
+        (
+            Kin {
+                pos: &sp.pos,
+                vel: &sp.vel,
+                radius: &sp.radius,
+                body: &sp.body,
+                material: &sp.material,
+                omega: &bd.omega,
+                mass: &bd.mass,
+            },
+            &mut sp.force,
+            &mut sp.torque,
+        )
+    }
+
     fn of(st: &'a State) -> Self {
         Kin {
             pos: &st.spheres.pos,
@@ -169,6 +203,7 @@ impl World {
             build_wall_disp: Vec::new(),
             built: false,
             index: SphereIndex::default(),
+            scattered: Scattered::None,
         }
     }
 
@@ -301,30 +336,71 @@ impl World {
 
     /// Stage 2 of [`Self::compute_forces`]: sphere–sphere contacts, in parallel; each writes
     /// only its own entry.
+    ///
+    /// On one thread the kernel runs in list order and adds each contribution to its two
+    /// spheres' sums as it is made ([`Scattered`]): the same additions in the same order as the
+    /// gather of [`Self::sum_forces`] (each sphere's entries in list order, from zero, empty
+    /// slots skipped), so the sums are bit-identical, but without reading the output slots back.
+    /// That read-back was the gather's cost: on bench scenario A a sphere has 16.5 index entries,
+    /// of which 2.8 are live, each a 112 B slot at a scattered place in an 18 MB array, and the
+    /// sums were 39 % of the 1-thread step. Several threads cannot add in list order without
+    /// racing, so they gather.
     pub fn sphere_forces(&mut self) {
         self.check_index();
-        let kin = Kin::of(&self.state);
+        let dt = self.params.dt;
+        let materials = &self.materials;
         let live = &mut self.index.ss_live;
-        sphere_contacts(
-            &kin,
-            &self.materials,
-            &mut self.contacts,
-            live,
-            self.params.dt,
-        );
+        if rayon::current_num_threads() == 1 {
+            let (kin, force, torque) = Kin::with_sums(&mut self.state);
+            force.fill(Vec3::zeros());
+            torque.fill(Vec3::zeros());
+            self.contacts.evaluate_serial(
+                live,
+                |(i, j), g, h| sphere_sphere(&kin, materials, i as usize, j as usize, g, h, dt),
+                |(i, j), c| {
+                    let (i, j) = (i as usize, j as usize);
+                    force[i] += c.force;
+                    torque[i] += c.torque1;
+                    force[j] -= c.force;
+                    torque[j] += c.torque2;
+                },
+            );
+            self.scattered = Scattered::Spheres;
+        } else {
+            let kin = Kin::of(&self.state);
+            sphere_contacts(&kin, materials, &mut self.contacts, live, dt);
+            self.scattered = Scattered::None;
+        }
     }
 
-    /// Stage 3 of [`Self::compute_forces`]: sphere–wall contacts.
+    /// Stage 3 of [`Self::compute_forces`]: sphere–wall contacts (added to the spheres' sums
+    /// as they are made when [`Self::sphere_forces`] did so for the sphere pairs).
     pub fn wall_forces(&mut self) {
         self.check_index();
         let dt = self.params.dt;
-        let kin = Kin::of(&self.state);
         let materials = &self.materials;
         let walls = &self.walls;
-        self.wall_contacts
-            .evaluate(&mut self.index.sw_live, |(s, w), g, h| {
+        let live = &mut self.index.sw_live;
+        if self.scattered == Scattered::Spheres && rayon::current_num_threads() == 1 {
+            let (kin, force, torque) = Kin::with_sums(&mut self.state);
+            self.wall_contacts.evaluate_serial(
+                live,
+                |(s, w), g, h| {
+                    sphere_wall(&kin, materials, &walls[w as usize], s as usize, g, h, dt)
+                },
+                |(s, _), c| {
+                    force[s as usize] += c.force;
+                    torque[s as usize] += c.torque1;
+                },
+            );
+            self.scattered = Scattered::SpheresAndWalls;
+        } else {
+            let kin = Kin::of(&self.state);
+            self.wall_contacts.evaluate(live, |(s, w), g, h| {
                 sphere_wall(&kin, materials, &walls[w as usize], s as usize, g, h, dt)
             });
+            self.scattered = Scattered::None;
+        }
     }
 
     /// Stage 4 of [`Self::compute_forces`]: fibre bonds; a bond that broke this step leaves an
@@ -432,6 +508,68 @@ impl World {
         let sp = &mut self.state.spheres;
         let ix = &self.index;
         let (cout, wout, bout) = (&self.contacts.out, &self.wall_contacts.out, &self.bonds.out);
+        if std::mem::take(&mut self.scattered) == Scattered::SpheresAndWalls {
+            // The serial kernels have added the sphere and wall contributions; the bonds come
+            // last, in list order, as the gather adds them.
+            for (&(i, j), o) in self.bonds.pairs.iter().zip(bout) {
+                let (i, j) = (i as usize, j as usize);
+                sp.force[i] += o.force;
+                sp.torque[i] += o.torque1;
+                sp.force[j] -= o.force;
+                sp.torque[j] += o.torque2;
+            }
+        } else {
+            Self::gather(sp, ix, cout, wout, bout);
+        }
+        for w in &mut self.walls {
+            w.force = Vec3::zeros();
+            w.moment = Vec3::zeros();
+        }
+        for (&(_, w), o) in self.wall_contacts.pairs.iter().zip(&self.wall_contacts.out) {
+            if o.is_empty() {
+                continue;
+            }
+            let wall = &mut self.walls[w as usize];
+            wall.force -= o.force;
+            wall.moment += o.torque2;
+        }
+        let bd = &mut self.state.bodies;
+        let (spos, sforce, storque) = (&sp.pos, &sp.force, &sp.torque);
+        bd.force
+            .par_iter_mut()
+            .zip(bd.torque.par_iter_mut())
+            .zip(bd.members.par_iter())
+            .zip(bd.pos.par_iter())
+            .with_min_len(grain::BODIES)
+            .for_each(|(((f, t), &(first, n)), x)| {
+                if n == 1 {
+                    *f = sforce[first as usize];
+                    *t = storque[first as usize];
+                    return;
+                }
+                let mut fs = Vec3::zeros();
+                let mut ts = Vec3::zeros();
+                for s in first as usize..(first + n) as usize {
+                    fs += sforce[s];
+                    ts += (spos[s] - x).cross(&sforce[s]) + storque[s];
+                }
+                *f = fs;
+                *t = ts;
+            });
+        for &(b, f, m) in &self.external {
+            bd.force[b as usize] += f;
+            bd.torque[b as usize] += m;
+        }
+    }
+
+    /// The per-sphere sums gathered from the output slots, in parallel over spheres.
+    fn gather(
+        sp: &mut crate::engine::state::Spheres,
+        ix: &SphereIndex,
+        cout: &[Contribution],
+        wout: &[Contribution],
+        bout: &[Contribution],
+    ) {
         // Per sphere, in list order: sphere pairs, then walls, then bonds (a serial pass over the
         // three lists adds in this order too). A slot of a pair not touching is skipped.
         // A slot is skipped when empty (its live flag says so without reading it).
@@ -477,45 +615,6 @@ impl World {
                 *f = fs;
                 *t = ts;
             });
-        for w in &mut self.walls {
-            w.force = Vec3::zeros();
-            w.moment = Vec3::zeros();
-        }
-        for (&(_, w), o) in self.wall_contacts.pairs.iter().zip(&self.wall_contacts.out) {
-            if o.is_empty() {
-                continue;
-            }
-            let wall = &mut self.walls[w as usize];
-            wall.force -= o.force;
-            wall.moment += o.torque2;
-        }
-        let bd = &mut self.state.bodies;
-        let (spos, sforce, storque) = (&sp.pos, &sp.force, &sp.torque);
-        bd.force
-            .par_iter_mut()
-            .zip(bd.torque.par_iter_mut())
-            .zip(bd.members.par_iter())
-            .zip(bd.pos.par_iter())
-            .with_min_len(grain::BODIES)
-            .for_each(|(((f, t), &(first, n)), x)| {
-                if n == 1 {
-                    *f = sforce[first as usize];
-                    *t = storque[first as usize];
-                    return;
-                }
-                let mut fs = Vec3::zeros();
-                let mut ts = Vec3::zeros();
-                for s in first as usize..(first + n) as usize {
-                    fs += sforce[s];
-                    ts += (spos[s] - x).cross(&sforce[s]) + storque[s];
-                }
-                *f = fs;
-                *t = ts;
-            });
-        for &(b, f, m) in &self.external {
-            bd.force[b as usize] += f;
-            bd.torque[b as usize] += m;
-        }
     }
 
     /// Moves every sphere with its body: `x_s = X + q·local`, `v_s = V + ω × (q·local)`.
@@ -673,7 +772,7 @@ impl World {
 
 /// One sphere pair: the gate `gate` decides whether the pair touches, the history `h` (with the
 /// same `active` and `bond`) is read and written only if it does or did.
-#[inline]
+#[inline(always)]
 fn sphere_sphere(
     k: &Kin,
     m: &MaterialTable,
@@ -737,7 +836,7 @@ fn sphere_sphere(
 
 /// One sphere and a wall; as [`sphere_sphere`], the history `h` is read and written only if the
 /// sphere touches the wall or did (`gate.active`).
-#[inline]
+#[inline(always)]
 fn sphere_wall(
     k: &Kin,
     m: &MaterialTable,
