@@ -125,10 +125,23 @@ fn run_on(threads: usize, text: &str) -> World {
     }
     w.state.update_all_members();
     pool.install(|| {
-        for _ in 0..steps {
-            w.step();
+        for k in 0..steps {
+            w.compute_forces();
+            // The sums the kernels make (one block of spheres per thread, the spheres on a
+            // block's edge gathered) are a gather of every sphere in list order, bit for bit.
+            if k % 5000 == 0 || k + 1 == steps {
+                assert!(
+                    w.sums_agree(),
+                    "sums differ from the gather at step {k} on {threads} threads"
+                );
+            }
+            w.integrate();
         }
     });
+    if threads > 1 {
+        let (gathered, n) = w.gathered_spheres();
+        eprintln!("{threads} threads: {gathered} of {n} spheres' sums gathered at block edges");
+    }
     w
 }
 
@@ -156,7 +169,7 @@ fn assert_identical(a: &World, b: &World) {
 }
 
 #[test]
-fn one_and_two_threads_give_bit_identical_spheres() {
+fn one_two_and_three_threads_give_bit_identical_spheres() {
     let (side, height) = (10e-3, 50e-3);
     let text = scenario(&spheres(2000, side, height), side, height, 25_000);
     let a = run_on(1, &text);
@@ -166,6 +179,8 @@ fn one_and_two_threads_give_bit_identical_spheres() {
         "the run must have many contacts to mean anything"
     );
     assert_identical(&a, &b);
+    // Three blocks of spheres: a block that is neither first nor last.
+    assert_identical(&a, &run_on(3, &text));
 }
 
 #[test]
@@ -188,7 +203,7 @@ region = { min = [0, 0, 0], max = [10e-3, 10e-3, 48e-3] }"#;
 }
 
 #[test]
-fn one_and_two_threads_give_bit_identical_fibres() {
+fn one_two_and_three_threads_give_bit_identical_fibres() {
     // 200 seven-sphere bonded fibres (4 × 1 mm) on a lattice, alternately along x and y, dropped
     // into the box: they land, bend, slide over each other and pile up.
     let (side, height) = (10e-3, 50e-3);
@@ -222,4 +237,5 @@ fn one_and_two_threads_give_bit_identical_fibres() {
     for (p, q) in a.bonds.state.iter().zip(&b.bonds.state) {
         assert_eq!(p.f_n.to_bits(), q.f_n.to_bits(), "bond forces differ");
     }
+    assert_identical(&a, &run_on(3, &text));
 }

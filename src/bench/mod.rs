@@ -165,6 +165,8 @@ struct OurTiming {
     stage_steps: u64,
     allocations: Option<(u64, u64)>,
     rebuilds: u64,
+    /// Spheres whose sums were gathered at the edges of the threads' blocks, of all.
+    gathered: (usize, usize),
 }
 
 fn time_ours(sc: &Scenario, steps: u64, threads: usize, count: bool) -> anyhow::Result<OurTiming> {
@@ -226,6 +228,7 @@ fn time_ours(sc: &Scenario, steps: u64, threads: usize, count: bool) -> anyhow::
             stage_steps,
             allocations,
             rebuilds,
+            gathered: w.gathered_spheres(),
         }
     }))
 }
@@ -351,14 +354,14 @@ fn traffic(w: &World) -> (f64, String) {
         pairs * (8.0 + g) + touching * (g + 2.0 * h + c) + ns * (v3 + v3 + 8.0 + 4.0 + 2.0 + v3);
     let walls = wpairs * (8.0 + g) + wtouching * (g + 2.0 * h + c);
     let bond = bonds * (8.0 + 2.0 * bs + c);
-    // Sums: per sphere its index entries (4 B, two per pair) and their live flags (1 B), the
-    // outputs of touching pairs (read by both spheres), wall entries, the index starts; sphere
-    // force and torque written, body sums.
-    let sums = pairs * 2.0 * (4.0 + 1.0)
-        + touching * 2.0 * c
-        + wpairs * (4.0 + 1.0)
-        + ns * (2.0 * v3 + 3.0 * 4.0)
-        + nb * 2.0 * v3;
+    // Sums, as one thread makes them (in the kernels, see `World::sphere_forces`): each sphere's
+    // force and torque zeroed before the kernel and read by the body sums, the bodies' sums
+    // written; the additions in the kernel go to those same 48 B per sphere, held in cache
+    // while the list streams past (the spheres' sums of A are 0.96 MB, inside one core's L2),
+    // so they are not counted again. On several threads the spheres at the edges of the
+    // threads' blocks also gather their index entries (4 B) and live flags (1 B) and the
+    // outputs of their touching pairs; those are left out here.
+    let sums = ns * (2.0 * v3 + 2.0 * v3) + nb * 2.0 * v3;
     // Integration: per body pos, vel, ω, L, q read and written, mass, inertia, flags, F, T read,
     // kinetic energy written; then every sphere placed (body pose read, local read, pos and vel
     // written) and the rebuild check (pos and the build-time pos read).
@@ -677,7 +680,7 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
             let pct = |x: f64| 100.0 * x / tot;
             writeln!(
                 rep,
-                "{}, full step / kernel = {:.2}; traffic floor at the copy bandwidth {:.3e}; stages over {} steps: lists {:.1} %, sphere contacts {:.1} %, walls {:.1} %, bonds {:.1} %, sums{} {:.1} %, integration {:.1} % (timed loop {:.3e} sphere-steps/s); {} list rebuilds in the {} timed steps; allocations: {}",
+                "{}, full step / kernel = {:.2}; traffic floor at the copy bandwidth {:.3e}; stages over {} steps: lists {:.1} %, sphere contacts {:.1} %, walls {:.1} %, bonds {:.1} %, sums{} {:.1} %, integration {:.1} % (timed loop {:.3e} sphere-steps/s); sums made in the kernels for all but {} of {} spheres (gathered at the edges of the threads' blocks); {} list rebuilds in the {} timed steps; allocations: {}",
                 kernel_lead(o.threads, o.kernel_rate),
                 o.kernel_rate / o.rate,
                 bw / bytes,
@@ -690,6 +693,8 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
                 pct(s.sums),
                 pct(s.integrate),
                 n as f64 * o.stage_steps as f64 / tot,
+                o.gathered.0,
+                o.gathered.1,
                 o.rebuilds,
                 opts.steps,
                 match o.allocations {

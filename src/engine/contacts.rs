@@ -193,31 +193,49 @@ impl PairList {
             });
     }
 
-    /// As [`Self::evaluate`], on the calling thread, in list order, handing every non-empty
-    /// contribution to `sink` as it is made (with its pair): the serial path that adds the
-    /// forces to the spheres while the contribution is still in registers (see
-    /// `World::sphere_forces`). Same kernel, same outputs and live flags as [`Self::evaluate`].
-    pub(super) fn evaluate_serial<F, S>(&mut self, live: &mut [bool], kernel: F, sink: S)
-    where
-        F: Fn((u32, u32), &mut Gate, &mut History) -> Option<Contribution>,
-        S: FnMut((u32, u32), &Contribution),
+    /// As [`Self::evaluate`], with the sums made in the kernel: the list is cut into the runs
+    /// of `blocks` (one per thread, each the pairs whose first sphere lies in one block of
+    /// spheres), every run is evaluated in list order on one thread, and each non-empty
+    /// contribution goes to `sink` with that block's [`Sums`] as it is made. Same kernel, same
+    /// outputs and live flags as [`Self::evaluate`]. `pair_at` is `blocks.ss_at` or
+    /// `blocks.sw_at`, whichever this list is.
+    pub(super) fn evaluate_blocks<F, S>(
+        &mut self,
+        live: &mut [bool],
+        blocks: &Blocks,
+        pair_at: &[usize],
+        sums: Sums,
+        kernel: F,
+        sink: S,
+    ) where
+        F: Fn((u32, u32), &mut Gate, &mut History) -> Option<Contribution> + Sync,
+        S: Fn(&mut Sums, (u32, u32), &Contribution) + Sync,
     {
         let len = self.pairs.len();
         assert!(
             self.gate.len() == len
                 && self.hist.len() == len
                 && self.out.len() == len
-                && live.len() == len,
-            "pair list arrays of unequal lengths"
+                && live.len() == len
+                && pair_at.first() == Some(&0)
+                && pair_at.last() == Some(&len)
+                && pair_at.len() == blocks.sphere_at.len()
+                && sums.force.len() == *blocks.sphere_at.last().unwrap_or(&0) as usize,
+            "pair list arrays, blocks and sums of unequal lengths"
         );
-        run(
-            &self.pairs,
-            &mut self.gate,
-            &mut self.hist,
-            &mut self.out,
-            live,
+        in_blocks(
+            Run {
+                pairs: &self.pairs,
+                gate: &mut self.gate,
+                hist: &mut self.hist,
+                out: &mut self.out,
+                live,
+            },
+            pair_at,
+            &blocks.sphere_at,
+            sums,
             &kernel,
-            sink,
+            &sink,
         );
     }
 
@@ -234,6 +252,187 @@ impl PairList {
                 .iter()
                 .zip(&self.hist)
                 .all(|(g, h)| *g == Gate::of(h))
+    }
+}
+
+/// One run of consecutive pairs of a list, with their gates, histories, outputs and live flags.
+struct Run<'a> {
+    pairs: &'a [(u32, u32)],
+    gate: &'a mut [Gate],
+    hist: &'a mut [History],
+    out: &'a mut [Contribution],
+    live: &'a mut [bool],
+}
+
+impl<'a> Run<'a> {
+    fn split_at(self, k: usize) -> (Run<'a>, Run<'a>) {
+        let (p0, p1) = self.pairs.split_at(k);
+        let (g0, g1) = self.gate.split_at_mut(k);
+        let (h0, h1) = self.hist.split_at_mut(k);
+        let (o0, o1) = self.out.split_at_mut(k);
+        let (l0, l1) = self.live.split_at_mut(k);
+        (
+            Run {
+                pairs: p0,
+                gate: g0,
+                hist: h0,
+                out: o0,
+                live: l0,
+            },
+            Run {
+                pairs: p1,
+                gate: g1,
+                hist: h1,
+                out: o1,
+                live: l1,
+            },
+        )
+    }
+}
+
+/// [`PairList::evaluate_blocks`]: halves the blocks until one is left, the halves on two
+/// threads (`rayon::join`, so no allocation), then runs the kernel over the block's pairs.
+fn in_blocks<F, S>(
+    run_: Run,
+    pair_at: &[usize],
+    sphere_at: &[u32],
+    sums: Sums,
+    kernel: &F,
+    sink: &S,
+) where
+    F: Fn((u32, u32), &mut Gate, &mut History) -> Option<Contribution> + Sync,
+    S: Fn(&mut Sums, (u32, u32), &Contribution) + Sync,
+{
+    let nb = pair_at.len() - 1;
+    if nb <= 1 {
+        let mut sums = sums;
+        let Run {
+            pairs,
+            gate,
+            hist,
+            out,
+            live,
+        } = run_;
+        run(pairs, gate, hist, out, live, kernel, |p, c| {
+            sink(&mut sums, p, c)
+        });
+        return;
+    }
+    let mid = nb / 2;
+    let (r0, r1) = run_.split_at(pair_at[mid] - pair_at[0]);
+    let (s0, s1) = sums.split_at((sphere_at[mid] - sphere_at[0]) as usize);
+    rayon::join(
+        || in_blocks(r0, &pair_at[..=mid], &sphere_at[..=mid], s0, kernel, sink),
+        || in_blocks(r1, &pair_at[mid..], &sphere_at[mid..], s1, kernel, sink),
+    );
+}
+
+/// The force and torque sums of the block of spheres `lo..lo + force.len()`, which one
+/// thread's run of pairs adds to (see [`Blocks`]).
+pub(super) struct Sums<'a> {
+    pub lo: usize,
+    pub force: &'a mut [Vec3],
+    pub torque: &'a mut [Vec3],
+    /// [`Blocks::boundary`] of all spheres.
+    pub boundary: &'a [bool],
+}
+
+impl<'a> Sums<'a> {
+    fn split_at(self, k: usize) -> (Sums<'a>, Sums<'a>) {
+        let (f0, f1) = self.force.split_at_mut(k);
+        let (t0, t1) = self.torque.split_at_mut(k);
+        (
+            Sums {
+                lo: self.lo,
+                force: f0,
+                torque: t0,
+                boundary: self.boundary,
+            },
+            Sums {
+                lo: self.lo + k,
+                force: f1,
+                torque: t1,
+                boundary: self.boundary,
+            },
+        )
+    }
+
+    /// Adds `f` and `t` to sphere `s` if this block sums it (it lies in the block and is not
+    /// a boundary sphere).
+    #[inline(always)]
+    pub fn add(&mut self, s: usize, f: Vec3, t: &Vec3) {
+        if let Some(k) = s.checked_sub(self.lo) {
+            if k < self.force.len() && !self.boundary[s] {
+                self.force[k] += f;
+                self.torque[k] += t;
+            }
+        }
+    }
+}
+
+/// Blocks of consecutive spheres, one per thread, for the sums made in the kernels.
+///
+/// A sphere's sum must add its contributions in list order (that makes the result the same
+/// for every thread count). The pairs are sorted by their first sphere, so the pairs whose
+/// first sphere lies in one block are a run of the list, and a sphere gets contributions only
+/// from its own block's run and from earlier ones (the first sphere of a pair is the smaller
+/// index). A sphere none of whose candidate pairs starts in an earlier block gets all of them
+/// from its own run, in list order: that block's thread adds them as they are made. The others,
+/// the *boundary* spheres, are gathered from the output slots afterwards. With one thread there
+/// is one block and no boundary sphere.
+#[derive(Debug, Clone, Default)]
+pub struct Blocks {
+    /// The thread count planned for; 0 when not planned for the current lists.
+    pub threads: usize,
+    /// Block `b` holds spheres `sphere_at[b]..sphere_at[b + 1]`.
+    pub sphere_at: Vec<u32>,
+    /// Block `b`'s run of the sphere–sphere list: `ss_at[b]..ss_at[b + 1]`.
+    pub ss_at: Vec<usize>,
+    /// Block `b`'s run of the sphere–wall list (whose pairs start with the sphere).
+    pub sw_at: Vec<usize>,
+    /// Per sphere: some sphere–sphere candidate of it starts in an earlier block.
+    pub boundary: Vec<bool>,
+    /// How many spheres are boundary spheres.
+    pub boundaries: usize,
+}
+
+impl Blocks {
+    /// Blocks for `threads` threads over `n` spheres, cut where each holds about the same
+    /// number of sphere–sphere pairs.
+    pub fn plan(threads: usize, n: usize, ss: &[(u32, u32)], sw: &[(u32, u32)]) -> Blocks {
+        let p = threads.max(1);
+        let mut sphere_at = vec![0u32];
+        for b in 1..p {
+            let k = b * ss.len() / p;
+            let s = ss.get(k).map_or(n as u32, |q| q.0);
+            sphere_at.push(s.max(sphere_at[b - 1]));
+        }
+        sphere_at.push(n as u32);
+        let ss_at: Vec<usize> = sphere_at
+            .iter()
+            .map(|&s| ss.partition_point(|q| q.0 < s))
+            .collect();
+        let sw_at: Vec<usize> = sphere_at
+            .iter()
+            .map(|&s| sw.partition_point(|q| q.0 < s))
+            .collect();
+        let mut boundary = vec![false; n];
+        for b in 0..p {
+            for &(_, j) in &ss[ss_at[b]..ss_at[b + 1]] {
+                if j >= sphere_at[b + 1] {
+                    boundary[j as usize] = true;
+                }
+            }
+        }
+        let boundaries = boundary.iter().filter(|&&x| x).count();
+        Blocks {
+            threads: p,
+            sphere_at,
+            ss_at,
+            sw_at,
+            boundary,
+            boundaries,
+        }
     }
 }
 

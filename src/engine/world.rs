@@ -1,6 +1,6 @@
 //! The simulated world and its time step.
 
-use super::contacts::{Contribution, Gate, PairList, SphereIndex};
+use super::contacts::{Blocks, Contribution, Gate, PairList, SphereIndex, Sums};
 use super::integrate::{self, KineticEnergy};
 use super::state::State;
 use super::wall::Wall;
@@ -114,6 +114,10 @@ pub struct World {
     /// [`Self::sphere_forces`]): [`Scattered::None`] makes [`Self::sum_forces`] gather them.
     #[serde(skip)]
     scattered: Scattered,
+    /// The blocks of spheres whose sums the kernels make (planned for the current lists and
+    /// thread count; workspace).
+    #[serde(skip)]
+    blocks: Blocks,
 }
 
 /// Which of this step's per-sphere sums the serial kernels have already added up.
@@ -204,6 +208,7 @@ impl World {
             built: false,
             index: SphereIndex::default(),
             scattered: Scattered::None,
+            blocks: Blocks::default(),
         }
     }
 
@@ -303,6 +308,7 @@ impl World {
         );
         self.index
             .refresh_live(&self.contacts.out, &self.wall_contacts.out);
+        self.blocks.threads = 0;
         self.build_pos.clone_from(&sp.pos);
         self.build_wall_disp = self.walls.iter().map(|w| w.displacement).collect();
         self.built = true;
@@ -335,70 +341,80 @@ impl World {
     }
 
     /// Stage 2 of [`Self::compute_forces`]: sphere–sphere contacts, in parallel; each writes
-    /// only its own entry.
+    /// only its own entry, and adds it to the sums of its spheres as it is made.
     ///
-    /// On one thread the kernel runs in list order and adds each contribution to its two
-    /// spheres' sums as it is made ([`Scattered`]): the same additions in the same order as the
-    /// gather of [`Self::sum_forces`] (each sphere's entries in list order, from zero, empty
-    /// slots skipped), so the sums are bit-identical, but without reading the output slots back.
-    /// That read-back was the gather's cost: on bench scenario A a sphere has 16.5 index entries,
-    /// of which 2.8 are live, each a 112 B slot at a scattered place in an 18 MB array, and the
-    /// sums were 39 % of the 1-thread step. Several threads cannot add in list order without
-    /// racing, so they gather.
+    /// Each sphere's sum adds its contributions in list order, from zero, empty slots skipped,
+    /// which makes it the same on any number of threads. The list is cut into one run per
+    /// thread ([`Blocks`]); each thread evaluates its run in order and adds every contribution
+    /// to the spheres of its own block at once, while it is still in registers; the spheres
+    /// with a candidate in an earlier block's run (none on one thread) are gathered from the
+    /// output slots by [`Self::sum_forces`]. The same additions in the same order as the gather
+    /// of every sphere: bit-identical sums, without reading most output slots back. That read
+    /// was the gather's cost: on bench scenario A a sphere has 16.5 index entries, of which 2.8
+    /// are live, each a 112 B slot at a scattered place in an 18 MB array, and the sums were
+    /// 39 % of the 1-thread step.
     pub fn sphere_forces(&mut self) {
         self.check_index();
         let dt = self.params.dt;
         let materials = &self.materials;
         let live = &mut self.index.ss_live;
-        if rayon::current_num_threads() == 1 {
-            let (kin, force, torque) = Kin::with_sums(&mut self.state);
-            force.fill(Vec3::zeros());
-            torque.fill(Vec3::zeros());
-            self.contacts.evaluate_serial(
-                live,
-                |(i, j), g, h| sphere_sphere(&kin, materials, i as usize, j as usize, g, h, dt),
-                |(i, j), c| {
-                    let (i, j) = (i as usize, j as usize);
-                    force[i] += c.force;
-                    torque[i] += c.torque1;
-                    force[j] -= c.force;
-                    torque[j] += c.torque2;
-                },
-            );
-            self.scattered = Scattered::Spheres;
-        } else {
-            let kin = Kin::of(&self.state);
-            sphere_contacts(&kin, materials, &mut self.contacts, live, dt);
-            self.scattered = Scattered::None;
-        }
+        let blocks = &self.blocks;
+        let (kin, force, torque) = Kin::with_sums(&mut self.state);
+        force.fill(Vec3::zeros());
+        torque.fill(Vec3::zeros());
+        let sums = Sums {
+            lo: 0,
+            force,
+            torque,
+            boundary: &blocks.boundary,
+        };
+        self.contacts.evaluate_blocks(
+            live,
+            blocks,
+            &blocks.ss_at,
+            sums,
+            |(i, j), g, h| sphere_sphere(&kin, materials, i as usize, j as usize, g, h, dt),
+            |sums, (i, j), c| {
+                sums.add(i as usize, c.force, &c.torque1);
+                sums.add(j as usize, -c.force, &c.torque2);
+            },
+        );
+        self.scattered = Scattered::Spheres;
     }
 
-    /// Stage 3 of [`Self::compute_forces`]: sphere–wall contacts (added to the spheres' sums
-    /// as they are made when [`Self::sphere_forces`] did so for the sphere pairs).
+    /// Stage 3 of [`Self::compute_forces`]: sphere–wall contacts, added to the sums as
+    /// [`Self::sphere_forces`] adds the sphere pairs (after them, as the gather adds them).
     pub fn wall_forces(&mut self) {
         self.check_index();
         let dt = self.params.dt;
         let materials = &self.materials;
         let walls = &self.walls;
         let live = &mut self.index.sw_live;
-        if self.scattered == Scattered::Spheres && rayon::current_num_threads() == 1 {
+        let kernel = |(s, w): (u32, u32), g: &mut Gate, h: &mut contact::History, kin: &Kin| {
+            sphere_wall(kin, materials, &walls[w as usize], s as usize, g, h, dt)
+        };
+        if self.scattered == Scattered::Spheres {
+            let blocks = &self.blocks;
             let (kin, force, torque) = Kin::with_sums(&mut self.state);
-            self.wall_contacts.evaluate_serial(
+            let sums = Sums {
+                lo: 0,
+                force,
+                torque,
+                boundary: &blocks.boundary,
+            };
+            self.wall_contacts.evaluate_blocks(
                 live,
-                |(s, w), g, h| {
-                    sphere_wall(&kin, materials, &walls[w as usize], s as usize, g, h, dt)
-                },
-                |(s, _), c| {
-                    force[s as usize] += c.force;
-                    torque[s as usize] += c.torque1;
-                },
+                blocks,
+                &blocks.sw_at,
+                sums,
+                |p, g, h| kernel(p, g, h, &kin),
+                |sums, (s, _), c| sums.add(s as usize, c.force, &c.torque1),
             );
             self.scattered = Scattered::SpheresAndWalls;
         } else {
             let kin = Kin::of(&self.state);
-            self.wall_contacts.evaluate(live, |(s, w), g, h| {
-                sphere_wall(&kin, materials, &walls[w as usize], s as usize, g, h, dt)
-            });
+            self.wall_contacts
+                .evaluate(live, |p, g, h| kernel(p, g, h, &kin));
             self.scattered = Scattered::None;
         }
     }
@@ -438,6 +454,34 @@ impl World {
                 }
             }
         }
+    }
+
+    /// True when the per-sphere sums are, bit for bit, what a gather of every sphere's
+    /// contributions in list order gives (the check of the sums the kernels make, see
+    /// [`Self::sphere_forces`]). Valid between [`Self::compute_forces`] and [`Self::integrate`].
+    pub fn sums_agree(&self) -> bool {
+        let mut sp = self.state.spheres.clone();
+        Self::gather(
+            &mut sp,
+            &self.index,
+            &self.contacts.out,
+            &self.wall_contacts.out,
+            Some(&self.bonds.out),
+            None,
+        );
+        let bits = |v: &[Vec3]| -> Vec<[u64; 3]> {
+            v.iter()
+                .map(|x| [x.x.to_bits(), x.y.to_bits(), x.z.to_bits()])
+                .collect()
+        };
+        bits(&sp.force) == bits(&self.state.spheres.force)
+            && bits(&sp.torque) == bits(&self.state.spheres.torque)
+    }
+
+    /// Spheres whose sums are gathered rather than made in the kernels (see [`Blocks`]), of
+    /// all, as planned for the last step's thread count.
+    pub fn gathered_spheres(&self) -> (usize, usize) {
+        (self.blocks.boundaries, self.state.spheres.len())
     }
 
     /// Fibre bonds still intact, of all bonds.
@@ -499,6 +543,11 @@ impl World {
             );
             self.index
                 .refresh_live(&self.contacts.out, &self.wall_contacts.out);
+            self.blocks.threads = 0;
+        }
+        let threads = rayon::current_num_threads();
+        if self.blocks.threads != threads {
+            self.blocks = Blocks::plan(threads, n, &self.contacts.pairs, &self.wall_contacts.pairs);
         }
     }
 
@@ -509,8 +558,12 @@ impl World {
         let ix = &self.index;
         let (cout, wout, bout) = (&self.contacts.out, &self.wall_contacts.out, &self.bonds.out);
         if std::mem::take(&mut self.scattered) == Scattered::SpheresAndWalls {
-            // The serial kernels have added the sphere and wall contributions; the bonds come
-            // last, in list order, as the gather adds them.
+            // The kernels have added the sphere and wall contributions of all but the boundary
+            // spheres; those are gathered, and the bonds come last for all, in list order, as
+            // the gather adds them.
+            if self.blocks.boundaries > 0 {
+                Self::gather(sp, ix, cout, wout, None, Some(&self.blocks.boundary));
+            }
             for (&(i, j), o) in self.bonds.pairs.iter().zip(bout) {
                 let (i, j) = (i as usize, j as usize);
                 sp.force[i] += o.force;
@@ -519,7 +572,7 @@ impl World {
                 sp.torque[j] += o.torque2;
             }
         } else {
-            Self::gather(sp, ix, cout, wout, bout);
+            Self::gather(sp, ix, cout, wout, Some(bout), None);
         }
         for w in &mut self.walls {
             w.force = Vec3::zeros();
@@ -562,13 +615,15 @@ impl World {
         }
     }
 
-    /// The per-sphere sums gathered from the output slots, in parallel over spheres.
+    /// The per-sphere sums gathered from the output slots, in parallel over spheres: of the
+    /// spheres marked in `only` (all if `None`), and without the bonds if `bout` is `None`.
     fn gather(
         sp: &mut crate::engine::state::Spheres,
         ix: &SphereIndex,
         cout: &[Contribution],
         wout: &[Contribution],
-        bout: &[Contribution],
+        bout: Option<&[Contribution]>,
+        only: Option<&[bool]>,
     ) {
         // Per sphere, in list order: sphere pairs, then walls, then bonds (a serial pass over the
         // three lists adds in this order too). A slot of a pair not touching is skipped.
@@ -579,6 +634,9 @@ impl World {
             .enumerate()
             .with_min_len(grain::PAIRS)
             .for_each(|(s, (f, t))| {
+                if only.is_some_and(|m| !m[s]) {
+                    return;
+                }
                 let mut fs = Vec3::zeros();
                 let mut ts = Vec3::zeros();
                 for &e in &ix.ss[ix.ss_start[s] as usize..ix.ss_start[s + 1] as usize] {
@@ -602,14 +660,16 @@ impl World {
                     fs += o.force;
                     ts += o.torque1;
                 }
-                for &e in &ix.bd[ix.bd_start[s] as usize..ix.bd_start[s + 1] as usize] {
-                    let o = &bout[(e >> 1) as usize];
-                    if e & 1 == 0 {
-                        fs += o.force;
-                        ts += o.torque1;
-                    } else {
-                        fs -= o.force;
-                        ts += o.torque2;
+                if let Some(bout) = bout {
+                    for &e in &ix.bd[ix.bd_start[s] as usize..ix.bd_start[s + 1] as usize] {
+                        let o = &bout[(e >> 1) as usize];
+                        if e & 1 == 0 {
+                            fs += o.force;
+                            ts += o.torque1;
+                        } else {
+                            fs -= o.force;
+                            ts += o.torque2;
+                        }
                     }
                 }
                 *f = fs;
