@@ -643,14 +643,7 @@ impl World {
                     if !ix.ss_live[(e >> 1) as usize] {
                         continue;
                     }
-                    let o = &cout[(e >> 1) as usize];
-                    if e & 1 == 0 {
-                        fs += o.force;
-                        ts += o.torque1;
-                    } else {
-                        fs -= o.force;
-                        ts += o.torque2;
-                    }
+                    add_entry(&mut fs, &mut ts, &cout[(e >> 1) as usize], e);
                 }
                 for &k in &ix.sw[ix.sw_start[s] as usize..ix.sw_start[s + 1] as usize] {
                     if !ix.sw_live[k as usize] {
@@ -662,14 +655,7 @@ impl World {
                 }
                 if let Some(bout) = bout {
                     for &e in &ix.bd[ix.bd_start[s] as usize..ix.bd_start[s + 1] as usize] {
-                        let o = &bout[(e >> 1) as usize];
-                        if e & 1 == 0 {
-                            fs += o.force;
-                            ts += o.torque1;
-                        } else {
-                            fs -= o.force;
-                            ts += o.torque2;
-                        }
+                        add_entry(&mut fs, &mut ts, &bout[(e >> 1) as usize], e);
                     }
                 }
                 *f = fs;
@@ -827,6 +813,19 @@ impl World {
         bp.sort_unstable();
         bp.dedup();
         2.0 * bp.len() as f64 / nb as f64
+    }
+}
+
+/// Adds the contribution `o` to a sphere's sums as its index entry `e` says: the force and
+/// `torque1` for the pair's first sphere (`e` even), minus the force and `torque2` for its second.
+#[inline(always)]
+fn add_entry(fs: &mut Vec3, ts: &mut Vec3, o: &Contribution, e: u32) {
+    if e & 1 == 0 {
+        *fs += o.force;
+        *ts += o.torque1;
+    } else {
+        *fs -= o.force;
+        *ts += o.torque2;
     }
 }
 
