@@ -548,6 +548,9 @@ impl World {
         let threads = rayon::current_num_threads();
         if self.blocks.threads != threads {
             self.blocks = Blocks::plan(threads, n, &self.contacts.pairs, &self.wall_contacts.pairs);
+            // Sums the kernels made this step belong to the old blocks (lists changed by hand
+            // or another thread count mid-step): gather them all instead.
+            self.scattered = Scattered::None;
         }
     }
 
