@@ -436,8 +436,8 @@ impl Blocks {
     }
 }
 
-/// The kernel loop of [`PairList::evaluate`] over one run of consecutive pairs (a chunk, or the
-/// whole list on the serial path); `sink` gets each non-empty contribution.
+/// The kernel loop over one run of consecutive pairs (a chunk of [`PairList::evaluate`], or one
+/// block's run of [`PairList::evaluate_blocks`]); `sink` gets each non-empty contribution.
 #[inline(always)]
 fn run<F, S>(
     pairs: &[(u32, u32)],

@@ -110,7 +110,7 @@ pub struct World {
     built: bool,
     /// Which list entries each sphere sums (rebuilt with the lists; workspace, not state).
     index: SphereIndex,
-    /// How far this step's sums were already made by the serial kernels (see
+    /// How far this step's sums were already made by the kernels (see
     /// [`Self::sphere_forces`]): [`Scattered::None`] makes [`Self::sum_forces`] gather them.
     #[serde(skip)]
     scattered: Scattered,
@@ -120,7 +120,8 @@ pub struct World {
     blocks: Blocks,
 }
 
-/// Which of this step's per-sphere sums the serial kernels have already added up.
+/// Which of this step's per-sphere sums the kernels have already added up (for all but the
+/// boundary spheres of [`Blocks`]).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 enum Scattered {
     #[default]
@@ -569,10 +570,8 @@ impl World {
             }
             for (&(i, j), o) in self.bonds.pairs.iter().zip(bout) {
                 let (i, j) = (i as usize, j as usize);
-                sp.force[i] += o.force;
-                sp.torque[i] += o.torque1;
-                sp.force[j] -= o.force;
-                sp.torque[j] += o.torque2;
+                add_entry(&mut sp.force[i], &mut sp.torque[i], o, 0);
+                add_entry(&mut sp.force[j], &mut sp.torque[j], o, 1);
             }
         } else {
             Self::gather(sp, ix, cout, wout, Some(bout), None);
