@@ -114,6 +114,10 @@ pub enum Command {
         /// Folder of the committed references (default: reference/ of the source tree).
         #[arg(long)]
         reference: Option<PathBuf>,
+        /// With --live: reference runs of a case's seeds at once (default: the number of cores;
+        /// each YADE or LIGGGHTS run is single-threaded, and the results do not depend on it).
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..=64))]
+        jobs: Option<u16>,
     },
     /// A lab measurement made by YADE: cross-check case 9's shear stage (the mini direct shear of
     /// scenarios/shear_case9.toml) run by YADE from our exported specimens with rolling resistance
@@ -428,5 +432,20 @@ pub enum Command {
         /// repetition and the median, for the full step and the kernel floor.
         #[arg(long, value_name = "BIN")]
         baseline: Option<PathBuf>,
+        /// Width of our near lists as a fraction of the skin (default 0.2; 1 visits every pair of
+        /// the Verlet list, as without near lists). No result depends on it, only the speed; not
+        /// passed to --baseline.
+        #[arg(long, value_parser = parse_fraction)]
+        near_fraction: Option<f64>,
     },
+}
+
+/// A near-list width: a fraction of the skin in (0, 1].
+fn parse_fraction(v: &str) -> Result<f64, String> {
+    match v.trim().parse::<f64>() {
+        Ok(f) if f > 0.0 && f <= 1.0 => Ok(f),
+        _ => Err(format!(
+            "expected a fraction of the skin greater than 0 and at most 1, got '{v}'"
+        )),
+    }
 }

@@ -893,6 +893,7 @@ fn try_main(cli: Cli) -> Result<()> {
             list,
             out,
             reference,
+            jobs,
         } => {
             use sandrubber::harness;
             if list {
@@ -912,6 +913,11 @@ fn try_main(cli: Cli) -> Result<()> {
                 out: out.clone(),
                 reference_dir: reference.unwrap_or_else(harness::default_reference_dir),
                 artefacts: true,
+                jobs: jobs.map(usize::from).unwrap_or_else(|| {
+                    std::thread::available_parallelism()
+                        .map(|n| n.get())
+                        .unwrap_or(1)
+                }),
             };
             harness::select(&opts.cases, opts.all)?;
             println!("{}\n", harness::RELATIVE);
@@ -987,6 +993,7 @@ fn try_main(cli: Cli) -> Result<()> {
             no_cache,
             repeat,
             baseline,
+            near_fraction,
         } => {
             let mut scenarios = Vec::new();
             for s in &scenario {
@@ -1009,6 +1016,7 @@ fn try_main(cli: Cli) -> Result<()> {
                 base: PathBuf::from("."),
                 repeat: repeat as usize,
                 baseline,
+                near_fraction,
             };
             let report = bench::run(&opts, &mut |s| eprintln!("{s}"))?;
             println!("{report}");

@@ -396,6 +396,8 @@ pub struct Options {
     pub reference_dir: PathBuf,
     /// Write VTK series and plots (off in the test suite, for speed).
     pub artefacts: bool,
+    /// Live reference runs of one case's seeds at once (each is single-threaded).
+    pub jobs: usize,
 }
 
 /// Where a reference history came from in a report.
@@ -532,6 +534,89 @@ fn mkdir(p: &Path) -> Result<(), HarnessError> {
     })
 }
 
+/// One live run's result and its wall time in seconds.
+type Timed = (Result<external::LiveRun, HarnessError>, f64);
+
+/// The live runs of `code` for every seed of `case`, up to `jobs` at once, each with its wall
+/// time in seconds, in seed order.
+///
+/// YADE and LIGGGHTS run single-threaded here (`OMP_NUM_THREADS=1`, no `-j`), and the seeds are
+/// independent processes in their own scratch folders, so running them side by side changes no
+/// result, only the wall time: on two cores the three mini-shear seeds take two rounds instead
+/// of three. The results are taken in seed order, so the report does not depend on which run
+/// finished first.
+fn live_runs(
+    case: &Case,
+    code: Code,
+    ours: &[OurRun],
+    seeds: &[u64],
+    case_dir: &Path,
+    jobs: usize,
+    log: &mut dyn FnMut(&str),
+) -> Vec<Timed> {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    use std::sync::Mutex;
+    let jobs = jobs.clamp(1, seeds.len().max(1));
+    if seeds.len() > 1 {
+        log(&format!(
+            "{}: {} runs of {} seeds, {jobs} at a time",
+            case.id,
+            code.name(),
+            seeds.len()
+        ));
+    }
+    let slots: Vec<Mutex<Option<Timed>>> = seeds.iter().map(|_| Mutex::new(None)).collect();
+    let next = AtomicUsize::new(0);
+    let one = |k: usize| {
+        let (run, seed) = (&ours[k], seeds[k]);
+        let keep = seed_dir(case, case_dir, seed).join(code.key());
+        let t0 = std::time::Instant::now();
+        let r = external::run(
+            code,
+            case,
+            seed,
+            &run.initial,
+            &run.state_json,
+            run.steps,
+            run.record_every,
+            &keep,
+        );
+        (r, t0.elapsed().as_secs_f64())
+    };
+    std::thread::scope(|s| {
+        for _ in 0..jobs {
+            s.spawn(|| loop {
+                let k = next.fetch_add(1, Ordering::SeqCst);
+                if k >= seeds.len() {
+                    break;
+                }
+                let r = one(k);
+                // A poisoned slot can only come from a panic in another worker, which the
+                // scope re-raises anyway.
+                if let Ok(mut slot) = slots[k].lock() {
+                    *slot = Some(r);
+                }
+            });
+        }
+    });
+    slots
+        .into_iter()
+        .zip(seeds)
+        .map(|(m, &seed)| {
+            m.into_inner().ok().flatten().unwrap_or_else(|| {
+                (
+                    Err(HarnessError::External {
+                        program: code.program().into(),
+                        message: format!("the live run of seed {seed} did not report"),
+                        log: None,
+                    }),
+                    0.0,
+                )
+            })
+        })
+        .collect()
+}
+
 /// Runs one case: our engine for every seed, then each reference code (live or committed),
 /// comparisons, plots. Errors of one code are reported in the case, not returned.
 pub fn run_case(
@@ -598,22 +683,12 @@ pub fn run_case(
         let used: Vec<History> = if is_live {
             let mut live = Vec::new();
             let mut failed = false;
-            for (run, &seed) in ours.iter().zip(&seeds) {
-                let keep = seed_dir(case, &case_dir, seed).join(code.key());
-                let t0 = std::time::Instant::now();
-                match external::run(
-                    code,
-                    case,
-                    seed,
-                    &run.initial,
-                    &run.state_json,
-                    run.steps,
-                    run.record_every,
-                    &keep,
-                ) {
+            let done = live_runs(case, code, &ours, &seeds, &case_dir, opts.jobs, log);
+            for ((result, secs), &seed) in done.into_iter().zip(&seeds) {
+                match result {
                     Ok(lr) => {
                         log(&format!(
-                            "{}: {} run{} done in {:.1} s",
+                            "{}: {} run{} done in {secs:.1} s",
                             case.id,
                             code.name(),
                             if seeds.len() > 1 {
@@ -621,7 +696,6 @@ pub fn run_case(
                             } else {
                                 String::new()
                             },
-                            t0.elapsed().as_secs_f64()
                         ));
                         for l in &lr.summary {
                             if l.contains("stiffness check")
