@@ -1,4 +1,5 @@
-//! Many-body runs: a deposited packing carries its weight; results do not depend on threads.
+//! Many-body runs: a deposited packing carries its weight; results do not depend on threads, nor
+//! on the near lists (the kernels visiting only the pairs near contact, or every candidate).
 
 use sandrubber::engine::world::World;
 use sandrubber::engine::Vec3;
@@ -114,12 +115,35 @@ fn deposited_packing_rests_on_the_bottom_wall() {
     );
 }
 
-fn run_on(threads: usize, text: &str) -> World {
+/// How the kernels pick the pairs they visit.
+#[derive(Clone, Copy)]
+enum Near {
+    /// Every pair of the Verlet lists.
+    Off,
+    /// Near lists of this fraction of the skin, kept even where they do not pay.
+    Always(f64),
+    /// The engine's default: near lists where they pay.
+    Default,
+}
+
+/// Near lists of the engine's default width, always used.
+const NEAR: Near = Near::Always(sandrubber::engine::world::NEAR_FRACTION);
+
+/// Runs the scenario on `threads` threads with the near lists `near`.
+fn run_on(threads: usize, near: Near, text: &str) -> World {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .unwrap();
     let (mut w, steps) = load(text);
+    match near {
+        Near::Off => w.near_fraction = 1.0,
+        Near::Always(f) => {
+            w.near_fraction = f;
+            w.near_payback = 0.0;
+        }
+        Near::Default => {}
+    }
     for v in w.state.bodies.vel.iter_mut() {
         *v = Vec3::new(0.0, 0.0, -0.5);
     }
@@ -142,7 +166,28 @@ fn run_on(threads: usize, text: &str) -> World {
         let (gathered, n) = w.gathered_spheres();
         eprintln!("{threads} threads: {gathered} of {n} spheres' sums gathered at block edges");
     }
+    eprintln!(
+        "{threads} threads, near lists {} of the skin: {} near builds, {} list rebuilds; {} of {} sphere pairs in the near list at the end",
+        w.near_fraction,
+        w.stats.near_builds,
+        w.stats.rebuilds,
+        w.contacts.near_len(),
+        w.contacts.len()
+    );
     w
+}
+
+/// The near lists did their work in `w`: built more often than the Verlet lists, and holding
+/// fewer pairs (else comparing with `Near::Off` proves nothing).
+fn assert_near_lists_used(w: &World) {
+    assert!(
+        w.stats.near_builds > 2 * w.stats.rebuilds && w.contacts.near_len() < w.contacts.len(),
+        "near lists not exercised: {} near builds, {} rebuilds, {} of {} pairs",
+        w.stats.near_builds,
+        w.stats.rebuilds,
+        w.contacts.near_len(),
+        w.contacts.len()
+    );
 }
 
 fn assert_identical(a: &World, b: &World) {
@@ -170,17 +215,19 @@ fn assert_identical(a: &World, b: &World) {
 
 #[test]
 fn one_two_and_three_threads_give_bit_identical_spheres() {
+    // Also with and without near lists: the 2-thread run visits every pair of the Verlet lists.
     let (side, height) = (10e-3, 50e-3);
     let text = scenario(&spheres(2000, side, height), side, height, 25_000);
-    let a = run_on(1, &text);
-    let b = run_on(2, &text);
+    let a = run_on(1, NEAR, &text);
+    let b = run_on(2, Near::Off, &text);
     assert!(
         a.contact_count() > 1000,
         "the run must have many contacts to mean anything"
     );
+    assert_near_lists_used(&a);
     assert_identical(&a, &b);
-    // Three blocks of spheres: a block that is neither first nor last.
-    assert_identical(&a, &run_on(3, &text));
+    // Three blocks of spheres: a block that is neither first nor last; narrower near lists.
+    assert_identical(&a, &run_on(3, Near::Always(0.05), &text));
 }
 
 #[test]
@@ -193,12 +240,13 @@ template = [[0, 0, 0, 0.5e-3], [0.6e-3, 0, 0, 0.4e-3], [0, 0.5e-3, 0.2e-3, 0.35e
 material = "g"
 region = { min = [0, 0, 0], max = [10e-3, 10e-3, 48e-3] }"#;
     let text = scenario(clumps, side, height, 25_000);
-    let a = run_on(1, &text);
-    let b = run_on(2, &text);
+    let a = run_on(1, NEAR, &text);
+    let b = run_on(2, Near::Off, &text);
     assert!(
         a.contact_count() > 200,
         "the run must have contacts to mean anything"
     );
+    assert_near_lists_used(&a);
     assert_identical(&a, &b);
 }
 
@@ -225,17 +273,18 @@ fn one_two_and_three_threads_give_bit_identical_fibres() {
         }
     }
     let text = scenario(&fibres, side, height, 15_000);
-    let a = run_on(1, &text);
-    let b = run_on(2, &text);
+    let a = run_on(1, NEAR, &text);
+    let b = run_on(2, Near::Off, &text);
     assert_eq!(a.fibres.len(), 200);
     assert!(
         a.contact_count() > 300,
         "the run must have contacts to mean anything: {}",
         a.contact_count()
     );
+    assert_near_lists_used(&a);
     assert_identical(&a, &b);
     for (p, q) in a.bonds.state.iter().zip(&b.bonds.state) {
         assert_eq!(p.f_n.to_bits(), q.f_n.to_bits(), "bond forces differ");
     }
-    assert_identical(&a, &run_on(3, &text));
+    assert_identical(&a, &run_on(3, Near::Default, &text));
 }

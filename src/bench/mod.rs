@@ -46,6 +46,9 @@ pub struct Options {
     /// change of the engine needs (two runs minutes apart on a shared machine differ by more
     /// than most optimisations gain).
     pub baseline: Option<PathBuf>,
+    /// Width of our near lists as a fraction of the skin (`World::near_fraction`; `None`: the
+    /// engine's default, 1: every pair of the Verlet lists). Not passed to a baseline build.
+    pub near_fraction: Option<f64>,
 }
 
 /// Median of `v` (sorted in place).
@@ -167,19 +170,33 @@ struct OurTiming {
     rebuilds: u64,
     /// Spheres whose sums were gathered at the edges of the threads' blocks, of all.
     gathered: (usize, usize),
+    /// Near-list builds in the timed steps, and the near list's sphere pairs at the end.
+    near_builds: u64,
+    near_pairs: usize,
+    near_all: bool,
+    near_width: f64,
 }
 
-fn time_ours(sc: &Scenario, steps: u64, threads: usize, count: bool) -> anyhow::Result<OurTiming> {
+fn time_ours(
+    sc: &Scenario,
+    steps: u64,
+    threads: usize,
+    count: bool,
+    near_fraction: Option<f64>,
+) -> anyhow::Result<OurTiming> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;
     let mut w = sc.world.clone();
+    if let Some(f) = near_fraction {
+        w.near_fraction = f;
+    }
     let mut servo = sc.new_servo();
     Ok(pool.install(|| {
         for _ in 0..20 {
             sc.step(&mut w, &mut servo);
         }
-        let r0 = w.stats.rebuilds;
+        let (r0, n0) = (w.stats.rebuilds, w.stats.near_builds);
         let counter = count.then(alloc::Counter::start);
         let t0 = Instant::now();
         for _ in 0..steps {
@@ -188,6 +205,7 @@ fn time_ours(sc: &Scenario, steps: u64, threads: usize, count: bool) -> anyhow::
         let full = t0.elapsed().as_secs_f64();
         let allocations = counter.map(|c| c.stop());
         let rebuilds = w.stats.rebuilds - r0;
+        let near_builds = w.stats.near_builds - n0;
         // The same stages as World::step, each timed (a clock read costs ~25 ns, a step ms).
         let stage_steps = (steps / 4).max(10);
         let mut st = Stages::default();
@@ -229,6 +247,14 @@ fn time_ours(sc: &Scenario, steps: u64, threads: usize, count: bool) -> anyhow::
             allocations,
             rebuilds,
             gathered: w.gathered_spheres(),
+            near_builds,
+            near_pairs: w.near_lists().0,
+            near_all: w.near_lists().2,
+            near_width: if w.near_fraction > 0.0 && w.near_fraction < 1.0 {
+                w.near_fraction * w.params.skin
+            } else {
+                f64::INFINITY
+            },
         }
     }))
 }
@@ -533,7 +559,7 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
             let mut base = Vec::new();
             for &t in &opts.threads {
                 log(format!("scenario {key}: ours on {t} thread(s){tag}"));
-                ours.push(time_ours(&sc, opts.steps, t, counting)?);
+                ours.push(time_ours(&sc, opts.steps, t, counting, opts.near_fraction)?);
                 if let Some(bin) = &opts.baseline {
                     log(format!(
                         "scenario {key}: baseline {} on {t} thread(s){tag}",
@@ -680,7 +706,7 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
             let pct = |x: f64| 100.0 * x / tot;
             writeln!(
                 rep,
-                "{}, full step / kernel = {:.2}; traffic floor at the copy bandwidth {:.3e}; stages over {} steps: lists {:.1} %, sphere contacts {:.1} %, walls {:.1} %, bonds {:.1} %, sums{} {:.1} %, integration {:.1} % (timed loop {:.3e} sphere-steps/s); sums made in the kernels for all but {} of {} spheres (gathered at the edges of the threads' blocks); {} list rebuilds in the {} timed steps; allocations: {}",
+                "{}, full step / kernel = {:.2}; traffic floor at the copy bandwidth {:.3e}; stages over {} steps: lists {:.1} %, sphere contacts {:.1} %, walls {:.1} %, bonds {:.1} %, sums{} {:.1} %, integration {:.1} % (timed loop {:.3e} sphere-steps/s); sums made in the kernels for all but {} of {} spheres (gathered at the edges of the threads' blocks); {} list rebuilds in the {} timed steps; near lists: {:.2} sphere pairs per sphere visited by the kernel ({}), {} near builds; allocations: {}",
                 kernel_lead(o.threads, o.kernel_rate),
                 o.kernel_rate / o.rate,
                 bw / bytes,
@@ -697,6 +723,15 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
                 o.gathered.1,
                 o.rebuilds,
                 opts.steps,
+                o.near_pairs as f64 / n as f64,
+                if o.near_all {
+                    "every pair: the last near lists did not last long enough to pay".into()
+                } else if o.near_width.is_finite() {
+                    format!("pairs within {:.3} mm of touching", o.near_width * 1e3)
+                } else {
+                    "off: every pair of the Verlet list".into()
+                },
+                o.near_builds,
                 match o.allocations {
                     Some((a, b)) => format!(
                         "{:.3} per step ({} in {} steps, {} bytes)",
@@ -850,6 +885,7 @@ mod tests {
             base: PathBuf::from("."),
             repeat: 1,
             baseline: None,
+            near_fraction: None,
         };
         let bin = Path::new("/nonexistent/sandrubber-baseline");
         let e = time_baseline(bin, 'A', &opts, 1).unwrap_err().to_string();

@@ -4,7 +4,6 @@
 use super::{grain, Vec3};
 use crate::physics::bond::parallel_bond::LinearPart;
 use crate::physics::contact::History;
-use rayon::prelude::*;
 
 /// What one contact contributes this step (zero when not touching).
 #[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
@@ -105,6 +104,14 @@ pub struct PairList {
     gate: Vec<Gate>,
     pub hist: Vec<History>,
     pub out: Vec<Contribution>,
+    /// The near list: indices of the pairs that may touch before it is built again, ascending
+    /// (see [`Self::build_near`]); the kernels visit only these. Workspace, rebuilt after a
+    /// checkpoint is read.
+    #[serde(skip)]
+    near: Vec<u32>,
+    /// The near list describes the current pairs and gates.
+    #[serde(skip)]
+    near_ok: bool,
 }
 
 impl PairList {
@@ -138,6 +145,7 @@ impl PairList {
         self.pairs = new_pairs;
         self.gate = gate;
         self.hist = hist;
+        self.near_ok = false;
     }
 
     /// Number of pairs in contact.
@@ -147,14 +155,55 @@ impl PairList {
 
     /// Sets the bond of pair `k` (`None` for an ordinary pair), in its history and its gate.
     pub fn set_bond(&mut self, k: usize, bond: Option<(f64, LinearPart)>) {
+        // A bonded pair may be in tension at any distance: it must be in the near list.
+        if bond.is_some() {
+            self.near_ok = false;
+        }
         self.hist[k].bond = bond;
         self.gate[k] = Gate::of(&self.hist[k]);
     }
 
-    /// Runs a contact kernel over every pair, in parallel: `kernel(pair, gate, history)` returns
-    /// the pair's contribution when it touches, else `None` (it must then leave the history
-    /// alone unless `gate.active`, and clear `active` in both). Each task writes only its own
-    /// entries: the output slot and its live flag (`live[k]`, see [`SphereIndex`]).
+    /// Builds the near list: every pair that touches now or is bonded, and every pair for which
+    /// `may_touch(pair)` (a test that no pair left out can touch before the displacements that
+    /// call for the next build; `|_| true` keeps every pair).
+    ///
+    /// Why: the Verlet list keeps every pair within the skin, which must be wide for the list to
+    /// last; most of its pairs are far from touching. On the settled packing of bench scenario A
+    /// the skin of 0.5 mm gives 8.23 candidates per sphere, of which 1.39 touch and 2.86 lie
+    /// within 0.1 mm. A pair left out of the near list neither touches nor touched, so the
+    /// kernel would have returned nothing for it and written nothing (its slot is empty, its
+    /// gate inactive): visiting only the near list gives the same contributions, the same
+    /// states and the same sums, in the same order, bit for bit.
+    pub(super) fn build_near(&mut self, may_touch: impl Fn((u32, u32)) -> bool) {
+        self.near.clear();
+        for (k, (g, &p)) in self.gate.iter().zip(&self.pairs).enumerate() {
+            if g.active || g.part.is_some() || may_touch(p) {
+                self.near.push(k as u32);
+            }
+        }
+        self.near_ok = true;
+    }
+
+    /// True when the near list describes the current pairs.
+    pub fn near_ok(&self) -> bool {
+        self.near_ok
+            && self
+                .near
+                .last()
+                .is_none_or(|&k| (k as usize) < self.pairs.len())
+    }
+
+    /// Pairs in the near list.
+    pub fn near_len(&self) -> usize {
+        self.near.len()
+    }
+
+    /// Runs a contact kernel over every pair of the near list (built by [`Self::build_near`]),
+    /// in parallel: `kernel(pair, gate, history)` returns the pair's contribution when it
+    /// touches, else `None` (it must then leave the history alone unless `gate.active`, and
+    /// clear `active` in both). Each task writes only its own entries: the output slot and its
+    /// live flag (`live[k]`, see [`SphereIndex`]). The pairs left out of the near list neither
+    /// touch nor touched: their kernel would return `None` and write nothing.
     ///
     /// A candidate that neither touches nor touched costs the read of its pair and its gate.
     /// The histories and output slots of the pairs that touched at the last step are fetched
@@ -164,33 +213,37 @@ impl PairList {
     /// 0.87× the one array's (median of 5 side-by-side repetitions; 0.89× over 3 with the two
     /// builds' order swapped), and perf put 28 % and 10 % of the kernel's samples on the first
     /// loads of a touching pair's history in `contact::update` (cache misses); with it, 5 % and
-    /// 3 %. Which pairs touch depends only on the pair, so chunking and prefetching change no
-    /// result.
+    /// 3 %. Which pairs touch depends only on the pair, so splitting the list and prefetching
+    /// change no result.
     pub(super) fn evaluate<F>(&mut self, live: &mut [bool], kernel: F)
     where
         F: Fn((u32, u32), &mut Gate, &mut History) -> Option<Contribution> + Sync,
     {
+        assert!(self.near_ok(), "the near list is not built for these pairs");
         let PairList {
             pairs,
             gate,
             hist,
             out,
+            ..
         } = self;
         let len = pairs.len();
         assert!(
             gate.len() == len && hist.len() == len && out.len() == len && live.len() == len,
             "pair list arrays of unequal lengths"
         );
-        let n = grain::PAIRS;
-        pairs
-            .par_chunks(n)
-            .zip(gate.par_chunks_mut(n))
-            .zip(hist.par_chunks_mut(n))
-            .zip(out.par_chunks_mut(n))
-            .zip(live.par_chunks_mut(n))
-            .for_each(|((((pairs, gate), hist), out), live)| {
-                run(pairs, gate, hist, out, live, &kernel, |_, _| {});
-            });
+        in_halves(
+            Run {
+                pairs,
+                gate,
+                hist,
+                out,
+                live,
+                near: &self.near,
+                base: 0,
+            },
+            &kernel,
+        );
     }
 
     /// As [`Self::evaluate`], with the sums made in the kernel: the list is cut into the runs
@@ -211,6 +264,7 @@ impl PairList {
         F: Fn((u32, u32), &mut Gate, &mut History) -> Option<Contribution> + Sync,
         S: Fn(&mut Sums, (u32, u32), &Contribution) + Sync,
     {
+        assert!(self.near_ok(), "the near list is not built for these pairs");
         let len = self.pairs.len();
         assert!(
             self.gate.len() == len
@@ -230,6 +284,8 @@ impl PairList {
                 hist: &mut self.hist,
                 out: &mut self.out,
                 live,
+                near: &self.near,
+                base: 0,
             },
             pair_at,
             &blocks.sphere_at,
@@ -255,13 +311,17 @@ impl PairList {
     }
 }
 
-/// One run of consecutive pairs of a list, with their gates, histories, outputs and live flags.
+/// One run of consecutive pairs of a list, with their gates, histories, outputs and live flags,
+/// and the part of the near list that falls in it (list indices; `base` is the list index of
+/// the run's first pair).
 struct Run<'a> {
     pairs: &'a [(u32, u32)],
     gate: &'a mut [Gate],
     hist: &'a mut [History],
     out: &'a mut [Contribution],
     live: &'a mut [bool],
+    near: &'a [u32],
+    base: usize,
 }
 
 impl<'a> Run<'a> {
@@ -271,6 +331,8 @@ impl<'a> Run<'a> {
         let (h0, h1) = self.hist.split_at_mut(k);
         let (o0, o1) = self.out.split_at_mut(k);
         let (l0, l1) = self.live.split_at_mut(k);
+        let m = self.near.partition_point(|&q| (q as usize) < self.base + k);
+        let (n0, n1) = self.near.split_at(m);
         (
             Run {
                 pairs: p0,
@@ -278,6 +340,8 @@ impl<'a> Run<'a> {
                 hist: h0,
                 out: o0,
                 live: l0,
+                near: n0,
+                base: self.base,
             },
             Run {
                 pairs: p1,
@@ -285,9 +349,26 @@ impl<'a> Run<'a> {
                 hist: h1,
                 out: o1,
                 live: l1,
+                near: n1,
+                base: self.base + k,
             },
         )
     }
+}
+
+/// [`PairList::evaluate`]: halves the run at the middle of its near pairs until at most
+/// [`grain::PAIRS`] are left, the halves on two threads (`rayon::join`), then runs the kernel.
+fn in_halves<F>(r: Run, kernel: &F)
+where
+    F: Fn((u32, u32), &mut Gate, &mut History) -> Option<Contribution> + Sync,
+{
+    if r.near.len() <= grain::PAIRS {
+        run(r, kernel, |_, _| {});
+        return;
+    }
+    let cut = r.near[r.near.len() / 2] as usize - r.base;
+    let (r0, r1) = r.split_at(cut);
+    rayon::join(|| in_halves(r0, kernel), || in_halves(r1, kernel));
 }
 
 /// [`PairList::evaluate_blocks`]: halves the blocks until one is left, the halves on two
@@ -306,16 +387,7 @@ fn in_blocks<F, S>(
     let nb = pair_at.len() - 1;
     if nb <= 1 {
         let mut sums = sums;
-        let Run {
-            pairs,
-            gate,
-            hist,
-            out,
-            live,
-        } = run_;
-        run(pairs, gate, hist, out, live, kernel, |p, c| {
-            sink(&mut sums, p, c)
-        });
+        run(run_, kernel, |p, c| sink(&mut sums, p, c));
         return;
     }
     let mid = nb / 2;
@@ -436,21 +508,24 @@ impl Blocks {
     }
 }
 
-/// The kernel loop over one run of consecutive pairs (a chunk of [`PairList::evaluate`], or one
-/// block's run of [`PairList::evaluate_blocks`]); `sink` gets each non-empty contribution.
+/// The kernel loop over the near pairs of one run of consecutive pairs (a half of
+/// [`PairList::evaluate`], or one block's run of [`PairList::evaluate_blocks`]), in list order;
+/// `sink` gets each non-empty contribution.
 #[inline(always)]
-fn run<F, S>(
-    pairs: &[(u32, u32)],
-    gate: &mut [Gate],
-    hist: &mut [History],
-    out: &mut [Contribution],
-    live: &mut [bool],
-    kernel: &F,
-    mut sink: S,
-) where
+fn run<F, S>(r: Run, kernel: &F, mut sink: S)
+where
     F: Fn((u32, u32), &mut Gate, &mut History) -> Option<Contribution>,
     S: FnMut((u32, u32), &Contribution),
 {
+    let Run {
+        pairs,
+        gate,
+        hist,
+        out,
+        live,
+        near,
+        base,
+    } = r;
     let n = pairs.len();
     let (gate, hist, out, live) = (
         &mut gate[..n],
@@ -458,17 +533,21 @@ fn run<F, S>(
         &mut out[..n],
         &mut live[..n],
     );
-    let fetch = |k: usize, gate: &[Gate], hist: &[History], out: &[Contribution]| {
-        if k < n && gate[k].active {
-            prefetch(&hist[k]);
-            prefetch(&out[k]);
+    let fetch = |m: usize, gate: &[Gate], hist: &[History], out: &[Contribution]| {
+        if let Some(&q) = near.get(m) {
+            let k = q as usize - base;
+            if gate[k].active {
+                prefetch(&hist[k]);
+                prefetch(&out[k]);
+            }
         }
     };
-    for k in 0..AHEAD {
-        fetch(k, gate, hist, out);
+    for m in 0..AHEAD {
+        fetch(m, gate, hist, out);
     }
-    for k in 0..n {
-        fetch(k + AHEAD, gate, hist, out);
+    for (m, &q) in near.iter().enumerate() {
+        fetch(m + AHEAD, gate, hist, out);
+        let k = q as usize - base;
         let was_active = gate[k].active;
         match kernel(pairs[k], &mut gate[k], &mut hist[k]) {
             Some(c) => {

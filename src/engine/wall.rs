@@ -110,6 +110,44 @@ impl Wall {
         }
     }
 
+    /// False only when a sphere at `x` of radius `r` cannot touch the wall after the sphere and
+    /// the wall have moved by less than `margin` in all (the wall by translation): the test of
+    /// the near list ([`crate::engine::world::World::update_lists`]).
+    ///
+    /// [`Self::geometry`] with `margin` is not such a test everywhere: its contact switches on
+    /// across a face (a sphere crossing a rim annulus from behind, or reaching a ring's shell
+    /// from outside beyond its end) with a finite overlap. Those pairs are kept here too, so
+    /// a pair left out is at least `margin` from any contact.
+    #[inline]
+    pub fn may_touch(&self, x: &Vec3, r: f64, margin: f64) -> bool {
+        let reach = r + margin;
+        match &self.shape {
+            WallShape::Plane { .. } => self.geometry(x, r, margin).is_some(),
+            WallShape::Cylinder {
+                base,
+                axis,
+                radius,
+                height,
+            } => {
+                let q = x - base;
+                let h = q.dot(axis);
+                let rd = (q - axis * h).norm();
+                (-reach..=height + reach).contains(&h) && rd > radius - reach
+            }
+            WallShape::Annulus {
+                centre,
+                normal,
+                inner,
+                outer,
+            } => {
+                let q = x - centre;
+                let dist = q.dot(normal);
+                let rd = (q - normal * dist).norm();
+                dist.abs() < reach && rd > inner - margin && rd < outer + margin
+            }
+        }
+    }
+
     /// Contact geometry with a sphere at `x` of radius `r`; pairs within `margin` of touching are
     /// reported too (negative overlap) so the caller can keep them in a Verlet list.
     #[inline]
@@ -287,5 +325,78 @@ mod tests {
         assert!((inside.overlap - beyond.overlap).abs() < 1e-12);
         assert!((inside.normal - beyond.normal).norm() < 1e-8);
         assert!((inside.overlap - (r - (1.0 - x))).abs() < 1e-15);
+    }
+
+    /// `may_touch` is conservative: a sphere it leaves out touches no wall after any move of
+    /// sphere and wall (a translation) shorter than the margin. Checked on random positions
+    /// around a plane, a ring (inside, beyond its ends, outside the shell) and a rim annulus
+    /// (both sides), each moved by 20 random displacements of length up to the margin; and it
+    /// keeps every pair that touches now.
+    #[test]
+    fn may_touch_leaves_out_only_pairs_a_short_move_cannot_bring_into_contact() {
+        use rand::{Rng, SeedableRng};
+        let walls = [
+            Wall::new(
+                "plane",
+                WallShape::Plane {
+                    point: Vec3::zeros(),
+                    normal: Vec3::z(),
+                },
+                WallMotion::Fixed,
+                0,
+            ),
+            ring(),
+            Wall::new(
+                "rim",
+                WallShape::Annulus {
+                    centre: Vec3::new(0.0, 0.0, 1.0),
+                    normal: Vec3::z(),
+                    inner: 1.0,
+                    outer: 1.5,
+                },
+                WallMotion::Fixed,
+                0,
+            ),
+        ];
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+        let (r, margin) = (0.3, 0.1);
+        let (mut left_out, mut kept) = (0, 0);
+        for w in &walls {
+            for _ in 0..20_000 {
+                let x = Vec3::new(
+                    rng.gen_range(-2.0..2.0),
+                    rng.gen_range(-2.0..2.0),
+                    rng.gen_range(-1.0..3.0),
+                );
+                let touching = w.geometry(&x, r, 0.0).is_some_and(|g| g.overlap > 0.0);
+                if w.may_touch(&x, r, margin) {
+                    kept += 1;
+                    continue;
+                }
+                assert!(!touching, "{}: a touching sphere at {x:?} left out", w.name);
+                left_out += 1;
+                for _ in 0..20 {
+                    let d = Vec3::new(
+                        rng.gen_range(-1.0..1.0),
+                        rng.gen_range(-1.0..1.0),
+                        rng.gen_range(-1.0..1.0),
+                    );
+                    if d.norm() == 0.0 {
+                        continue;
+                    }
+                    let y = x + d / d.norm() * (margin * rng.gen_range(0.0..1.0));
+                    assert!(
+                        w.geometry(&y, r, 0.0).is_none_or(|g| g.overlap <= 0.0),
+                        "{}: left out at {x:?}, touching at {y:?}",
+                        w.name
+                    );
+                }
+            }
+        }
+        // Both outcomes are exercised.
+        assert!(
+            left_out > 10_000 && kept > 5_000,
+            "{left_out} left out, {kept} kept"
+        );
     }
 }

@@ -83,6 +83,9 @@ impl Params {
 #[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct Stats {
     pub rebuilds: u64,
+    /// Builds of the near lists (see [`World::update_lists`]).
+    #[serde(default)]
+    pub near_builds: u64,
     pub kinetic: Vec<KineticEnergy>,
 }
 
@@ -118,6 +121,56 @@ pub struct World {
     /// thread count; workspace).
     #[serde(skip)]
     blocks: Blocks,
+    /// Width of the near lists as a fraction of the skin (see [`World::update_lists`]); 1 or
+    /// more visits every pair of the Verlet lists. A numerical setting: no result depends on it.
+    #[serde(skip, default = "default_near_fraction")]
+    pub near_fraction: f64,
+    /// When near lists are judged not to pay for their build (see [`NEAR_PAYBACK`], the
+    /// default); 0 keeps them always. Numerical, like `near_fraction`.
+    #[serde(skip, default = "default_near_payback")]
+    pub near_payback: f64,
+    /// Sphere positions and wall displacements when the near lists were built (workspace).
+    #[serde(skip)]
+    near_pos: Vec<Vec3>,
+    #[serde(skip)]
+    near_wall_disp: Vec<Vec3>,
+    /// The near lists hold every pair until the next rebuild of the Verlet lists: the last ones
+    /// did not last long enough to pay for their build (see [`NEAR_PAYBACK`]).
+    #[serde(skip)]
+    near_all: bool,
+    /// Step of the last near build.
+    #[serde(skip)]
+    near_step: u64,
+}
+
+/// The default width of the near lists, a fraction of the skin: on bench scenario A (skin
+/// 0.5 mm = r) it keeps the pairs within 0.1 mm, 2.86 per sphere of the Verlet list's 8.23.
+pub const NEAR_FRACTION: f64 = 0.2;
+
+/// A near list pays for its build (a distance for every pair of the Verlet lists, about what
+/// a kernel visit of a far pair costs) when the visits it saves over its life, `steps × (pairs
+/// − near pairs)`, exceed this many times the pairs. When one falls short, the kernels visit
+/// every pair until the Verlet lists are rebuilt, and the next one is tried. Where spheres move
+/// fast for a narrow skin (a deposition with a skin of 0.2 r), near lists would be rebuilt
+/// every few steps; on a packing at rest they last as long as the Verlet lists.
+pub const NEAR_PAYBACK: f64 = 2.0;
+
+fn default_near_fraction() -> f64 {
+    NEAR_FRACTION
+}
+
+fn default_near_payback() -> f64 {
+    NEAR_PAYBACK
+}
+
+/// How far the spheres and walls have moved since the Verlet and the near lists were built.
+struct Moved {
+    /// Largest sphere displacement since the Verlet lists were built (∞ if not built).
+    sphere: f64,
+    wall: f64,
+    /// The same since the near lists were built.
+    sphere_near: f64,
+    wall_near: f64,
 }
 
 /// Which of this step's per-sphere sums the kernels have already added up (for all but the
@@ -210,6 +263,12 @@ impl World {
             index: SphereIndex::default(),
             scattered: Scattered::None,
             blocks: Blocks::default(),
+            near_fraction: NEAR_FRACTION,
+            near_payback: NEAR_PAYBACK,
+            near_pos: Vec::new(),
+            near_wall_disp: Vec::new(),
+            near_all: false,
+            near_step: 0,
         }
     }
 
@@ -257,30 +316,111 @@ impl World {
         }
     }
 
-    /// True when some sphere (or wall) has moved far enough to invalidate the Verlet lists.
-    fn needs_rebuild(&self) -> bool {
-        if !self.built || self.build_pos.len() != self.state.spheres.len() {
-            return true;
-        }
-        let half = 0.5 * self.params.skin;
-        let max_sphere_sq = self
-            .state
-            .spheres
-            .pos
-            .par_iter()
+    /// How far spheres and walls have moved since the lists were built: one pass over the
+    /// spheres for both lists.
+    fn moved(&self) -> Moved {
+        let pos = &self.state.spheres.pos;
+        let n = pos.len();
+        let (built, near) = (
+            self.built && self.build_pos.len() == n,
+            self.near_pos.len() == n,
+        );
+        let at = |q: &[Vec3], k: usize, ok: bool| if ok { q[k] } else { pos[k] };
+        let (sq, sq_near) = (0..n)
+            .into_par_iter()
             .with_min_len(grain::REBUILD_TEST)
-            .zip(self.build_pos.par_iter())
-            .map(|(p, q)| (p - q).norm_squared())
-            .reduce(|| 0.0, f64::max);
-        let max_wall = self
-            .walls
-            .iter()
-            .zip(&self.build_wall_disp)
-            .map(|(w, d)| (w.displacement - d).norm())
-            .fold(0.0, f64::max);
+            .map(|k| {
+                let p = pos[k];
+                (
+                    (p - at(&self.build_pos, k, built)).norm_squared(),
+                    (p - at(&self.near_pos, k, near)).norm_squared(),
+                )
+            })
+            .reduce(|| (0.0, 0.0), |a, b| (a.0.max(b.0), a.1.max(b.1)));
+        let wall = |from: &[Vec3]| {
+            if from.len() != self.walls.len() {
+                return f64::INFINITY;
+            }
+            self.walls
+                .iter()
+                .zip(from)
+                .map(|(w, d)| (w.displacement - d).norm())
+                .fold(0.0, f64::max)
+        };
+        Moved {
+            sphere: if built { sq.sqrt() } else { f64::INFINITY },
+            wall: wall(&self.build_wall_disp),
+            sphere_near: if near { sq_near.sqrt() } else { f64::INFINITY },
+            wall_near: wall(&self.near_wall_disp),
+        }
+    }
+
+    /// True when some sphere (or wall) has moved far enough to invalidate the Verlet lists.
+    fn needs_rebuild(&self, m: &Moved) -> bool {
         // Sphere pairs approach by at most twice the largest sphere displacement; a sphere and a
         // wall by the sum of both displacements.
-        max_sphere_sq.sqrt() > half || max_sphere_sq.sqrt() + max_wall > 2.0 * half
+        let half = 0.5 * self.params.skin;
+        !self.built || m.sphere > half || m.sphere + m.wall > 2.0 * half
+    }
+
+    /// The width of the near lists (∞: every pair of the Verlet lists).
+    fn near_margin(&self) -> f64 {
+        if self.near_all || !(0.0..1.0).contains(&self.near_fraction) || self.near_fraction == 0.0 {
+            f64::INFINITY
+        } else {
+            self.near_fraction * self.params.skin
+        }
+    }
+
+    /// True when the near lists hold every pair that can touch at the current positions.
+    fn near_fits(&self, m: &Moved) -> bool {
+        if !self.contacts.near_ok() || !self.wall_contacts.near_ok() {
+            return false;
+        }
+        let margin = self.near_margin();
+        if margin.is_infinite() {
+            return true;
+        }
+        // As for the skin: a pair left out was at least `margin` from touching when the list
+        // was built. The factor leaves room for the rounding of the distances (1e-16 relative).
+        let reach = margin * (1.0 - 1e-6);
+        2.0 * m.sphere_near < reach && m.sphere_near + m.wall_near < reach
+    }
+
+    /// Builds both near lists at the current positions: the pairs of the Verlet lists within the
+    /// near margin of touching (all of them if it is infinite).
+    fn build_near(&mut self) {
+        let margin = self.near_margin();
+        let sp = &self.state.spheres;
+        if margin.is_infinite() {
+            self.contacts.build_near(|_| true);
+            self.wall_contacts.build_near(|_| true);
+        } else {
+            self.contacts.build_near(|(i, j)| {
+                let (i, j) = (i as usize, j as usize);
+                let reach = sp.radius[i] + sp.radius[j] + margin;
+                (sp.pos[j] - sp.pos[i]).norm_squared() < reach * reach
+            });
+            let walls = &self.walls;
+            self.wall_contacts.build_near(|(s, w)| {
+                let (s, w) = (s as usize, w as usize);
+                walls[w].may_touch(&sp.pos[s], sp.radius[s], margin)
+            });
+        }
+        self.near_pos.clone_from(&sp.pos);
+        self.near_wall_disp.clear();
+        self.near_wall_disp
+            .extend(self.walls.iter().map(|w| w.displacement));
+        self.near_step = self.step;
+        self.stats.near_builds += 1;
+    }
+
+    /// Builds the near lists if they do not describe the current lists (changed by hand, or
+    /// read from a checkpoint): for the stages called without [`Self::update_lists`].
+    fn check_near(&mut self) {
+        if !self.contacts.near_ok() || !self.wall_contacts.near_ok() {
+            self.build_near();
+        }
     }
 
     /// Rebuilds both candidate lists, carrying contact histories over.
@@ -310,6 +450,8 @@ impl World {
         self.index
             .refresh_live(&self.contacts.out, &self.wall_contacts.out);
         self.blocks.threads = 0;
+        // Near lists are tried again with every Verlet list.
+        self.near_all = false;
         self.build_pos.clone_from(&sp.pos);
         self.build_wall_disp = self.walls.iter().map(|w| w.displacement).collect();
         self.built = true;
@@ -334,11 +476,39 @@ impl World {
     }
 
     /// Stage 1 of [`Self::compute_forces`]: rebuilds the Verlet lists if some sphere or wall has
-    /// moved more than half the skin since the last build.
+    /// moved more than half the skin since the last build, and the near lists if it has moved
+    /// more than half their margin since theirs.
+    ///
+    /// Two levels: the Verlet lists (pairs within the skin) are costly to build (a cell search
+    /// and the merge of the histories) and last long when the skin is wide; the near lists keep
+    /// only their pairs within `near_fraction × skin` of touching (and every touching or bonded
+    /// pair), found by a pass over the Verlet lists, and the kernels visit only those. A pair
+    /// left out cannot touch before the next near build, so the kernel would have returned
+    /// nothing for it: the results are those of visiting every pair, bit for bit.
     pub fn update_lists(&mut self) {
-        if self.needs_rebuild() {
+        let m = self.moved();
+        if self.needs_rebuild(&m) {
             self.rebuild_lists();
         }
+        if !self.near_fits(&m) {
+            // Near lists that ran out before the Verlet lists: did they pay for their build?
+            let (ss, sw) = (&self.contacts, &self.wall_contacts);
+            if ss.near_ok() && sw.near_ok() && self.near_margin().is_finite() {
+                let all = (ss.len() + sw.len()) as f64;
+                let saved = all - (ss.near_len() + sw.near_len()) as f64;
+                let lasted = self.step.saturating_sub(self.near_step) as f64;
+                if lasted * saved < self.near_payback * all {
+                    self.near_all = true;
+                }
+            }
+            self.build_near();
+        }
+    }
+
+    /// Pairs in the sphere–sphere near list, of the Verlet list's, and whether the near lists
+    /// hold every pair until the next rebuild because the last ones did not pay.
+    pub fn near_lists(&self) -> (usize, usize, bool) {
+        (self.contacts.near_len(), self.contacts.len(), self.near_all)
     }
 
     /// Stage 2 of [`Self::compute_forces`]: sphere–sphere contacts, in parallel; each writes
@@ -356,6 +526,7 @@ impl World {
     /// 39 % of the 1-thread step.
     pub fn sphere_forces(&mut self) {
         self.check_index();
+        self.check_near();
         let dt = self.params.dt;
         let materials = &self.materials;
         let live = &mut self.index.ss_live;
@@ -387,6 +558,7 @@ impl World {
     /// [`Self::sphere_forces`] adds the sphere pairs (after them, as the gather adds them).
     pub fn wall_forces(&mut self) {
         self.check_index();
+        self.check_near();
         let dt = self.params.dt;
         let materials = &self.materials;
         let walls = &self.walls;
@@ -518,6 +690,7 @@ impl World {
     pub fn contact_kernel_only(&mut self) {
         let dt = self.params.dt;
         self.check_index();
+        self.check_near();
         let kin = Kin::of(&self.state);
         let materials = &self.materials;
         let live = &mut self.index.ss_live;
