@@ -124,6 +124,8 @@ enum Near {
     Always(f64),
     /// The engine's default: near lists where they pay.
     Default,
+    /// The width changed by hand every 1,000 steps (0.05, 0.2, 1, 0.05, …; always kept).
+    Switching,
 }
 
 /// Near lists of the engine's default width, always used.
@@ -143,6 +145,7 @@ fn run_on(threads: usize, near: Near, text: &str) -> World {
             w.near_payback = 0.0;
         }
         Near::Default => {}
+        Near::Switching => w.near_payback = 0.0,
     }
     for v in w.state.bodies.vel.iter_mut() {
         *v = Vec3::new(0.0, 0.0, -0.5);
@@ -150,6 +153,9 @@ fn run_on(threads: usize, near: Near, text: &str) -> World {
     w.state.update_all_members();
     pool.install(|| {
         for k in 0..steps {
+            if matches!(near, Near::Switching) && k % 1000 == 0 {
+                w.near_fraction = [0.05, 0.2, 1.0][(k / 1000 % 3) as usize];
+            }
             w.compute_forces();
             // The sums the kernels make (one block of spheres per thread, the spheres on a
             // block's edge gathered) are a gather of every sphere in list order, bit for bit.
@@ -248,6 +254,8 @@ region = { min = [0, 0, 0], max = [10e-3, 10e-3, 48e-3] }"#;
     );
     assert_near_lists_used(&a);
     assert_identical(&a, &b);
+    // Near lists made narrower and wider by hand mid-run.
+    assert_identical(&a, &run_on(2, Near::Switching, &text));
 }
 
 #[test]

@@ -141,6 +141,10 @@ pub struct World {
     /// Step of the last near build.
     #[serde(skip)]
     near_step: u64,
+    /// The margin the near lists were built with (∞: every pair). Their validity is judged by
+    /// it, not by the current setting, which may have been changed by hand since.
+    #[serde(skip)]
+    near_built: f64,
 }
 
 /// The default width of the near lists, a fraction of the skin: on bench scenario A (skin
@@ -269,6 +273,7 @@ impl World {
             near_wall_disp: Vec::new(),
             near_all: false,
             near_step: 0,
+            near_built: f64::INFINITY,
         }
     }
 
@@ -377,7 +382,13 @@ impl World {
         if !self.contacts.near_ok() || !self.wall_contacts.near_ok() {
             return false;
         }
-        let margin = self.near_margin();
+        // Judged by the margin they were built with: near lists built narrower than the current
+        // setting stay valid by their own margin; wider ones (the setting was narrowed by hand)
+        // are built again at once.
+        let margin = self.near_built;
+        if margin > self.near_margin() {
+            return false;
+        }
         if margin.is_infinite() {
             return true;
         }
@@ -412,6 +423,7 @@ impl World {
         self.near_wall_disp
             .extend(self.walls.iter().map(|w| w.displacement));
         self.near_step = self.step;
+        self.near_built = margin;
         self.stats.near_builds += 1;
     }
 
