@@ -170,11 +170,9 @@ struct OurTiming {
     rebuilds: u64,
     /// Spheres whose sums were gathered at the edges of the threads' blocks, of all.
     gathered: (usize, usize),
-    /// Near-list builds in the timed steps, and the near list's sphere pairs at the end.
+    /// Near-list builds in the timed steps, and the near list at the end.
     near_builds: u64,
-    near_pairs: usize,
-    near_all: bool,
-    near_width: f64,
+    near: crate::engine::world::NearLists,
 }
 
 fn time_ours(
@@ -248,13 +246,7 @@ fn time_ours(
             rebuilds,
             gathered: w.gathered_spheres(),
             near_builds,
-            near_pairs: w.near_lists().0,
-            near_all: w.near_lists().2,
-            near_width: if w.near_fraction > 0.0 && w.near_fraction < 1.0 {
-                w.near_fraction * w.params.skin
-            } else {
-                f64::INFINITY
-            },
+            near: w.near_lists(),
         }
     }))
 }
@@ -723,11 +715,11 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
                 o.gathered.1,
                 o.rebuilds,
                 opts.steps,
-                o.near_pairs as f64 / n as f64,
-                if o.near_all {
+                o.near.pairs as f64 / n as f64,
+                if o.near.all_until_rebuild {
                     "every pair: the last near lists did not last long enough to pay".into()
-                } else if o.near_width.is_finite() {
-                    format!("pairs within {:.3} mm of touching", o.near_width * 1e3)
+                } else if o.near.margin.is_finite() {
+                    format!("pairs within {:.3} mm of touching", o.near.margin * 1e3)
                 } else {
                     "off: every pair of the Verlet list".into()
                 },

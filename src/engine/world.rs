@@ -167,6 +167,19 @@ fn default_near_payback() -> f64 {
     NEAR_PAYBACK
 }
 
+/// The sphere–sphere near list ([`World::near_lists`]).
+#[derive(Debug, Clone, Copy)]
+pub struct NearLists {
+    /// Pairs in it, and in the Verlet list.
+    pub pairs: usize,
+    pub candidates: usize,
+    /// The margin it was built with (∞: every pair of the Verlet list).
+    pub margin: f64,
+    /// It holds every pair until the next Verlet rebuild, because the last near lists did not
+    /// last long enough to pay for their build.
+    pub all_until_rebuild: bool,
+}
+
 /// How far the spheres and walls have moved since the Verlet and the near lists were built.
 struct Moved {
     /// Largest sphere displacement since the Verlet lists were built (∞ if not built).
@@ -368,18 +381,24 @@ impl World {
         !self.built || m.sphere > half || m.sphere + m.wall > 2.0 * half
     }
 
-    /// The width of the near lists (∞: every pair of the Verlet lists).
+    /// The width of the next near lists (∞: every pair of the Verlet lists).
     fn near_margin(&self) -> f64 {
-        if self.near_all || !(0.0..1.0).contains(&self.near_fraction) || self.near_fraction == 0.0 {
+        let on = self.near_fraction > 0.0 && self.near_fraction < 1.0;
+        if self.near_all || !on {
             f64::INFINITY
         } else {
             self.near_fraction * self.params.skin
         }
     }
 
+    /// True when both near lists were built for the current Verlet lists.
+    fn near_built_for_lists(&self) -> bool {
+        self.contacts.near_ok() && self.wall_contacts.near_ok()
+    }
+
     /// True when the near lists hold every pair that can touch at the current positions.
     fn near_fits(&self, m: &Moved) -> bool {
-        if !self.contacts.near_ok() || !self.wall_contacts.near_ok() {
+        if !self.near_built_for_lists() {
             return false;
         }
         // Judged by the margin they were built with: near lists built narrower than the current
@@ -430,7 +449,7 @@ impl World {
     /// Builds the near lists if they do not describe the current lists (changed by hand, or
     /// read from a checkpoint): for the stages called without [`Self::update_lists`].
     fn check_near(&mut self) {
-        if !self.contacts.near_ok() || !self.wall_contacts.near_ok() {
+        if !self.near_built_for_lists() {
             self.build_near();
         }
     }
@@ -503,9 +522,14 @@ impl World {
             self.rebuild_lists();
         }
         if !self.near_fits(&m) {
-            // Near lists that ran out before the Verlet lists: did they pay for their build?
-            let (ss, sw) = (&self.contacts, &self.wall_contacts);
-            if ss.near_ok() && sw.near_ok() && self.near_margin().is_finite() {
+            // Near lists that ran out before the Verlet lists, by the spheres' and walls' moves
+            // (not rebuilt with them, nor wider than a setting narrowed by hand): did they pay
+            // for their build?
+            let ran_out = self.near_built_for_lists()
+                && self.near_built.is_finite()
+                && self.near_built <= self.near_margin();
+            if ran_out {
+                let (ss, sw) = (&self.contacts, &self.wall_contacts);
                 let all = (ss.len() + sw.len()) as f64;
                 let saved = all - (ss.near_len() + sw.near_len()) as f64;
                 let lasted = self.step.saturating_sub(self.near_step) as f64;
@@ -517,10 +541,14 @@ impl World {
         }
     }
 
-    /// Pairs in the sphere–sphere near list, of the Verlet list's, and whether the near lists
-    /// hold every pair until the next rebuild because the last ones did not pay.
-    pub fn near_lists(&self) -> (usize, usize, bool) {
-        (self.contacts.near_len(), self.contacts.len(), self.near_all)
+    /// What the sphere–sphere near list holds now.
+    pub fn near_lists(&self) -> NearLists {
+        NearLists {
+            pairs: self.contacts.near_len(),
+            candidates: self.contacts.len(),
+            margin: self.near_built,
+            all_until_rebuild: self.near_all,
+        }
     }
 
     /// Stage 2 of [`Self::compute_forces`]: sphere–sphere contacts, in parallel; each writes

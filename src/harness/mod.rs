@@ -555,7 +555,6 @@ fn live_runs(
     log: &mut dyn FnMut(&str),
 ) -> Vec<Timed> {
     use std::sync::atomic::{AtomicUsize, Ordering};
-    use std::sync::Mutex;
     let jobs = jobs.clamp(1, seeds.len().max(1));
     if seeds.len() > 1 {
         log(&format!(
@@ -565,7 +564,6 @@ fn live_runs(
             seeds.len()
         ));
     }
-    let slots: Vec<Mutex<Option<Timed>>> = seeds.iter().map(|_| Mutex::new(None)).collect();
     let next = AtomicUsize::new(0);
     let one = |k: usize| {
         let (run, seed) = (&ours[k], seeds[k]);
@@ -583,38 +581,29 @@ fn live_runs(
         );
         (r, t0.elapsed().as_secs_f64())
     };
-    std::thread::scope(|s| {
-        for _ in 0..jobs {
-            s.spawn(|| loop {
-                let k = next.fetch_add(1, Ordering::SeqCst);
-                if k >= seeds.len() {
-                    break;
-                }
-                let r = one(k);
-                // A poisoned slot can only come from a panic in another worker, which the
-                // scope re-raises anyway.
-                if let Ok(mut slot) = slots[k].lock() {
-                    *slot = Some(r);
-                }
-            });
-        }
-    });
-    slots
-        .into_iter()
-        .zip(seeds)
-        .map(|(m, &seed)| {
-            m.into_inner().ok().flatten().unwrap_or_else(|| {
-                (
-                    Err(HarnessError::External {
-                        program: code.program().into(),
-                        message: format!("the live run of seed {seed} did not report"),
-                        log: None,
-                    }),
-                    0.0,
-                )
+    // Each worker takes the next seed index until none is left; every index is taken once.
+    let mut done: Vec<(usize, Timed)> = std::thread::scope(|s| {
+        let workers: Vec<_> = (0..jobs)
+            .map(|_| {
+                s.spawn(|| {
+                    let mut mine = Vec::new();
+                    loop {
+                        let k = next.fetch_add(1, Ordering::SeqCst);
+                        if k >= seeds.len() {
+                            break mine;
+                        }
+                        mine.push((k, one(k)));
+                    }
+                })
             })
-        })
-        .collect()
+            .collect();
+        workers
+            .into_iter()
+            .flat_map(|w| w.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+            .collect()
+    });
+    done.sort_by_key(|(k, _)| *k);
+    done.into_iter().map(|(_, r)| r).collect()
 }
 
 /// Runs one case: our engine for every seed, then each reference code (live or committed),
