@@ -114,8 +114,9 @@ pub enum Command {
         /// Folder of the committed references (default: reference/ of the source tree).
         #[arg(long)]
         reference: Option<PathBuf>,
-        /// With --live: reference runs of a case's seeds at once (default: the number of cores;
-        /// each YADE or LIGGGHTS run is single-threaded, and the results do not depend on it).
+        /// Runs of a statistical case's seeds at once, ours and with --live the references'
+        /// (default: all of them up to twice the cores, else one per core). Each run is
+        /// single-threaded, and the results do not depend on it.
         #[arg(long, value_parser = clap::value_parser!(u16).range(1..=64))]
         jobs: Option<u16>,
     },

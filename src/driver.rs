@@ -6,7 +6,7 @@ use crate::io::output::{self, Manifest, OutputError, RunWriter};
 use std::path::Path;
 
 /// Called every so often with `(step, steps, simulated time)`.
-pub type Progress<'a> = &'a mut dyn FnMut(u64, u64, f64);
+pub type Progress<'a> = &'a mut (dyn FnMut(u64, u64, f64) + Send);
 
 /// Summary of a finished run.
 #[derive(Debug, Clone)]

@@ -38,15 +38,10 @@ fn model_runs_setup(
     Ok(pool(threads)?.0)
 }
 
-/// The machine's cores (1 if unknown).
-fn cores() -> usize {
-    std::thread::available_parallelism()
-        .map(|n| n.get())
-        .unwrap_or(1)
-}
-
 fn pool(threads: Option<u16>) -> Result<(rayon::ThreadPool, usize)> {
-    let n = threads.map(usize::from).unwrap_or_else(cores);
+    let n = threads
+        .map(usize::from)
+        .unwrap_or_else(sandrubber::parallel::cores);
     let p = rayon::ThreadPoolBuilder::new()
         .num_threads(n)
         .build()
@@ -916,7 +911,7 @@ fn try_main(cli: Cli) -> Result<()> {
                 out: out.clone(),
                 reference_dir: reference.unwrap_or_else(harness::default_reference_dir),
                 artefacts: true,
-                jobs: jobs.map(usize::from).unwrap_or_else(cores),
+                jobs: jobs.map(usize::from),
             };
             harness::select(&opts.cases, opts.all)?;
             println!("{}\n", harness::RELATIVE);

@@ -63,10 +63,17 @@ fn outputs(dir: &Path, top: &[&str]) -> Vec<(String, Vec<u8>)> {
     files
 }
 
-fn run_to_end(args: &[&str]) -> std::process::Output {
+/// The direct-shear runs of this file use one thread, the scenario runs two: the two tests run
+/// at the same time, and the micro specimen (487 spheres) is too small to gain from a second
+/// thread (it took 41 s on two against 35 s on one, most of the difference spent waking and
+/// parking threads). Results do not depend on the thread count (tests/deposition.rs, shear.rs).
+const SHEAR_THREADS: &str = "1";
+const SCENARIO_THREADS: &str = "2";
+
+fn run_to_end(args: &[&str], threads: &str) -> std::process::Output {
     Command::new(bin())
         .args(args)
-        .args(["--threads", "2"])
+        .args(["--threads", threads])
         .output()
         .unwrap()
 }
@@ -81,7 +88,10 @@ fn killed_runs_resume_bit_identical_to_an_uninterrupted_run() {
     // The uninterrupted run, without checkpoints: saving must not disturb the run either.
     let a = root.join("a");
     let t = Instant::now();
-    let out = run_to_end(&["shear", cfg_s, "--out", a.to_str().unwrap()]);
+    let out = run_to_end(
+        &["shear", cfg_s, "--out", a.to_str().unwrap()],
+        SHEAR_THREADS,
+    );
     assert!(
         out.status.success(),
         "{}",
@@ -125,7 +135,7 @@ fn killed_runs_resume_bit_identical_to_an_uninterrupted_run() {
             ]);
         }
         let mut child = cmd
-            .args(["--threads", "2"])
+            .args(["--threads", SHEAR_THREADS])
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
             .spawn()
@@ -304,7 +314,7 @@ fn a_killed_scenario_run_resumes_bit_identical() {
     std::fs::write(&file, SCENARIO).unwrap();
     let f = file.to_str().unwrap();
     let a = root.join("a");
-    let out = run_to_end(&["run", f, "--out", a.to_str().unwrap()]);
+    let out = run_to_end(&["run", f, "--out", a.to_str().unwrap()], SCENARIO_THREADS);
     assert!(
         out.status.success(),
         "{}",
@@ -321,7 +331,7 @@ fn a_killed_scenario_run_resumes_bit_identical() {
             "--checkpoint-every",
             "3000",
             "--threads",
-            "2",
+            SCENARIO_THREADS,
         ])
         .stdout(Stdio::null())
         .stderr(Stdio::null())
@@ -342,7 +352,7 @@ fn a_killed_scenario_run_resumes_bit_identical() {
     child.kill().ok();
     child.wait().unwrap();
     assert!(killed, "the run ended before it could be killed");
-    let out = run_to_end(&["run", "--resume", b_s]);
+    let out = run_to_end(&["run", "--resume", b_s], SCENARIO_THREADS);
     assert!(
         out.status.success(),
         "{}",

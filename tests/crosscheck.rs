@@ -28,7 +28,7 @@ fn options(out: PathBuf, live: Vec<Code>) -> Options {
         out,
         reference_dir: harness::default_reference_dir(),
         artefacts: false,
-        jobs: 2,
+        jobs: None,
     }
 }
 

@@ -78,20 +78,23 @@ fn deposited_packing_rests_on_the_bottom_wall() {
     let weight: f64 = w.state.bodies.mass.iter().sum::<f64>() * 9.81;
     // Run until the bottom force has stayed within 1e-4 of the weight for three checks in a row
     // (or the step budget is used up; the assertion below then fails).
-    let mut calm = 0;
-    for k in 0..steps {
-        w.step();
-        if k % 5000 == 4999 {
-            if (-w.walls[0].force.z / weight - 1.0).abs() < 1e-4 {
-                calm += 1;
-            } else {
-                calm = 0;
-            }
-            if calm == 3 {
-                break;
+    // On a pool thread (see `parallel::on_worker`).
+    sandrubber::parallel::on_worker(|| {
+        let mut calm = 0;
+        for k in 0..steps {
+            w.step();
+            if k % 5000 == 4999 {
+                if (-w.walls[0].force.z / weight - 1.0).abs() < 1e-4 {
+                    calm += 1;
+                } else {
+                    calm = 0;
+                }
+                if calm == 3 {
+                    break;
+                }
             }
         }
-    }
+    });
     w.compute_forces();
     let bottom = -w.walls[0].force.z;
     let ke = w.kinetic_energy_now();
@@ -171,6 +174,12 @@ fn run_on(threads: usize, near: Near, text: &str) -> World {
     if threads > 1 {
         let (gathered, n) = w.gathered_spheres();
         eprintln!("{threads} threads: {gathered} of {n} spheres' sums gathered at block edges");
+        // Small lists get one block (no thread handed a few pairs); these runs must end with
+        // several, or the comparison with one thread would prove nothing.
+        assert!(
+            gathered > 0,
+            "{threads} threads: one block of spheres at the end"
+        );
     }
     eprintln!(
         "{threads} threads, near lists {} of the skin: {} near builds, {} list rebuilds; {} of {} sphere pairs in the near list at the end",

@@ -418,18 +418,22 @@ region = {{ min = [0, 0, 0], max = [0.02, 0.02, 0.02] }}
         ) * 0.2;
     }
     w.state.update_all_members();
-    let mut e0 = f64::NAN;
-    let mut worst: f64 = 0.0;
-    for _ in 0..steps {
-        w.compute_forces();
-        let e = w.kinetic_energy_now() + w.elastic_energy();
-        if e0.is_nan() {
-            e0 = e;
+    // The loop on a pool thread: from the test's own thread each step's parallel loops would
+    // hand their work over and back (see `parallel::on_worker`).
+    sandrubber::parallel::on_worker(|| {
+        let mut e0 = f64::NAN;
+        let mut worst: f64 = 0.0;
+        for _ in 0..steps {
+            w.compute_forces();
+            let e = w.kinetic_energy_now() + w.elastic_energy();
+            if e0.is_nan() {
+                e0 = e;
+            }
+            worst = worst.max((e / e0 - 1.0).abs());
+            w.integrate();
         }
-        worst = worst.max((e / e0 - 1.0).abs());
-        w.integrate();
-    }
-    worst
+        worst
+    })
 }
 
 #[test]

@@ -56,10 +56,19 @@ fn run(rubber: f64, variant: &str, seed: u64) -> Run {
     }
 }
 
-/// Pure sand (clumps), 40 % rubber (clumps).
-fn runs() -> &'static [Run; 2] {
-    static R: OnceLock<[Run; 2]> = OnceLock::new();
-    R.get_or_init(|| [run(0.0, "clumps", 1), run(0.4, "clumps", 1)])
+/// Pure sand (clumps), 40 % rubber (clumps), pure sand (spheres): run side by side, each on a
+/// thread of its own (results do not depend on the thread count).
+fn runs() -> &'static [Run; 3] {
+    static R: OnceLock<[Run; 3]> = OnceLock::new();
+    R.get_or_init(|| {
+        let specs = [(0.0, "clumps"), (0.4, "clumps"), (0.0, "spheres")];
+        let jobs = sandrubber::parallel::jobs_for(specs.len(), None);
+        let mut done = sandrubber::parallel::side_by_side(specs.len(), jobs, |k| {
+            sandrubber::parallel::on_one_thread(|| run(specs[k].0, specs[k].1, 1))
+        })
+        .into_iter();
+        std::array::from_fn(|_| done.next().unwrap())
+    })
 }
 
 #[test]
@@ -94,7 +103,7 @@ fn preparation_meets_the_requested_mass_fraction_and_reports_porosity() {
 
 #[test]
 fn servo_holds_the_normal_stress_within_two_percent() {
-    for r in runs() {
+    for r in &runs()[..2] {
         // Means over each row interval (0.4 % strain here); the instantaneous force fluctuates
         // with the contact network, the requirement is on the held stress as the curve reads it.
         let s = &r.summary.servo;
@@ -110,7 +119,7 @@ fn servo_holds_the_normal_stress_within_two_percent() {
 
 #[test]
 fn more_rubber_lowers_the_peak_and_the_dilation() {
-    let [sand, rubber] = runs();
+    let [sand, rubber, _] = runs();
     let (a, b) = (&sand.summary, &rubber.summary);
     eprintln!(
         "peak τ: sand {:.2} kPa, 40 % rubber {:.2} kPa; final εv: {:+.3} %, {:+.3} %; ψ {:.2}°, {:.2}°",
@@ -137,8 +146,7 @@ fn more_rubber_lowers_the_peak_and_the_dilation() {
 /// literature on grain shape finds, is asserted.
 #[test]
 fn spheres_give_less_strength_and_less_dilation_than_clumps() {
-    let clumps = &runs()[0];
-    let spheres = run(0.0, "spheres", 1);
+    let [clumps, _, spheres] = runs();
     let (a, b) = (&clumps.summary, &spheres.summary);
     eprintln!(
         "peak τ: clumps {:.2} kPa, spheres {:.2} kPa; final εv: {:+.3} %, {:+.3} %; ψ {:.2}°, {:.2}°",
@@ -379,7 +387,7 @@ vtk_frames = 1
     assert!(s.preparation.too_loose(), "{report}");
     assert!(report.contains("THE SPECIMEN IS TOO LOOSE"), "{report}");
     // The healthy runs of this file are not flagged.
-    for r in runs() {
+    for r in &runs()[..2] {
         assert!(!r.summary.preparation.too_loose(), "{}", r.summary.name);
         assert!(!shear::report::summary_text(&r.summary).contains("TOO LOOSE"));
     }

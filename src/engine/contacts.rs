@@ -470,9 +470,14 @@ pub struct Blocks {
 
 impl Blocks {
     /// Blocks for `threads` threads over `n` spheres, cut where each holds about the same
-    /// number of sphere–sphere pairs.
+    /// number of sphere–sphere pairs. A block gets at least [`grain::PAIRS`] candidate pairs
+    /// (sphere–sphere and sphere–wall): below that one block is planned and the kernels run on
+    /// the calling thread. Handing a few dozen pairs to another thread every step costs more
+    /// than the pairs (a clump on a plane, 30,000 steps: 0.06 s of work on one thread, 3 s
+    /// with two blocks, nearly all of it waking and parking threads). The sums do not depend
+    /// on the number of blocks (see above), so neither do the results.
     pub fn plan(threads: usize, n: usize, ss: &[(u32, u32)], sw: &[(u32, u32)]) -> Blocks {
-        let p = threads.max(1);
+        let p = threads.min((ss.len() + sw.len()) / grain::PAIRS).max(1);
         let mut sphere_at = vec![0u32];
         for b in 1..p {
             let k = b * ss.len() / p;
@@ -498,7 +503,7 @@ impl Blocks {
         }
         let boundaries = boundary.iter().filter(|&&x| x).count();
         Blocks {
-            threads: p,
+            threads: threads.max(1),
             sphere_at,
             ss_at,
             sw_at,

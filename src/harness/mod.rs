@@ -190,7 +190,13 @@ pub fn export_state(case: &Case, seed: u64) -> Result<(World, String, u64, u64),
 /// last (`k = output.history_every` of the scenario, or the prepared case's interval); writes a
 /// VTK series (physical time) into `vtk_dir` when given. A servo-held plate (case 9) gets its
 /// velocity after the forces of each step, before the probes are read.
+/// The loop runs on a pool thread ([`crate::parallel::on_worker`]).
 pub fn run_ours(case: &Case, seed: u64, vtk_dir: Option<&Path>) -> Result<OurRun, HarnessError> {
+    crate::parallel::on_worker(|| run_ours_here(case, seed, vtk_dir))
+}
+
+/// [`run_ours`] on the calling thread.
+fn run_ours_here(case: &Case, seed: u64, vtk_dir: Option<&Path>) -> Result<OurRun, HarnessError> {
     let (
         Start {
             mut world,
@@ -396,8 +402,9 @@ pub struct Options {
     pub reference_dir: PathBuf,
     /// Write VTK series and plots (off in the test suite, for speed).
     pub artefacts: bool,
-    /// Live reference runs of one case's seeds at once (each is single-threaded).
-    pub jobs: usize,
+    /// Runs of one case's seeds at once, ours and the live references' (each single-threaded);
+    /// `None`: [`crate::parallel::jobs_for`].
+    pub jobs: Option<usize>,
 }
 
 /// Where a reference history came from in a report.
@@ -542,8 +549,8 @@ type Timed = (Result<external::LiveRun, HarnessError>, f64);
 ///
 /// YADE and LIGGGHTS run single-threaded here (`OMP_NUM_THREADS=1`, no `-j`), and the seeds are
 /// independent processes in their own scratch folders, so running them side by side changes no
-/// result, only the wall time: on two cores the three mini-shear seeds take two rounds instead
-/// of three. The results are taken in seed order, so the report does not depend on which run
+/// result, only the wall time ([`crate::parallel::jobs_for`]: on two cores the three
+/// mini-shear seeds all at once). The results are taken in seed order, so the report does not depend on which run
 /// finished first.
 fn live_runs(
     case: &Case,
@@ -551,11 +558,10 @@ fn live_runs(
     ours: &[OurRun],
     seeds: &[u64],
     case_dir: &Path,
-    jobs: usize,
+    jobs: Option<usize>,
     log: &mut dyn FnMut(&str),
 ) -> Vec<Timed> {
-    use std::sync::atomic::{AtomicUsize, Ordering};
-    let jobs = jobs.clamp(1, seeds.len().max(1));
+    let jobs = crate::parallel::jobs_for(seeds.len(), jobs);
     if seeds.len() > 1 {
         log(&format!(
             "{}: {} runs of {} seeds, {jobs} at a time",
@@ -564,7 +570,6 @@ fn live_runs(
             seeds.len()
         ));
     }
-    let next = AtomicUsize::new(0);
     let one = |k: usize| {
         let (run, seed) = (&ours[k], seeds[k]);
         let keep = seed_dir(case, case_dir, seed).join(code.key());
@@ -581,29 +586,36 @@ fn live_runs(
         );
         (r, t0.elapsed().as_secs_f64())
     };
-    // Each worker takes the next seed index until none is left; every index is taken once.
-    let mut done: Vec<(usize, Timed)> = std::thread::scope(|s| {
-        let workers: Vec<_> = (0..jobs)
-            .map(|_| {
-                s.spawn(|| {
-                    let mut mine = Vec::new();
-                    loop {
-                        let k = next.fetch_add(1, Ordering::SeqCst);
-                        if k >= seeds.len() {
-                            break mine;
-                        }
-                        mine.push((k, one(k)));
-                    }
-                })
-            })
-            .collect();
-        workers
-            .into_iter()
-            .flat_map(|w| w.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
-            .collect()
-    });
-    done.sort_by_key(|(k, _)| *k);
-    done.into_iter().map(|(_, r)| r).collect()
+    crate::parallel::side_by_side(seeds.len(), jobs, one)
+}
+
+/// Our runs of `case` for every seed, each with its wall time in seconds, in seed order.
+///
+/// The seeds of a statistical case run side by side (`jobs_for`), each on a
+/// one-thread pool of its own: independent runs share no data, so this is the cheapest use of
+/// the cores (the mini shear's steps are too short to gain much from a second thread). One
+/// seed, or `jobs` = 1, runs each seed on all the threads of the current pool. Results do not
+/// depend on the thread count, so neither choice changes a number.
+fn our_runs(
+    case: &Case,
+    seeds: &[u64],
+    case_dir: &Path,
+    opts: &Options,
+) -> Vec<Result<(OurRun, f64), HarnessError>> {
+    let jobs = crate::parallel::jobs_for(seeds.len(), opts.jobs);
+    let one = |k: usize| {
+        let d = seed_dir(case, case_dir, seeds[k]);
+        let vtk = opts.artefacts.then(|| d.join("ours"));
+        let t0 = std::time::Instant::now();
+        run_ours(case, seeds[k], vtk.as_deref()).map(|r| (r, t0.elapsed().as_secs_f64()))
+    };
+    if seeds.len() > 1 && jobs > 1 {
+        crate::parallel::side_by_side(seeds.len(), jobs, |k| {
+            crate::parallel::on_one_thread(|| one(k))
+        })
+    } else {
+        (0..seeds.len()).map(one).collect()
+    }
 }
 
 /// Runs one case: our engine for every seed, then each reference code (live or committed),
@@ -626,13 +638,16 @@ pub fn run_case(
         errors: Vec::new(),
     };
     let seeds = case.seeds();
-    let mut ours = Vec::new();
     for &seed in &seeds {
+        mkdir(&seed_dir(case, &case_dir, seed))?;
+    }
+    let mut ours = Vec::new();
+    for (result, &seed) in our_runs(case, &seeds, &case_dir, opts)
+        .into_iter()
+        .zip(&seeds)
+    {
+        let (run, secs) = result?;
         let d = seed_dir(case, &case_dir, seed);
-        mkdir(&d)?;
-        let vtk = opts.artefacts.then(|| d.join("ours"));
-        let t0 = std::time::Instant::now();
-        let run = run_ours(case, seed, vtk.as_deref())?;
         log(&format!(
             "{}: our run{} done in {:.1} s ({} steps, {} rows)",
             case.id,
@@ -641,7 +656,7 @@ pub fn run_case(
             } else {
                 String::new()
             },
-            t0.elapsed().as_secs_f64(),
+            secs,
             run.steps,
             run.history.len()
         ));

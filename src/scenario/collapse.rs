@@ -116,6 +116,11 @@ pub fn run_collapse_with(
     o: &Options,
     vtk: Option<&Path>,
 ) -> Result<Heap, crate::io::output::OutputError> {
+    crate::parallel::on_worker(|| collapse_here(o, vtk))
+}
+
+/// [`run_collapse_with`] on the calling thread.
+fn collapse_here(o: &Options, vtk: Option<&Path>) -> Result<Heap, crate::io::output::OutputError> {
     let mut w = config::from_str(&scenario(o), "collapse (built in)", Path::new("."))
         .expect("built-in scenario is valid")
         .world;

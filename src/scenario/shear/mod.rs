@@ -30,7 +30,7 @@ use specimen::{BodyInfo, BoxWalls, GrainShape, LayerReport, Specimen};
 use std::f64::consts::PI;
 
 /// Progress callback: `(stage, fraction done)`.
-pub type Progress<'a> = &'a mut dyn FnMut(&str, f64);
+pub type Progress<'a> = &'a mut (dyn FnMut(&str, f64) + Send);
 
 /// Root-mean-square body speed, m/s (a scale-free "at rest" test).
 pub fn rms_speed(w: &World) -> f64 {
@@ -811,7 +811,9 @@ pub fn execute(
     let p = dir.join("run_config.txt");
     crate::io::atomic::write_atomic(&p, cfg_text.as_bytes())
         .map_err(|e| format!("{}: {e}", p.display()))?;
-    execute_from(cfg, &shapes, &materials, dir, progress, Vec::new(), None)
+    crate::parallel::on_worker(|| {
+        execute_from(cfg, &shapes, &materials, dir, progress, Vec::new(), None)
+    })
 }
 
 /// Continues the run in `dir` from its checkpoint, with the configuration stored there (its
@@ -854,15 +856,17 @@ pub fn resume(
         ),
         0.0,
     );
-    let (text, outcome) = execute_from(
-        &cfg,
-        &saved.shapes,
-        &saved.materials,
-        dir,
-        progress,
-        saved.pvd,
-        Some(saved.state),
-    )?;
+    let (text, outcome) = crate::parallel::on_worker(|| {
+        execute_from(
+            &cfg,
+            &saved.shapes,
+            &saved.materials,
+            dir,
+            progress,
+            saved.pvd,
+            Some(saved.state),
+        )
+    })?;
     Ok((text, outcome, cfg))
 }
 
