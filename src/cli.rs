@@ -115,8 +115,8 @@ pub enum Command {
         #[arg(long)]
         reference: Option<PathBuf>,
         /// Runs of a statistical case's seeds at once, ours and with --live the references'
-        /// (default: all of them up to twice the cores, else one per core). Each run is
-        /// single-threaded, and the results do not depend on it.
+        /// (default: one per core). Each run is single-threaded, and the results do not depend
+        /// on it.
         #[arg(long, value_parser = clap::value_parser!(u16).range(1..=64))]
         jobs: Option<u16>,
     },

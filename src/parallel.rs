@@ -57,15 +57,12 @@ pub fn side_by_side<T: Send>(n: usize, jobs: usize, one: impl Fn(usize) -> T + S
     done.into_iter().map(|(_, r)| r).collect()
 }
 
-/// How many of `n` independent single-threaded runs to start at once: `jobs` if given (at most
-/// `n`), else all of them when they are at most twice the cores, else one per core. Runs of
-/// similar length all started at once end after about `n / cores` run times instead of
-/// `ceil(n / cores)`: three seeds on two cores take 1.5 run times instead of 2 (the second round
-/// would leave a core idle). Past twice the cores the wait is no shorter, only the memory larger.
+/// How many of `n` independent single-threaded runs to start at once: `jobs` if given, else one
+/// per core; at most `n`. More runs than cores do not end sooner: the four YADE depositions of
+/// cross-check case 6 on two cores took 231 s all at once against 184 s two at a time (432 s
+/// against 293 s of CPU time: runs sharing a core evict each other's caches).
 pub fn jobs_for(n: usize, jobs: Option<usize>) -> usize {
-    let c = cores();
-    jobs.unwrap_or(if n <= 2 * c { n } else { c })
-        .clamp(1, n.max(1))
+    jobs.unwrap_or_else(cores).clamp(1, n.max(1))
 }
 
 /// The machine's cores (1 if unknown).

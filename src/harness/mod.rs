@@ -549,8 +549,7 @@ type Timed = (Result<external::LiveRun, HarnessError>, f64);
 ///
 /// YADE and LIGGGHTS run single-threaded here (`OMP_NUM_THREADS=1`, no `-j`), and the seeds are
 /// independent processes in their own scratch folders, so running them side by side changes no
-/// result, only the wall time ([`crate::parallel::jobs_for`]: on two cores the three
-/// mini-shear seeds all at once). The results are taken in seed order, so the report does not depend on which run
+/// result, only the wall time ([`crate::parallel::jobs_for`]). The results are taken in seed order, so the report does not depend on which run
 /// finished first.
 fn live_runs(
     case: &Case,
