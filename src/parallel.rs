@@ -57,6 +57,17 @@ pub fn side_by_side<T: Send>(n: usize, jobs: usize, one: impl Fn(usize) -> T + S
     done.into_iter().map(|(_, r)| r).collect()
 }
 
+/// Independent runs `one(k)`, `k = 0..n`, results in index order: with `jobs` > 1 side by side,
+/// up to `jobs` at once, each on a one-thread pool of its own ([`on_one_thread`]); else one
+/// after the other on the calling thread (each with all the threads of the current pool).
+pub fn independent<T: Send>(n: usize, jobs: usize, one: impl Fn(usize) -> T + Sync) -> Vec<T> {
+    if n > 1 && jobs > 1 {
+        side_by_side(n, jobs, |k| on_one_thread(|| one(k)))
+    } else {
+        (0..n).map(one).collect()
+    }
+}
+
 /// How many of `n` independent single-threaded runs to start at once: `jobs` if given, else one
 /// per core; at most `n`. More runs than cores do not end sooner: the four YADE depositions of
 /// cross-check case 6 on two cores took 231 s all at once against 184 s two at a time (432 s
@@ -94,5 +105,14 @@ mod tests {
         assert!(rayon::current_thread_index().is_none());
         assert!(on_worker(|| rayon::current_thread_index().is_some()));
         assert_eq!(on_one_thread(rayon::current_num_threads), 1);
+        // Side by side each run has one thread; one after the other, the caller's.
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(3)
+            .build()
+            .unwrap();
+        let threads =
+            |jobs| pool.install(|| independent(4, jobs, |_| rayon::current_num_threads()));
+        assert_eq!(threads(2), vec![1; 4]);
+        assert_eq!(threads(1), vec![3; 4]);
     }
 }

@@ -63,8 +63,8 @@ fn runs() -> &'static [Run; 3] {
     R.get_or_init(|| {
         let specs = [(0.0, "clumps"), (0.4, "clumps"), (0.0, "spheres")];
         let jobs = sandrubber::parallel::jobs_for(specs.len(), None);
-        let mut done = sandrubber::parallel::side_by_side(specs.len(), jobs, |k| {
-            sandrubber::parallel::on_one_thread(|| run(specs[k].0, specs[k].1, 1))
+        let mut done = sandrubber::parallel::independent(specs.len(), jobs, |k| {
+            run(specs[k].0, specs[k].1, 1)
         })
         .into_iter();
         std::array::from_fn(|_| done.next().unwrap())

@@ -549,8 +549,8 @@ type Timed = (Result<external::LiveRun, HarnessError>, f64);
 ///
 /// YADE and LIGGGHTS run single-threaded here (`OMP_NUM_THREADS=1`, no `-j`), and the seeds are
 /// independent processes in their own scratch folders, so running them side by side changes no
-/// result, only the wall time ([`crate::parallel::jobs_for`]). The results are taken in seed order, so the report does not depend on which run
-/// finished first.
+/// result, only the wall time ([`crate::parallel::jobs_for`]). The results are taken in seed
+/// order, so the report does not depend on which run finished first.
 fn live_runs(
     case: &Case,
     code: Code,
@@ -608,13 +608,7 @@ fn our_runs(
         let t0 = std::time::Instant::now();
         run_ours(case, seeds[k], vtk.as_deref()).map(|r| (r, t0.elapsed().as_secs_f64()))
     };
-    if seeds.len() > 1 && jobs > 1 {
-        crate::parallel::side_by_side(seeds.len(), jobs, |k| {
-            crate::parallel::on_one_thread(|| one(k))
-        })
-    } else {
-        (0..seeds.len()).map(one).collect()
-    }
+    crate::parallel::independent(seeds.len(), jobs, one)
 }
 
 /// Runs one case: our engine for every seed, then each reference code (live or committed),

@@ -279,7 +279,7 @@ pub fn compare(
     // The seeds are independent runs: with more than one thread in the pool they run side by
     // side, each on one thread of its own (cheaper than one run at a time on all threads: a
     // run's steps are short, see `parallel`). The results do not depend on it.
-    let jobs = rayon::current_num_threads().min(seeds.len());
+    let jobs = rayon::current_num_threads();
     let progress = std::sync::Mutex::new(progress);
     let one = |k: usize| {
         let mut c = cfg.clone();
@@ -292,15 +292,9 @@ pub fn compare(
         say("model run", 0.0);
         simulate(&c, base, cache, &mut say)
     };
-    let sims = if jobs > 1 {
-        crate::parallel::side_by_side(seeds.len(), jobs, |k| {
-            crate::parallel::on_one_thread(|| one(k))
-        })
-    } else {
-        (0..seeds.len()).map(one).collect()
-    }
-    .into_iter()
-    .collect::<Result<Vec<_>, _>>()?;
+    let sims = crate::parallel::independent(seeds.len(), jobs, one)
+        .into_iter()
+        .collect::<Result<Vec<_>, _>>()?;
     let curves: Vec<Curve> = sims.iter().map(|s| s.curve(m.area_corrected)).collect();
     let comparison = lab::compare(
         &measured,
