@@ -393,3 +393,34 @@ vtk_frames = 1
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The estimate times the first layer as the run places it: a loose cloud at rest under the
+/// plate raised above it. Falling from rest for 320 steps of ~1.4e-7 s, a grain moves
+/// g·t²/2 ≈ 1e-8 m, a thousandth of the half skin (~9e-6 m): no list rebuild can be due, and the
+/// step counts follow from the configuration alone. (The estimate once boxed the cloud under a
+/// plate at the layer's final height; the cloud exploded, rebuilt its lists every step and the
+/// speed came out ~10× too low.)
+#[test]
+fn the_estimate_times_a_layer_at_rest_and_counts_the_steps() {
+    let cfg = test_config(0.2, "clumps", 3);
+    let base = Path::new(".");
+    let shapes = shear::grain_shapes(&cfg, base).unwrap_or_else(|e| panic!("{e}"));
+    let materials =
+        sandrubber::io::config::materials(&cfg.materials, base).unwrap_or_else(|e| panic!("{e}"));
+    let e = sandrubber::parallel::on_worker(|| shear::estimate(&cfg, &shapes, &materials))
+        .unwrap_or_else(|e| panic!("{e}"));
+    eprintln!(
+        "estimate: {} spheres, dt {:.3e} s, {:.3e} sphere-steps/s, {} rebuilds in {} steps",
+        e.spheres,
+        e.dt,
+        e.sphere_steps_per_second,
+        e.timed_rebuilds,
+        shear::ESTIMATE_STEPS
+    );
+    assert_eq!(e.timed_rebuilds, 0, "the layer is not at rest");
+    let d = cfg.box_.diameter.0;
+    let shear_steps = cfg.loading.max_shear_strain * d / cfg.loading.shear_velocity.0 / e.dt;
+    // Truncated to whole steps.
+    assert_eq!(e.shear_steps, shear_steps as u64);
+    assert!(e.sphere_steps_per_second > 0.0 && e.hours.is_finite());
+}

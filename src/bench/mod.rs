@@ -795,30 +795,38 @@ fn paper_at(
     bytes_per_sphere: f64,
 ) -> anyhow::Result<String> {
     use crate::scenario::shear::{self, config as sc};
-    let cfg = sc::from_str("preset = \"paper\"\n", "(preset paper)")?;
-    let materials = crate::io::config::materials("table1", base)?;
-    let shapes = shear::grain_shapes(&cfg, base).map_err(|e| anyhow::anyhow!(e))?;
-    let e = shear::estimate(&cfg, &shapes, &materials).map_err(|e| anyhow::anyhow!(e))?;
-    let steps = e.preparation_steps + e.consolidation_steps + e.shear_steps;
-    let mut out = format!(
-        "paper preset: {} spheres ({} grains, {} fibres); dt {:.3e} s, set by {}; steps: preparation ~{}, consolidation ≤ {}, shear {} ({} in all); memory at the mini specimen's density {:.0} B/sphere → {:.2} GB\n",
-        e.spheres, e.grains, e.fibres, e.dt, e.dt_set_by, e.preparation_steps, e.consolidation_steps,
-        e.shear_steps, steps, bytes_per_sphere, bytes_per_sphere * e.spheres as f64 / 1e9
-    );
-    for &(t, r) in rates {
-        let h = e.spheres as f64 * steps as f64 / r / 3600.0;
-        let hs = e.spheres as f64 * e.shear_steps as f64 / r / 3600.0;
+    let mut out = String::new();
+    // Real masses, then the explicit mass scaling the README offers for this preset (its
+    // inertial number then equals the mini preset's unscaled one): the speed per sphere-step
+    // is the same, the steps √100 = 10 times fewer.
+    for scaling in [1.0, 100.0] {
+        let mut cfg = sc::from_str("preset = \"paper\"\n", "(preset paper)")?;
+        cfg.run.mass_scaling = scaling;
+        let materials = crate::io::config::materials("table1", base)?;
+        let shapes = shear::grain_shapes(&cfg, base).map_err(|e| anyhow::anyhow!(e))?;
+        let e = shear::estimate(&cfg, &shapes, &materials).map_err(|e| anyhow::anyhow!(e))?;
+        let steps = e.preparation_steps + e.consolidation_steps + e.shear_steps;
         let _ = writeln!(
             out,
-            "paper preset at scenario D's {:.3e} sphere-steps/s on {t} thread(s): {:.0} h in all, of which the shear {:.0} h (target < 24 h on 2 cores: {})",
-            r, h, hs, if h < 24.0 { "met" } else { "not met" }
+            "paper preset, run.mass_scaling = {scaling}: {} spheres ({} grains, {} fibres); dt {:.3e} s, set by {}; steps: preparation ~{}, consolidation ≤ {}, shear {} ({} in all); memory at the mini specimen's density {:.0} B/sphere → {:.2} GB",
+            e.spheres, e.grains, e.fibres, e.dt, e.dt_set_by, e.preparation_steps, e.consolidation_steps,
+            e.shear_steps, steps, bytes_per_sphere, bytes_per_sphere * e.spheres as f64 / 1e9
+        );
+        for &(t, r) in rates {
+            let h = e.spheres as f64 * steps as f64 / r / 3600.0;
+            let hs = e.spheres as f64 * e.shear_steps as f64 / r / 3600.0;
+            let _ = writeln!(
+                out,
+                "  at scenario D's {:.3e} sphere-steps/s on {t} thread(s): {:.0} h in all, of which the shear {:.0} h (target < 24 h on 2 cores: {})",
+                r, h, hs, if h < 24.0 { "met" } else { "not met" }
+            );
+        }
+        let _ = writeln!(
+            out,
+            "  (the loose first layer shear --estimate times runs at {:.3e} sphere-steps/s on the bench's thread count)",
+            e.sphere_steps_per_second
         );
     }
-    let _ = writeln!(
-        out,
-        "(the loose first layer the shear --estimate times runs at {:.3e} sphere-steps/s, an upper bound)",
-        e.sphere_steps_per_second
-    );
     Ok(out)
 }
 

@@ -55,6 +55,21 @@ fn set_plate_z(w: &mut World, walls: &BoxWalls, z: f64) {
     w.rebuild_lists();
 }
 
+/// The smallest sphere radius that can occur in the specimen of `cfg` (the skin is a fifth of
+/// it).
+fn smallest_radius(cfg: &ShearConfig, shapes: &[GrainShape]) -> f64 {
+    let s = &cfg.specimen;
+    let r_min_template = shapes
+        .iter()
+        .flat_map(|g| g.spheres.iter().map(|s| s.1))
+        .fold(f64::INFINITY, f64::min);
+    match s.variant {
+        Variant::Clumps => r_min_template * s.grain_size_min.0,
+        _ => 0.4 * s.grain_size_min.0,
+    }
+    .min(0.5 * cfg.fibre.width.0)
+}
+
 /// The indices of the `sand`, `rubber` and `wall` materials.
 fn material_indices(m: &crate::engine::world::MaterialTable) -> Result<(u16, u16, u16), String> {
     let get = |n: &str| {
@@ -184,15 +199,7 @@ pub fn prepare_resumable(
     let r_max = (0.5 * s.grain_size_max.0).max(fibre_r);
     let (walls_v, walls) = specimen::box_walls(d, h, u_max, r_max, wall);
     // Skin: a fifth of the smallest sphere radius that can occur.
-    let r_min_template = shapes
-        .iter()
-        .flat_map(|g| g.spheres.iter().map(|s| s.1))
-        .fold(f64::INFINITY, f64::min);
-    let r_min = match s.variant {
-        Variant::Clumps => r_min_template * s.grain_size_min.0,
-        _ => 0.4 * s.grain_size_min.0,
-    }
-    .min(fibre_r);
+    let r_min = smallest_radius(cfg, shapes);
     let mut st = match start {
         Some(st) => {
             builder.rng = st.rng.clone();
@@ -945,6 +952,8 @@ pub struct Estimate {
     pub consolidation_steps: u64,
     pub shear_steps: u64,
     pub sphere_steps_per_second: f64,
+    /// Rebuilds of the Verlet lists within the [`ESTIMATE_STEPS`] timed steps.
+    pub timed_rebuilds: u64,
     pub hours: f64,
     pub bytes_per_sphere: f64,
 }
@@ -952,9 +961,12 @@ pub struct Estimate {
 /// Estimates the cost of `cfg`: inserts the first layer (exact counts, scaled by the number of
 /// layers), derives the time step and the step counts of the three stages (preparation: each
 /// layer's plate travel at the compaction speed plus relaxation; consolidation: the cap of
-/// [`consolidate`]; shear: `γ_max·D/(v·dt)`), and times 100 steps of the first layer to get the
-/// speed. That layer is a loose cloud, so its speed is an upper bound (a dense specimen has more
+/// [`consolidate`]; shear: `γ_max·D/(v·dt)`), and times [`ESTIMATE_STEPS`] steps of the first
+/// layer, after 20 that build its lists, to get the speed. That layer is a loose cloud, so its speed is an upper bound (a dense specimen has more
 /// contacts per sphere): read the result as a lower bound on the wall time.
+/// Steps timed by [`estimate`].
+pub const ESTIMATE_STEPS: u64 = 300;
+
 pub fn estimate(
     cfg: &ShearConfig,
     shapes: &[GrainShape],
@@ -978,29 +990,41 @@ pub fn estimate(
         &bond,
     );
     let dt = cfg.run.dt_safety * dt_c;
+    // The box, skin and plate of the run's first layer (see [`prepare_resumable`]).
     let d = cfg.box_.diameter.0;
-    let (walls_v, _) = specimen::box_walls(
+    let r_max = (0.5 * s.grain_size_max.0).max(0.5 * cfg.fibre.width.0);
+    let (walls_v, walls) = specimen::box_walls(
         d,
-        one.box_.height.0,
-        0.2 * d,
-        0.5 * s.grain_size_max.0,
+        cfg.box_.height.0,
+        cfg.loading.max_shear_strain * d,
+        r_max,
         wall,
     );
+    let r_min = smallest_radius(cfg, shapes);
     let mut world = specimen::empty_world(
         walls_v,
         materials.clone(),
         dt,
         cfg.run.damping,
-        0.02 * s.grain_size_min.0,
+        0.2 * r_min,
         bond,
     );
     let mut info = Vec::new();
     let (ng, nf, z_hi) = builder.add_layer(&mut world, &mut info, 0, 0.0, sand, rubber)?;
-    let t = std::time::Instant::now();
-    for _ in 0..100 {
+    set_plate_z(&mut world, &walls, z_hi + 1e-3 * r_min);
+    // The first steps build the cell grid and the lists of the whole layer (a cost a run pays
+    // once): left out of the timing, which then covers ESTIMATE_STEPS steps of the falling cloud.
+    for _ in 0..20 {
         world.step();
     }
-    let rate = world.state.spheres.len() as f64 * 100.0 / t.elapsed().as_secs_f64().max(1e-9);
+    let rebuilds_before = world.stats.rebuilds;
+    let t = std::time::Instant::now();
+    for _ in 0..ESTIMATE_STEPS {
+        world.step();
+    }
+    let rate = world.state.spheres.len() as f64 * ESTIMATE_STEPS as f64
+        / t.elapsed().as_secs_f64().max(1e-9);
+    let timed_rebuilds = world.stats.rebuilds - rebuilds_before;
     let layers = s.layers as u64;
     let h_layer = one.box_.height.0;
     let travel = (z_hi - h_layer).max(0.0);
@@ -1026,6 +1050,7 @@ pub fn estimate(
         consolidation_steps,
         shear_steps,
         sphere_steps_per_second: rate,
+        timed_rebuilds,
         hours: total / rate / 3600.0,
         bytes_per_sphere: bytes,
     })
