@@ -808,16 +808,16 @@ fn paper_at(
         let steps = e.preparation_steps + e.consolidation_steps + e.shear_steps;
         let _ = writeln!(
             out,
-            "paper preset, run.mass_scaling = {scaling}: {} spheres ({} grains, {} fibres); dt {:.3e} s, set by {}; steps: preparation ~{}, consolidation ≤ {}, shear {} ({} in all); memory at the mini specimen's density {:.0} B/sphere → {:.2} GB",
+            "paper preset, run.mass_scaling = {scaling}: {} spheres ({} grains, {} fibres); dt {:.3e} s, set by {}; steps: preparation ≤ {}, consolidation ≤ {}, shear {} ({} in all); memory at the mini specimen's density {:.0} B/sphere → {:.2} GB",
             e.spheres, e.grains, e.fibres, e.dt, e.dt_set_by, e.preparation_steps, e.consolidation_steps,
             e.shear_steps, steps, bytes_per_sphere, bytes_per_sphere * e.spheres as f64 / 1e9
         );
         for &(t, r) in rates {
-            let h = e.spheres as f64 * steps as f64 / r / 3600.0;
+            let h = e.sphere_steps / r / 3600.0;
             let hs = e.spheres as f64 * e.shear_steps as f64 / r / 3600.0;
             let _ = writeln!(
                 out,
-                "  at scenario D's {:.3e} sphere-steps/s on {t} thread(s): {:.0} h in all, of which the shear {:.0} h (target < 24 h on 2 cores: {})",
+                "  at scenario D's {:.3e} sphere-steps/s on {t} thread(s): {:.1} h in all, of which the shear {:.1} h (target < 24 h on 2 cores: {})",
                 r, h, hs, if h < 24.0 { "met" } else { "not met" }
             );
         }

@@ -253,7 +253,7 @@ pub fn prepare_resumable(
         world.walls[walls.top].motion = WallMotion::Velocity(Vec3::new(0.0, 0.0, -v_c));
         world.walls[walls.top].vel = Vec3::new(0.0, 0.0, -v_c);
         let travel = z_hi - target;
-        let max_steps = (3.0 * travel.max(0.0) / v_c / dt) as u64 + 60_000;
+        let max_steps = compaction_cap(travel, v_c, dt);
         // The plate is servo-driven towards the cap force at no more than the compaction speed:
         // it descends at that speed while the layer is loose, slows as the packing resists, and
         // holds at the cap if the layer jams above its target. (Stopping at the first instant the
@@ -378,6 +378,19 @@ pub fn composition(sp: &Specimen) -> (f64, f64, f64, f64, f64) {
     (vs, mr / (mr + ms), 1.0 - vs / v, h, 1.0 - vp / v)
 }
 
+/// The most steps a layer's compaction takes: three times the plate's travel at the compaction
+/// speed `v_c`, plus 60,000 steps to come to rest.
+fn compaction_cap(travel: f64, v_c: f64, dt: f64) -> u64 {
+    (3.0 * travel.max(0.0) / v_c / dt) as u64 + 60_000
+}
+
+/// The most steps the consolidation takes: 30 ms of simulated time, × √f under mass scaling f
+/// (heavier grains settle more slowly by that factor), so the same number of steps as with real
+/// masses.
+fn consolidation_cap(mass_scaling: f64, dt: f64) -> u64 {
+    (0.03 * mass_scaling.sqrt() / dt) as u64
+}
+
 /// Gravity and friction on; the servo brings the top plate to σn and the specimen to rest.
 pub fn consolidate(
     cfg: &ShearConfig,
@@ -394,8 +407,7 @@ pub fn consolidate(
     w.set_materials(sp.final_materials.clone());
     let mut servo = servo::Servo::new(target, 1.0);
     let dt = w.params.dt;
-    // At most 30 ms of simulated time (× √f: heavier grains settle more slowly by that factor).
-    let max_steps = (0.03 * f.sqrt() / dt) as u64;
+    let max_steps = consolidation_cap(f, dt);
     let mut steps = 0u64;
     let mut window = Vec::new();
     let mut last = (f64::NAN, f64::NAN);
@@ -954,16 +966,21 @@ pub struct Estimate {
     pub sphere_steps_per_second: f64,
     /// Rebuilds of the Verlet lists within the [`ESTIMATE_STEPS`] timed steps.
     pub timed_rebuilds: u64,
+    /// Sphere-steps of the whole run at these step counts (the preparation's layers counted with
+    /// the spheres in the box at the time).
+    pub sphere_steps: f64,
     pub hours: f64,
     pub bytes_per_sphere: f64,
 }
 
 /// Estimates the cost of `cfg`: inserts the first layer (exact counts, scaled by the number of
-/// layers), derives the time step and the step counts of the three stages (preparation: each
-/// layer's plate travel at the compaction speed plus relaxation; consolidation: the cap of
-/// [`consolidate`]; shear: `γ_max·D/(v·dt)`), and times [`ESTIMATE_STEPS`] steps of the first
-/// layer, after 20 that build its lists, to get the speed. That layer is a loose cloud, so its speed is an upper bound (a dense specimen has more
-/// contacts per sphere): read the result as a lower bound on the wall time.
+/// layers), derives the time step and the step counts of the three stages (preparation and
+/// consolidation: the caps of the run's loops, [`compaction_cap`] per layer and
+/// [`consolidation_cap`]; shear: `γ_max·D/(v·dt)`), and times [`ESTIMATE_STEPS`] steps of the first
+/// layer, after 20 that build its lists, to get the speed. That layer is a loose cloud with few
+/// contacts: a dense specimen of the paper preset ran at about a third of its speed (1.2e7
+/// against 3.5e7 sphere-steps/s on 2 threads), so read the wall time as a lower bound at these
+/// step counts; `sandrubber bench --scenario D` gives it at a dense specimen's speed.
 /// Steps timed by [`estimate`].
 pub const ESTIMATE_STEPS: u64 = 300;
 
@@ -1028,12 +1045,17 @@ pub fn estimate(
     let layers = s.layers as u64;
     let h_layer = one.box_.height.0;
     let travel = (z_hi - h_layer).max(0.0);
-    let preparation_steps =
-        layers * ((travel / cfg.loading.compaction_velocity.0 / dt) as u64 + 20_000);
-    let consolidation_steps = (0.03 / dt) as u64;
+    // The caps of the run's own loops: the paper preset's first layer under mass scaling 100
+    // took 102,000 consolidation steps against a cap of 341,880, and a compaction of about its
+    // cap (1,415 s on 2 threads at the ~1.2e7 sphere-steps/s its consolidation ran at).
+    let per_layer = compaction_cap(travel, cfg.loading.compaction_velocity.0, dt);
+    let preparation_steps = layers * per_layer;
+    let consolidation_steps = consolidation_cap(cfg.run.mass_scaling, dt);
     let shear_steps = (cfg.loading.max_shear_strain * d / cfg.loading.shear_velocity.0 / dt) as u64;
     let spheres = world.state.spheres.len() * layers as usize;
-    let total = (preparation_steps + consolidation_steps + shear_steps) as f64 * spheres as f64;
+    // Layer k of L is compacted with k/L of the spheres in the box.
+    let preparation = per_layer as f64 * spheres as f64 * (layers + 1) as f64 / 2.0;
+    let total = preparation + (consolidation_steps + shear_steps) as f64 * spheres as f64;
     // Memory: the per-sphere and per-body arrays plus the contact lists of the loose layer.
     let bytes = (world.state.spheres.len() * (3 * 24 + 24 + 8 + 4 + 2 + 24 + 24)
         + world.state.bodies.len() * 400
@@ -1051,6 +1073,7 @@ pub fn estimate(
         shear_steps,
         sphere_steps_per_second: rate,
         timed_rebuilds,
+        sphere_steps: total,
         hours: total / rate / 3600.0,
         bytes_per_sphere: bytes,
     })
