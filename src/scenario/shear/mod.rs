@@ -973,6 +973,9 @@ pub struct Estimate {
     pub bytes_per_sphere: f64,
 }
 
+/// Steps timed by [`estimate`].
+pub const ESTIMATE_STEPS: u64 = 300;
+
 /// Estimates the cost of `cfg`: inserts the first layer (exact counts, scaled by the number of
 /// layers), derives the time step and the step counts of the three stages (preparation and
 /// consolidation: the caps of the run's loops, [`compaction_cap`] per layer and
@@ -981,9 +984,6 @@ pub struct Estimate {
 /// contacts: a dense specimen of the paper preset ran at about a third of its speed (1.2e7
 /// against 3.5e7 sphere-steps/s on 2 threads), so read the wall time as a lower bound at these
 /// step counts; `sandrubber bench --scenario D` gives it at a dense specimen's speed.
-/// Steps timed by [`estimate`].
-pub const ESTIMATE_STEPS: u64 = 300;
-
 pub fn estimate(
     cfg: &ShearConfig,
     shapes: &[GrainShape],
