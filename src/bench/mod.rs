@@ -796,14 +796,15 @@ fn paper_at(
 ) -> anyhow::Result<String> {
     use crate::scenario::shear::{self, config as sc};
     let mut out = String::new();
+    let mut cfg = sc::from_str("preset = \"paper\"\n", "(preset paper)")?;
+    let materials = crate::io::config::materials("table1", base)?;
+    let shapes = shear::grain_shapes(&cfg, base).map_err(|e| anyhow::anyhow!(e))?;
     // Real masses, then the explicit mass scaling the README offers for this preset (its
     // inertial number then equals the mini preset's unscaled one): the speed per sphere-step
-    // is the same, the steps √100 = 10 times fewer.
+    // is the same; the plate travel and the shear take √100 = 10 times fewer steps, the
+    // settling stages as many.
     for scaling in [1.0, 100.0] {
-        let mut cfg = sc::from_str("preset = \"paper\"\n", "(preset paper)")?;
         cfg.run.mass_scaling = scaling;
-        let materials = crate::io::config::materials("table1", base)?;
-        let shapes = shear::grain_shapes(&cfg, base).map_err(|e| anyhow::anyhow!(e))?;
         let e = shear::estimate(&cfg, &shapes, &materials).map_err(|e| anyhow::anyhow!(e))?;
         let steps = e.preparation_steps + e.consolidation_steps + e.shear_steps;
         let _ = writeln!(

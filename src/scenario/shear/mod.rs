@@ -55,19 +55,29 @@ fn set_plate_z(w: &mut World, walls: &BoxWalls, z: f64) {
     w.rebuild_lists();
 }
 
-/// The smallest sphere radius that can occur in the specimen of `cfg` (the skin is a fifth of
-/// it).
-fn smallest_radius(cfg: &ShearConfig, shapes: &[GrainShape]) -> f64 {
+/// The box of the run of `cfg` (full height, rims for its largest shear displacement and
+/// spheres) and the smallest sphere radius that can occur in it (the skin is a fifth of it).
+fn run_box(
+    cfg: &ShearConfig,
+    shapes: &[GrainShape],
+    wall: u16,
+) -> (Vec<crate::engine::wall::Wall>, BoxWalls, f64) {
     let s = &cfg.specimen;
+    let d = cfg.box_.diameter.0;
+    let fibre_r = 0.5 * cfg.fibre.width.0;
+    let r_max = (0.5 * s.grain_size_max.0).max(fibre_r);
+    let u_max = cfg.loading.max_shear_strain * d;
+    let (walls, ids) = specimen::box_walls(d, cfg.box_.height.0, u_max, r_max, wall);
     let r_min_template = shapes
         .iter()
         .flat_map(|g| g.spheres.iter().map(|s| s.1))
         .fold(f64::INFINITY, f64::min);
-    match s.variant {
+    let r_min = match s.variant {
         Variant::Clumps => r_min_template * s.grain_size_min.0,
         _ => 0.4 * s.grain_size_min.0,
     }
-    .min(0.5 * cfg.fibre.width.0)
+    .min(fibre_r);
+    (walls, ids, r_min)
 }
 
 /// The indices of the `sand`, `rubber` and `wall` materials.
@@ -181,12 +191,10 @@ pub fn prepare_resumable(
     let (sand, rubber, wall) = material_indices(materials)?;
     let d = cfg.box_.diameter.0;
     let h = cfg.box_.height.0;
-    let u_max = cfg.loading.max_shear_strain * d;
     let s = &cfg.specimen;
     let (effect_materials, bond) = with_effects(cfg, materials, sand, wall);
     let materials = &effect_materials;
     let mut builder = specimen::Builder::new(cfg, shapes, materials.density[rubber as usize]);
-    let fibre_r = 0.5 * cfg.fibre.width.0;
     let (dt_c, what) = timestep(
         cfg,
         shapes,
@@ -196,10 +204,7 @@ pub fn prepare_resumable(
         &bond,
     );
     let dt = cfg.run.dt_safety * dt_c;
-    let r_max = (0.5 * s.grain_size_max.0).max(fibre_r);
-    let (walls_v, walls) = specimen::box_walls(d, h, u_max, r_max, wall);
-    // Skin: a fifth of the smallest sphere radius that can occur.
-    let r_min = smallest_radius(cfg, shapes);
+    let (walls_v, walls, r_min) = run_box(cfg, shapes, wall);
     let mut st = match start {
         Some(st) => {
             builder.rng = st.rng.clone();
@@ -1009,15 +1014,7 @@ pub fn estimate(
     let dt = cfg.run.dt_safety * dt_c;
     // The box, skin and plate of the run's first layer (see [`prepare_resumable`]).
     let d = cfg.box_.diameter.0;
-    let r_max = (0.5 * s.grain_size_max.0).max(0.5 * cfg.fibre.width.0);
-    let (walls_v, walls) = specimen::box_walls(
-        d,
-        cfg.box_.height.0,
-        cfg.loading.max_shear_strain * d,
-        r_max,
-        wall,
-    );
-    let r_min = smallest_radius(cfg, shapes);
+    let (walls_v, walls, r_min) = run_box(cfg, shapes, wall);
     let mut world = specimen::empty_world(
         walls_v,
         materials.clone(),
