@@ -90,7 +90,7 @@ pub struct KineticEnergy {
 
 /// Advances body `b` by one step. Returns its kinetic energy at the start of the step.
 #[allow(clippy::too_many_arguments)]
-#[inline]
+#[inline(always)]
 pub fn advance_body(
     s: &Settings,
     mass: f64,
@@ -105,6 +105,92 @@ pub fn advance_body(
     ang_mom: &mut Vec3,
     ori: &mut Quat,
 ) -> KineticEnergy {
+    let (ke, spin) = advance_rates(
+        s, mass, inertia, aspherical, blocked, force, torque, pos, vel, omega, ang_mom, ori,
+    );
+    if !aspherical {
+        turn_spherical(s.dt, omega, ori);
+    } else if let Some(mut spin) = spin {
+        spin.middle(s, inertia, ang_mom, ori);
+        spin.end(omega, ori);
+    }
+    ke
+}
+
+/// Turns a spherical body by `ω·dt`: `q ← Q(ω·dt)·q`, the rotation by the angle `|ω|dt` about
+/// `ω`. The last part of [`advance_body`] for such a body, kept apart so that
+/// [`advance_all`] can run it over a group of bodies after their rates: the norm, the
+/// division and the sine and cosine are one long chain of dependent operations, which on its
+/// own in the loop left the processor waiting on each body in turn.
+#[inline(always)]
+fn turn_spherical(dt: f64, omega: &Vec3, ori: &mut Quat) {
+    let angle = omega.norm();
+    if angle > 0.0 {
+        let axis = nalgebra::Unit::new_unchecked(*omega / angle);
+        *ori = Quat::from_axis_angle(&axis, angle * dt) * *ori;
+    }
+}
+
+/// The rotation of an aspherical body between the three stages of its update (see the module
+/// documentation): [`advance_rates`] damps the torque, advances `L` and makes `q(n+½)`;
+/// [`Spin::middle`] makes `ω_b(n+½)` and `q(n+1)`; [`Spin::end`] normalises `q(n+1)` and
+/// maps `ω` to the global frame. One chain of dependent operations (two normalisations, two
+/// divisions by the inertia, three rotations of a vector) cut in three, so that
+/// [`advance_all`] can run each stage over a group of bodies and the processor overlaps them.
+#[derive(Debug, Clone, Copy)]
+struct Spin {
+    /// `q(n)`.
+    q: Quaternion<f64>,
+    /// `q(n+½)`, not normalised.
+    q_half: Quaternion<f64>,
+    /// `ω_b(n+½)`, from [`Spin::middle`].
+    w_b_half: Vec3,
+    /// `q(n+1)` before normalisation, from [`Spin::middle`].
+    q_new: Quaternion<f64>,
+}
+
+impl Spin {
+    /// Second stage: `ω_b(n+½) = I⁻¹·A·L(n+½)` and `q(n+1) = q + dt·q̇(ω_b(n+½), q(n+½))`, with
+    /// `ang_mom` already `L(n+½)` and `ori` still `q(n)`.
+    #[inline(always)]
+    fn middle(&mut self, s: &Settings, inertia: &Vec3, ang_mom: &Vec3, ori: &Quat) {
+        let l_b_half = match s.rotation {
+            RotationScheme::Fincham => {
+                Quat::from_quaternion(self.q_half).inverse_transform_vector(ang_mom)
+            }
+            RotationScheme::Yade => ori.inverse().transform_vector(ang_mom),
+        };
+        self.w_b_half = l_b_half.component_div(inertia);
+        self.q_new = self.q + dot_q(&self.w_b_half, &self.q_half) * s.dt;
+    }
+
+    /// Last stage: `q(n+1)` normalised and `ω(n+½) = R(q(n+1))·ω_b(n+½)`.
+    #[inline(always)]
+    fn end(&self, omega: &mut Vec3, ori: &mut Quat) {
+        *ori = Quat::from_quaternion(self.q_new);
+        *omega = ori.transform_vector(&self.w_b_half);
+    }
+}
+
+/// [`advance_body`] but for the orientation: the turn of a spherical body
+/// ([`turn_spherical`]) and the last two stages of an aspherical one ([`Spin`], returned when
+/// its rotation is free) are left to the caller.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn advance_rates(
+    s: &Settings,
+    mass: f64,
+    inertia: &Vec3,
+    aspherical: bool,
+    blocked: u8,
+    force: &Vec3,
+    torque: &Vec3,
+    pos: &mut Vec3,
+    vel: &mut Vec3,
+    omega: &mut Vec3,
+    ang_mom: &mut Vec3,
+    ori: &Quat,
+) -> (KineticEnergy, Option<Spin>) {
     let dt = s.dt;
     let mut ke = KineticEnergy::default();
     // Translation.
@@ -127,36 +213,35 @@ pub fn advance_body(
         let w_sync = *omega + alpha * (0.5 * dt);
         ke.rotational = 0.5 * w_sync.dot(&inertia.component_mul(&w_sync));
         *omega += alpha * dt;
-        let angle = omega.norm();
-        if angle > 0.0 {
-            let axis = nalgebra::Unit::new_unchecked(*omega / angle);
-            *ori = Quat::from_axis_angle(&axis, angle * dt) * *ori;
-        }
         *ang_mom = inertia.component_mul(omega);
+        (ke, None)
     } else if blocked & (dof::RX | dof::RY | dof::RZ) != (dof::RX | dof::RY | dof::RZ) {
         let mut t = *torque;
         damping_local::damp_torque(s.damping, omega, &mut t);
         let q = *ori.quaternion();
-        let a_glob_to_loc = ori.inverse();
         let l_n = *ang_mom + t * (0.5 * dt);
-        let l_b_n = a_glob_to_loc.transform_vector(&l_n);
+        let l_b_n = ori.inverse().transform_vector(&l_n);
         let w_b_n = l_b_n.component_div(inertia);
         ke.rotational = 0.5 * l_b_n.dot(&w_b_n);
         let q_half = q + dot_q(&w_b_n, &q) * (0.5 * dt);
         *ang_mom += t * dt;
-        let l_b_half = match s.rotation {
-            RotationScheme::Fincham => {
-                Quat::from_quaternion(q_half).inverse_transform_vector(ang_mom)
-            }
-            RotationScheme::Yade => a_glob_to_loc.transform_vector(ang_mom),
+        let spin = Spin {
+            q,
+            q_half,
+            w_b_half: Vec3::zeros(),
+            q_new: q,
         };
-        let w_b_half = l_b_half.component_div(inertia);
-        let q_new = q + dot_q(&w_b_half, &q_half) * dt;
-        *ori = Quat::from_quaternion(q_new);
-        *omega = ori.transform_vector(&w_b_half);
+        (ke, Some(spin))
+    } else {
+        (ke, None)
     }
-    ke
 }
+
+/// Bodies advanced together by [`advance_all`]: the rates of the group first, then the
+/// spherical bodies' turns and the aspherical ones' later stages, each over the group, so that
+/// the processor overlaps the bodies' long chains of dependent operations. 16 was the fastest
+/// of 4, 8, 16 and 32 on 20,000 spherical bodies (integration alone, 1 thread).
+const GROUP: usize = 16;
 
 /// Advances all bodies (parallel over bodies; each body's update is independent, so the result
 /// does not depend on the thread count). Returns nothing; kinetic energies go to `ke`.
@@ -179,30 +264,185 @@ pub fn advance_all(s: &Settings, b: &mut Bodies, ke: &mut Vec<KineticEnergy>) {
         ..
     } = b;
     (
-        pos.par_iter_mut(),
-        vel.par_iter_mut(),
-        omega.par_iter_mut(),
-        ang_mom.par_iter_mut(),
-        ori.par_iter_mut(),
-        ke.par_iter_mut(),
+        pos.par_chunks_mut(GROUP),
+        vel.par_chunks_mut(GROUP),
+        omega.par_chunks_mut(GROUP),
+        ang_mom.par_chunks_mut(GROUP),
+        ori.par_chunks_mut(GROUP),
+        ke.par_chunks_mut(GROUP),
     )
         .into_par_iter()
-        .with_min_len(super::grain::BODIES)
+        .with_min_len(super::grain::BODIES / GROUP)
         .enumerate()
-        .for_each(|(k, (p, v, w, l, q, e))| {
-            *e = advance_body(
-                s,
-                mass[k],
-                &inertia[k],
-                aspherical[k],
-                blocked[k],
-                &force[k],
-                &torque[k],
-                p,
-                v,
-                w,
-                l,
-                q,
-            );
+        .for_each(|(c, (p, v, w, l, q, e))| {
+            let at = c * GROUP;
+            let m = p.len();
+            let (mass, inertia) = (&mass[at..at + m], &inertia[at..at + m]);
+            let (aspherical, blocked) = (&aspherical[at..at + m], &blocked[at..at + m]);
+            let (force, torque) = (&force[at..at + m], &torque[at..at + m]);
+            let mut spins: [Option<Spin>; GROUP] = [None; GROUP];
+            for k in 0..m {
+                (e[k], spins[k]) = advance_rates(
+                    s,
+                    mass[k],
+                    &inertia[k],
+                    aspherical[k],
+                    blocked[k],
+                    &force[k],
+                    &torque[k],
+                    &mut p[k],
+                    &mut v[k],
+                    &mut w[k],
+                    &mut l[k],
+                    &q[k],
+                );
+            }
+            if spins.iter().any(Option::is_some) {
+                for k in 0..m {
+                    if let Some(spin) = spins[k].as_mut() {
+                        spin.middle(s, &inertia[k], &l[k], &q[k]);
+                    }
+                }
+                for k in 0..m {
+                    if let Some(spin) = spins[k] {
+                        spin.end(&mut w[k], &mut q[k]);
+                    }
+                }
+            }
+            // The turns in three passes over the group (norms and axes, sines and cosines,
+            // products), each a short chain per body: the same operations as
+            // [`turn_spherical`], bit for bit.
+            let mut turns = [false; GROUP];
+            let mut half = [0.0; GROUP];
+            let mut axis = [Vec3::zeros(); GROUP];
+            for k in 0..m {
+                let angle = w[k].norm();
+                if !aspherical[k] && angle > 0.0 {
+                    turns[k] = true;
+                    axis[k] = w[k] / angle;
+                    half[k] = angle * s.dt / 2.0;
+                }
+            }
+            let mut sc = [(0.0, 0.0); GROUP];
+            for k in 0..m {
+                if turns[k] {
+                    sc[k] = half[k].sin_cos();
+                }
+            }
+            for k in 0..m {
+                if turns[k] {
+                    let (sin, cos) = sc[k];
+                    let turn = Quat::new_unchecked(Quaternion::from_parts(cos, axis[k] * sin));
+                    q[k] = turn * q[k];
+                }
+            }
         });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// Bodies of every kind the integrator branches on (spherical, aspherical, at rest, some
+    /// degrees of freedom blocked, all blocked), in a count that leaves a part group at the end.
+    fn mixed_bodies(n: usize) -> Bodies {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+        let mut v = |s: f64| Vec3::new(rng.gen(), rng.gen(), rng.gen()).map(|x: f64| s * (x - 0.5));
+        let mut b = Bodies::default();
+        for k in 0..n {
+            let aspherical = k % 3 == 1;
+            b.pos.push(v(1e-2));
+            b.pos0.push(Vec3::zeros());
+            b.vel.push(v(1e-2));
+            b.omega
+                .push(if k % 5 == 4 { Vec3::zeros() } else { v(10.0) });
+            b.ang_mom.push(v(1e-12));
+            b.ori.push(Quat::from_scaled_axis(v(3.0)));
+            b.mass.push(1e-6 * (1.0 + k as f64 / n as f64));
+            b.inertia.push(if aspherical {
+                Vec3::new(1e-13, 2e-13, 3e-13)
+            } else {
+                Vec3::repeat(1e-13)
+            });
+            b.aspherical.push(aspherical);
+            b.blocked.push(match k % 7 {
+                3 => dof::X | dof::RZ,
+                5 => dof::ALL,
+                _ => 0,
+            });
+            b.members.push((k as u32, 1));
+            b.force
+                .push(if k % 5 == 4 { Vec3::zeros() } else { v(1e-5) });
+            b.torque
+                .push(if k % 5 == 4 { Vec3::zeros() } else { v(1e-12) });
+        }
+        b
+    }
+
+    /// The grouped update of [`advance_all`] (the rates of a group first, then the aspherical
+    /// bodies' later stages and the spherical ones' turns, each over the group) does the
+    /// operations of [`advance_body`] body by body: every state variable and kinetic energy
+    /// agrees to the bit, for both rotation schemes, on 1 thread and on 2.
+    #[test]
+    fn advance_all_is_advance_body_bit_for_bit() {
+        for rotation in [RotationScheme::Fincham, RotationScheme::Yade] {
+            let s = Settings {
+                dt: 1e-4,
+                gravity: Vec3::new(0.0, 0.0, -9.81),
+                damping: 0.7,
+                rotation,
+            };
+            let n = 3 * GROUP + 5;
+            let mut one = mixed_bodies(n);
+            let mut want = Vec::new();
+            for k in 0..n {
+                let (m, i, a, bl, f, t) = (
+                    one.mass[k],
+                    one.inertia[k],
+                    one.aspherical[k],
+                    one.blocked[k],
+                    one.force[k],
+                    one.torque[k],
+                );
+                want.push(advance_body(
+                    &s,
+                    m,
+                    &i,
+                    a,
+                    bl,
+                    &f,
+                    &t,
+                    &mut one.pos[k],
+                    &mut one.vel[k],
+                    &mut one.omega[k],
+                    &mut one.ang_mom[k],
+                    &mut one.ori[k],
+                ));
+            }
+            for threads in [1, 2] {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                let mut all = mixed_bodies(n);
+                let mut ke = Vec::new();
+                pool.install(|| advance_all(&s, &mut all, &mut ke));
+                for k in 0..n {
+                    let bits = |v: &Vec3| v.map(f64::to_bits);
+                    assert_eq!(bits(&all.pos[k]), bits(&one.pos[k]), "pos of body {k}");
+                    assert_eq!(bits(&all.vel[k]), bits(&one.vel[k]), "vel of body {k}");
+                    assert_eq!(bits(&all.omega[k]), bits(&one.omega[k]), "omega of {k}");
+                    assert_eq!(bits(&all.ang_mom[k]), bits(&one.ang_mom[k]), "L of {k}");
+                    let q = |q: &Quat| q.coords.map(f64::to_bits);
+                    assert_eq!(q(&all.ori[k]), q(&one.ori[k]), "orientation of body {k}");
+                    assert_eq!(
+                        ke[k].translational.to_bits(),
+                        want[k].translational.to_bits()
+                    );
+                    assert_eq!(ke[k].rotational.to_bits(), want[k].rotational.to_bits());
+                }
+            }
+        }
+    }
 }
