@@ -105,9 +105,8 @@ pub fn advance_body(
     ang_mom: &mut Vec3,
     ori: &mut Quat,
 ) -> KineticEnergy {
-    let (ke, spin) = advance_rates(
-        s, mass, inertia, aspherical, blocked, force, torque, pos, vel, omega, ang_mom, ori,
-    );
+    let body = Body::new(mass, inertia, aspherical, blocked, force, torque);
+    let (ke, spin) = advance_rates(s, &body, pos, vel, omega, ang_mom, ori);
     if !aspherical {
         turn_spherical(s.dt, omega, ori);
     } else if let Some(mut spin) = spin {
@@ -172,25 +171,53 @@ impl Spin {
     }
 }
 
+/// What a body's update reads and does not change: its mass properties, its blocked degrees
+/// of freedom and the force and moment on it.
+struct Body<'a> {
+    mass: f64,
+    inertia: &'a Vec3,
+    aspherical: bool,
+    blocked: u8,
+    force: &'a Vec3,
+    torque: &'a Vec3,
+}
+
+impl<'a> Body<'a> {
+    #[inline(always)]
+    fn new(
+        mass: f64,
+        inertia: &'a Vec3,
+        aspherical: bool,
+        blocked: u8,
+        force: &'a Vec3,
+        torque: &'a Vec3,
+    ) -> Self {
+        Body {
+            mass,
+            inertia,
+            aspherical,
+            blocked,
+            force,
+            torque,
+        }
+    }
+}
+
 /// [`advance_body`] but for the orientation: the turn of a spherical body
 /// ([`turn_spherical`]) and the last two stages of an aspherical one ([`Spin`], returned when
 /// its rotation is free) are left to the caller.
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn advance_rates(
     s: &Settings,
-    mass: f64,
-    inertia: &Vec3,
-    aspherical: bool,
-    blocked: u8,
-    force: &Vec3,
-    torque: &Vec3,
+    b: &Body,
     pos: &mut Vec3,
     vel: &mut Vec3,
     omega: &mut Vec3,
     ang_mom: &mut Vec3,
     ori: &Quat,
 ) -> (KineticEnergy, Option<Spin>) {
+    let (mass, inertia, aspherical, blocked) = (b.mass, b.inertia, b.aspherical, b.blocked);
+    let (force, torque) = (b.force, b.torque);
     let dt = s.dt;
     let mut ke = KineticEnergy::default();
     // Translation.
@@ -282,20 +309,10 @@ pub fn advance_all(s: &Settings, b: &mut Bodies, ke: &mut Vec<KineticEnergy>) {
             let (force, torque) = (&force[at..at + m], &torque[at..at + m]);
             let mut spins: [Option<Spin>; GROUP] = [None; GROUP];
             for k in 0..m {
-                (e[k], spins[k]) = advance_rates(
-                    s,
-                    mass[k],
-                    &inertia[k],
-                    aspherical[k],
-                    blocked[k],
-                    &force[k],
-                    &torque[k],
-                    &mut p[k],
-                    &mut v[k],
-                    &mut w[k],
-                    &mut l[k],
-                    &q[k],
-                );
+                let (f, t) = (&force[k], &torque[k]);
+                let body = Body::new(mass[k], &inertia[k], aspherical[k], blocked[k], f, t);
+                (e[k], spins[k]) =
+                    advance_rates(s, &body, &mut p[k], &mut v[k], &mut w[k], &mut l[k], &q[k]);
             }
             if spins.iter().any(Option::is_some) {
                 for k in 0..m {
