@@ -90,7 +90,7 @@ pub struct KineticEnergy {
 
 /// Advances body `b` by one step. Returns its kinetic energy at the start of the step.
 #[allow(clippy::too_many_arguments)]
-#[inline(always)]
+#[inline]
 pub fn advance_body(
     s: &Settings,
     mass: f64,
@@ -108,7 +108,9 @@ pub fn advance_body(
     let body = Body::new(mass, inertia, aspherical, blocked, force, torque);
     let (ke, spin) = advance_rates(s, &body, pos, vel, omega, ang_mom, ori);
     if !aspherical {
-        turn_spherical(s.dt, omega, ori);
+        if let Some((axis, half)) = turn_axis(s.dt, omega) {
+            apply_turn(&axis, half.sin_cos(), ori);
+        }
     } else if let Some(mut spin) = spin {
         spin.middle(s, inertia, ang_mom, ori);
         spin.end(omega, ori);
@@ -116,18 +118,22 @@ pub fn advance_body(
     ke
 }
 
-/// Turns a spherical body by `ω·dt`: `q ← Q(ω·dt)·q`, the rotation by the angle `|ω|dt` about
-/// `ω`. The last part of [`advance_body`] for such a body, kept apart so that
-/// [`advance_all`] can run it over a group of bodies after their rates: the norm, the
+/// A spherical body turns by `ω·dt`: `q ← Q(ω·dt)·q`, the rotation by the angle `|ω|dt` about
+/// `ω`, in three parts that [`advance_all`] runs each over a group of bodies (the norm, the
 /// division and the sine and cosine are one long chain of dependent operations, which on its
-/// own in the loop left the processor waiting on each body in turn.
+/// own in the loop left the processor waiting on each body in turn). The first part: the axis
+/// and half the angle, or `None` for `ω = 0`.
 #[inline(always)]
-fn turn_spherical(dt: f64, omega: &Vec3, ori: &mut Quat) {
+fn turn_axis(dt: f64, omega: &Vec3) -> Option<(Vec3, f64)> {
     let angle = omega.norm();
-    if angle > 0.0 {
-        let axis = nalgebra::Unit::new_unchecked(*omega / angle);
-        *ori = Quat::from_axis_angle(&axis, angle * dt) * *ori;
-    }
+    (angle > 0.0).then(|| (omega / angle, angle * dt / 2.0))
+}
+
+/// The last part of the turn ([`turn_axis`]), given the sine and cosine of the half angle:
+/// `q ← (cos, axis·sin)·q`, the operations of nalgebra's `from_axis_angle` and product.
+#[inline(always)]
+fn apply_turn(axis: &Vec3, (sin, cos): (f64, f64), ori: &mut Quat) {
+    *ori = Quat::new_unchecked(Quaternion::from_parts(cos, axis * sin)) * *ori;
 }
 
 /// The rotation of an aspherical body between the three stages of its update (see the module
@@ -204,7 +210,7 @@ impl<'a> Body<'a> {
 }
 
 /// [`advance_body`] but for the orientation: the turn of a spherical body
-/// ([`turn_spherical`]) and the last two stages of an aspherical one ([`Spin`], returned when
+/// ([`turn_axis`], [`apply_turn`]) and the last two stages of an aspherical one ([`Spin`], returned when
 /// its rotation is free) are left to the caller.
 #[inline(always)]
 fn advance_rates(
@@ -326,31 +332,22 @@ pub fn advance_all(s: &Settings, b: &mut Bodies, ke: &mut Vec<KineticEnergy>) {
                     }
                 }
             }
-            // The turns in three passes over the group (norms and axes, sines and cosines,
-            // products), each a short chain per body: the same operations as
-            // [`turn_spherical`], bit for bit.
-            let mut turns = [false; GROUP];
-            let mut half = [0.0; GROUP];
-            let mut axis = [Vec3::zeros(); GROUP];
+            // The turns of the spherical bodies in three passes over the group.
+            let mut turns: [Option<(Vec3, f64)>; GROUP] = [None; GROUP];
             for k in 0..m {
-                let angle = w[k].norm();
-                if !aspherical[k] && angle > 0.0 {
-                    turns[k] = true;
-                    axis[k] = w[k] / angle;
-                    half[k] = angle * s.dt / 2.0;
+                if !aspherical[k] {
+                    turns[k] = turn_axis(s.dt, &w[k]);
                 }
             }
             let mut sc = [(0.0, 0.0); GROUP];
             for k in 0..m {
-                if turns[k] {
-                    sc[k] = half[k].sin_cos();
+                if let Some((_, half)) = turns[k] {
+                    sc[k] = half.sin_cos();
                 }
             }
             for k in 0..m {
-                if turns[k] {
-                    let (sin, cos) = sc[k];
-                    let turn = Quat::new_unchecked(Quaternion::from_parts(cos, axis[k] * sin));
-                    q[k] = turn * q[k];
+                if let Some((axis, _)) = turns[k] {
+                    apply_turn(&axis, sc[k], &mut q[k]);
                 }
             }
         });
@@ -400,7 +397,8 @@ mod tests {
     /// The grouped update of [`advance_all`] (the rates of a group first, then the aspherical
     /// bodies' later stages and the spherical ones' turns, each over the group) does the
     /// operations of [`advance_body`] body by body: every state variable and kinetic energy
-    /// agrees to the bit, for both rotation schemes, on 1 thread and on 2.
+    /// agrees to the bit, for both rotation schemes, on 1 thread and on 2; and a spherical
+    /// body's turn is nalgebra's rotation about ω, as before the turn was cut in parts.
     #[test]
     fn advance_all_is_advance_body_bit_for_bit() {
         for rotation in [RotationScheme::Fincham, RotationScheme::Yade] {
@@ -436,6 +434,20 @@ mod tests {
                     &mut one.ang_mom[k],
                     &mut one.ori[k],
                 ));
+            }
+            // The spherical bodies' turn is the one made before it was cut in parts: the
+            // rotation by |ω|dt about ω from nalgebra, times the orientation, to the bit.
+            let start = mixed_bodies(n);
+            for k in (0..n).filter(|&k| !one.aspherical[k]) {
+                let w = one.omega[k];
+                let turned = if w.norm() > 0.0 {
+                    let axis = nalgebra::Unit::new_unchecked(w / w.norm());
+                    Quat::from_axis_angle(&axis, w.norm() * s.dt) * start.ori[k]
+                } else {
+                    start.ori[k]
+                };
+                let q = |q: &Quat| q.coords.map(f64::to_bits);
+                assert_eq!(q(&one.ori[k]), q(&turned), "turn of spherical body {k}");
             }
             for threads in [1, 2] {
                 let pool = rayon::ThreadPoolBuilder::new()

@@ -13,42 +13,36 @@
 
 use crate::engine::Vec3;
 
-/// `1 − d·sign(x)` from the factors `1 − d` and `1 + d` made once per body. Bit for bit the
-/// same as the product: `d·(±1)` and `d·0` are exact, and `1 − (−d)` is `1 + d`. Written as a
-/// choice between two values, with no branch on the sign: the signs of a settled packing's
-/// accelerations flip at random, and a mispredicted branch per component was a measurable share
-/// of the integration.
-#[inline(always)]
-fn factor(x: f64, less: f64, more: f64) -> f64 {
-    let f = if x > 0.0 { less } else { 1.0 };
-    if x < 0.0 {
-        more
+#[inline]
+fn sign(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
     } else {
-        f
+        0.0
     }
 }
 
 /// Damps an acceleration `a` given the half-step velocity `v`.
-#[inline(always)]
+#[inline]
 pub fn damp_acceleration(d: f64, dt: f64, v: &Vec3, a: &mut Vec3) {
     if d == 0.0 {
         return;
     }
-    let (less, more) = (1.0 - d, 1.0 + d);
     for i in 0..3 {
-        a[i] *= factor(a[i] * (v[i] + 0.5 * dt * a[i]), less, more);
+        a[i] *= 1.0 - d * sign(a[i] * (v[i] + 0.5 * dt * a[i]));
     }
 }
 
-/// Damps the torque `t` of an aspherical body given its angular velocity `w`.
-#[inline(always)]
+/// Damps a torque `t` given the angular velocity `w` (aspherical bodies).
+#[inline]
 pub fn damp_torque(d: f64, w: &Vec3, t: &mut Vec3) {
     if d == 0.0 {
         return;
     }
-    let (less, more) = (1.0 - d, 1.0 + d);
     for i in 0..3 {
-        t[i] *= factor(t[i] * w[i], less, more);
+        t[i] *= 1.0 - d * sign(t[i] * w[i]);
     }
 }
 
