@@ -180,12 +180,23 @@ fn run_on(threads: usize, near: Near, text: &str) -> World {
             gathered > 0,
             "{threads} threads: one block of spheres at the end"
         );
+        // Blocks planned again when the kernels' work drifted from the plan, not only at the
+        // near builds (each plans once): the sums must not depend on where the blocks are cut.
+        // (Near lists narrower than the skin are built so often that most plans come with
+        // them; with the Verlet lists alone the near builds are the list rebuilds.)
+        assert!(
+            !matches!(near, Near::Off) || w.stats.block_plans > w.stats.near_builds,
+            "{threads} threads: blocks never planned again for drift ({} plans, {} near builds)",
+            w.stats.block_plans,
+            w.stats.near_builds
+        );
     }
     eprintln!(
-        "{threads} threads, near lists {} of the skin: {} near builds, {} list rebuilds; {} of {} sphere pairs in the near list at the end",
+        "{threads} threads, near lists {} of the skin: {} near builds, {} list rebuilds, {} plans of the blocks; {} of {} sphere pairs in the near list at the end",
         w.near_fraction,
         w.stats.near_builds,
         w.stats.rebuilds,
+        w.stats.block_plans,
         w.contacts.near_len(),
         w.contacts.len()
     );

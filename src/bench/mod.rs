@@ -172,6 +172,10 @@ struct OurTiming {
     gathered: (usize, usize),
     /// Near-list builds in the timed steps, and the near list at the end.
     near_builds: u64,
+    /// Plans of the threads' blocks in the timed steps, and each block's kernel work in the
+    /// last step.
+    block_plans: u64,
+    block_work: Vec<u64>,
     near: crate::engine::world::NearLists,
 }
 
@@ -194,7 +198,7 @@ fn time_ours(
         for _ in 0..20 {
             sc.step(&mut w, &mut servo);
         }
-        let (r0, n0) = (w.stats.rebuilds, w.stats.near_builds);
+        let (r0, n0, b0) = (w.stats.rebuilds, w.stats.near_builds, w.stats.block_plans);
         let counter = count.then(alloc::Counter::start);
         let t0 = Instant::now();
         for _ in 0..steps {
@@ -204,6 +208,7 @@ fn time_ours(
         let allocations = counter.map(|c| c.stop());
         let rebuilds = w.stats.rebuilds - r0;
         let near_builds = w.stats.near_builds - n0;
+        let block_plans = w.stats.block_plans - b0;
         // The same stages as World::step, each timed (a clock read costs ~25 ns, a step ms).
         let stage_steps = (steps / 4).max(10);
         let mut st = Stages::default();
@@ -246,6 +251,8 @@ fn time_ours(
             rebuilds,
             gathered: w.gathered_spheres(),
             near_builds,
+            block_plans,
+            block_work: w.block_work().to_vec(),
             near: w.near_lists(),
         }
     }))
@@ -698,7 +705,7 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
             let pct = |x: f64| 100.0 * x / tot;
             writeln!(
                 rep,
-                "{}, full step / kernel = {:.2}; traffic floor at the copy bandwidth {:.3e}; stages over {} steps: lists {:.1} %, sphere contacts {:.1} %, walls {:.1} %, bonds {:.1} %, sums{} {:.1} %, integration {:.1} % (timed loop {:.3e} sphere-steps/s); sums made in the kernels for all but {} of {} spheres (gathered at the edges of the threads' blocks); {} list rebuilds in the {} timed steps; near lists: {:.2} sphere pairs per sphere visited by the kernel ({}), {} near builds; allocations: {}",
+                "{}, full step / kernel = {:.2}; traffic floor at the copy bandwidth {:.3e}; stages over {} steps: lists {:.1} %, sphere contacts {:.1} %, walls {:.1} %, bonds {:.1} %, sums{} {:.1} %, integration {:.1} % (timed loop {:.3e} sphere-steps/s); sums made in the kernels for all but {} of {} spheres (gathered at the edges of the threads' blocks); {} list rebuilds in the {} timed steps; near lists: {:.2} sphere pairs per sphere visited by the kernel ({}), {} near builds; {} plans of the threads' blocks, kernel work per block {} (visited pairs + {} × touching ones); allocations: {}",
                 kernel_lead(o.threads, o.kernel_rate),
                 o.kernel_rate / o.rate,
                 bw / bytes,
@@ -724,6 +731,13 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
                     "off: every pair of the Verlet list".into()
                 },
                 o.near_builds,
+                o.block_plans,
+                o.block_work
+                    .iter()
+                    .map(|w| w.to_string())
+                    .collect::<Vec<_>>()
+                    .join(" / "),
+                crate::engine::contacts::Blocks::TOUCH_COST,
                 match o.allocations {
                     Some((a, b)) => format!(
                         "{:.3} per step ({} in {} steps, {} bytes)",

@@ -249,7 +249,8 @@ impl PairList {
     /// As [`Self::evaluate`], with the sums made in the kernel: the list is cut into the runs
     /// of `blocks` (one per thread, each the pairs whose first sphere lies in one block of
     /// spheres), every run is evaluated in list order on one thread, and each non-empty
-    /// contribution goes to `sink` with that block's [`Sums`] as it is made. Same kernel, same
+    /// contribution goes to `sink` with that block's [`Sums`] as it is made; `work[b]` gets
+    /// block b's kernel work ([`Blocks::work`]) added. Same kernel, same
     /// outputs and live flags as [`Self::evaluate`]. `pair_at` is `blocks.ss_at` or
     /// `blocks.sw_at`, whichever this list is.
     pub(super) fn evaluate_blocks<F, S>(
@@ -258,6 +259,7 @@ impl PairList {
         blocks: &Blocks,
         pair_at: &[usize],
         sums: Sums,
+        work: &mut [u64],
         kernel: F,
         sink: S,
     ) where
@@ -274,7 +276,8 @@ impl PairList {
                 && pair_at.first() == Some(&0)
                 && pair_at.last() == Some(&len)
                 && pair_at.len() == blocks.sphere_at.len()
-                && sums.force.len() == *blocks.sphere_at.last().unwrap_or(&0) as usize,
+                && sums.force.len() == *blocks.sphere_at.last().unwrap_or(&0) as usize
+                && work.len() + 1 == blocks.sphere_at.len(),
             "pair list arrays, blocks and sums of unequal lengths"
         );
         in_blocks(
@@ -290,6 +293,7 @@ impl PairList {
             pair_at,
             &blocks.sphere_at,
             sums,
+            work,
             &kernel,
             &sink,
         );
@@ -378,6 +382,7 @@ fn in_blocks<F, S>(
     pair_at: &[usize],
     sphere_at: &[u32],
     sums: Sums,
+    work: &mut [u64],
     kernel: &F,
     sink: &S,
 ) where
@@ -387,15 +392,18 @@ fn in_blocks<F, S>(
     let nb = pair_at.len() - 1;
     if nb <= 1 {
         let mut sums = sums;
-        run(run_, kernel, |p, c| sink(&mut sums, p, c));
+        let visited = run_.near.len() as u64;
+        let touching = run(run_, kernel, |p, c| sink(&mut sums, p, c));
+        work[0] += Blocks::work(visited, touching);
         return;
     }
     let mid = nb / 2;
     let (r0, r1) = run_.split_at(pair_at[mid] - pair_at[0]);
     let (s0, s1) = sums.split_at((sphere_at[mid] - sphere_at[0]) as usize);
+    let (w0, w1) = work.split_at_mut(mid);
     rayon::join(
-        || in_blocks(r0, &pair_at[..=mid], &sphere_at[..=mid], s0, kernel, sink),
-        || in_blocks(r1, &pair_at[mid..], &sphere_at[mid..], s1, kernel, sink),
+        || in_blocks(r0, &pair_at[..=mid], &sphere_at[..=mid], s0, w0, kernel, sink),
+        || in_blocks(r1, &pair_at[mid..], &sphere_at[mid..], s1, w1, kernel, sink),
     );
 }
 
@@ -466,58 +474,149 @@ pub struct Blocks {
     pub boundary: Vec<bool>,
     /// How many spheres are boundary spheres.
     pub boundaries: usize,
+    /// Block `b`'s kernel work ([`Self::work`]) when planned: the work of its pairs as the
+    /// gates stood then (0 for a single block, never planned again for drift).
+    pub planned: Vec<u64>,
 }
 
 impl Blocks {
     /// Blocks for `threads` threads over `n` spheres, cut where each holds about the same
-    /// number of sphere–sphere pairs. A block gets at least [`grain::PAIRS`] candidate pairs
+    /// kernel work, counted as [`Self::cost`] over the pairs the kernels visit (the near
+    /// lists when built, else every candidate) of the sphere–sphere list `ss` and the
+    /// sphere–wall list `sw`. A block gets at least [`grain::PAIRS`] candidate pairs
     /// (sphere–sphere and sphere–wall): below that one block is planned and the kernels run on
     /// the calling thread. Handing a few dozen pairs to another thread every step costs more
     /// than the pairs (a clump on a plane, 30,000 steps: 0.06 s of work on one thread, 3 s
     /// with two blocks, nearly all of it waking and parking threads). The sums do not depend
-    /// on the number of blocks (see above), so neither do the results.
-    pub fn plan(threads: usize, n: usize, ss: &[(u32, u32)], sw: &[(u32, u32)]) -> Blocks {
+    /// on the number of blocks nor on where they are cut (see above), so neither do the
+    /// results: the plan decides the speed only.
+    pub fn plan(threads: usize, n: usize, ss: &PairList, sw: &PairList) -> Blocks {
+        let mut b = Blocks::default();
+        b.replan(threads, n, ss, sw);
+        b
+    }
+
+    /// [`Self::plan`] into these blocks, reusing their storage: planned again at every near
+    /// build, which must not allocate in the steady state.
+    pub fn replan(&mut self, threads: usize, n: usize, ss: &PairList, sw: &PairList) {
         let p = threads.min((ss.len() + sw.len()) / grain::PAIRS).max(1);
-        let mut sphere_at = vec![0u32];
-        for b in 1..p {
-            let k = b * ss.len() / p;
-            let s = ss.get(k).map_or(n as u32, |q| q.0);
-            sphere_at.push(s.max(sphere_at[b - 1]));
+        self.threads = threads.max(1);
+        if p == 1 {
+            // One block: no cut to place, no boundary sphere, no drift to watch.
+            self.sphere_at.clear();
+            self.sphere_at.extend([0, n as u32]);
+            self.ss_at.clear();
+            self.ss_at.extend([0, ss.len()]);
+            self.sw_at.clear();
+            self.sw_at.extend([0, sw.len()]);
+            self.planned.clear();
+            self.planned.push(0);
+            self.boundary.clear();
+            self.boundary.resize(n, false);
+            self.boundaries = 0;
+            return;
         }
-        sphere_at.push(n as u32);
-        let ss_at: Vec<usize> = sphere_at
-            .iter()
-            .map(|&s| ss.partition_point(|q| q.0 < s))
-            .collect();
-        let sw_at: Vec<usize> = sphere_at
-            .iter()
-            .map(|&s| sw.partition_point(|q| q.0 < s))
-            .collect();
-        let mut boundary = vec![false; n];
+        // The k-th pair the kernels visit, and its first sphere.
+        let visited = |l: &PairList, k: usize| -> Option<usize> {
+            if l.near_ok {
+                l.near.get(k).map(|&q| q as usize)
+            } else {
+                (k < l.len()).then_some(k)
+            }
+        };
+        let first = |l: &PairList, k: usize| visited(l, k).map(|q| l.pairs[q].0);
+        let weight = |l: &PairList, k: usize| {
+            visited(l, k).map(|q| Self::work(1, u64::from(l.gate[q].active)))
+        };
+        let work = |l: &PairList| (0..).map_while(|k| weight(l, k)).sum::<u64>();
+        let total = work(ss) + work(sw);
+        // One pass over the spheres in order, both lists' visited pairs merged by their first
+        // sphere (both are sorted by it): block b starts at the first sphere before which the
+        // work done reaches b/p of the total.
+        self.sphere_at.clear();
+        self.sphere_at.push(0);
+        self.planned.clear();
+        let (mut a, mut c, mut done, mut cut) = (0usize, 0usize, 0u64, 0u64);
+        loop {
+            let s = match (first(ss, a), first(sw, c)) {
+                (None, None) => break,
+                (x, y) => x.unwrap_or(u32::MAX).min(y.unwrap_or(u32::MAX)),
+            };
+            while self.sphere_at.len() < p && done * p as u64 >= total * self.sphere_at.len() as u64 {
+                self.sphere_at.push(s);
+                self.planned.push(done - cut);
+                cut = done;
+            }
+            while first(ss, a) == Some(s) {
+                done += weight(ss, a).unwrap_or(0);
+                a += 1;
+            }
+            while first(sw, c) == Some(s) {
+                done += weight(sw, c).unwrap_or(0);
+                c += 1;
+            }
+        }
+        self.planned.push(total - cut);
+        self.planned.resize(p, 0);
+        self.sphere_at.resize(p, n as u32);
+        self.sphere_at.push(n as u32);
+        let at = |l: &PairList, out: &mut Vec<usize>, sphere_at: &[u32]| {
+            out.clear();
+            out.extend(sphere_at.iter().map(|&s| l.pairs.partition_point(|q| q.0 < s)));
+        };
+        at(ss, &mut self.ss_at, &self.sphere_at);
+        at(sw, &mut self.sw_at, &self.sphere_at);
+        self.boundary.clear();
+        self.boundary.resize(n, false);
         for b in 0..p {
-            for &(_, j) in &ss[ss_at[b]..ss_at[b + 1]] {
-                if j >= sphere_at[b + 1] {
-                    boundary[j as usize] = true;
+            for &(_, j) in &ss.pairs[self.ss_at[b]..self.ss_at[b + 1]] {
+                if j >= self.sphere_at[b + 1] {
+                    self.boundary[j as usize] = true;
                 }
             }
         }
-        let boundaries = boundary.iter().filter(|&&x| x).count();
-        Blocks {
-            threads: threads.max(1),
-            sphere_at,
-            ss_at,
-            sw_at,
-            boundary,
-            boundaries,
-        }
+        self.boundaries = self.boundary.iter().filter(|&&x| x).count();
     }
+
+    /// True when the kernel work the blocks just did (`work[b]`, added by
+    /// [`PairList::evaluate_blocks`]) has moved away from the plan by more than 5 % of a
+    /// block's share in some block: contacts have formed or broken unevenly since, and a plan
+    /// from the current gates would balance the threads again. (A plan costs about one pass
+    /// over the visited pairs, a tenth of a step or less; 5 % of imbalance costs 2.5 % of the
+    /// kernels' time every step.)
+    pub fn drifted(&self, work: &[u64]) -> bool {
+        let p = self.planned.len();
+        if p <= 1 || work.len() != p {
+            return false;
+        }
+        let share = self.planned.iter().sum::<u64>() / p as u64;
+        work.iter()
+            .zip(&self.planned)
+            .any(|(&w, &q)| w.abs_diff(q) * 20 > share)
+    }
+
+    /// The kernel work of `visited` visited pairs of which `touching` touch, in units of a
+    /// visited pair that does not touch: one that touches costs [`Self::TOUCH_COST`] more (the
+    /// force law, the history and the contribution it writes). Measured on bench scenario A
+    /// (20,000 spheres, 2 threads) by timing each thread's block over the bench's 2,520 steps:
+    /// a visited pair cost 13.7 ns and a touching one 94 ns more, a ratio of 6.9. Cut at equal
+    /// halves of the Verlet pairs (the plan before this one), the blocks held 30,760 and
+    /// 29,876 visited pairs but 18,045 and 11,200 touching ones (the bottom of a settled
+    /// packing is denser), and took 5.33 s and 3.68 s.
+    #[inline]
+    pub fn work(visited: u64, touching: u64) -> u64 {
+        visited + Self::TOUCH_COST * touching
+    }
+
+    /// See [`Self::work`].
+    pub const TOUCH_COST: u64 = 6;
 }
 
 /// The kernel loop over the near pairs of one run of consecutive pairs (a half of
 /// [`PairList::evaluate`], or one block's run of [`PairList::evaluate_blocks`]), in list order;
 /// `sink` gets each non-empty contribution.
 #[inline(always)]
-fn run<F, S>(r: Run, kernel: &F, mut sink: S)
+fn run<F, S>(r: Run, kernel: &F, mut sink: S) -> u64
 where
     F: Fn((u32, u32), &mut Gate, &mut History) -> Option<Contribution>,
     S: FnMut((u32, u32), &Contribution),
@@ -550,12 +649,14 @@ where
     for m in 0..AHEAD {
         fetch(m, gate, hist, out);
     }
+    let mut touching = 0;
     for (m, &q) in near.iter().enumerate() {
         fetch(m + AHEAD, gate, hist, out);
         let k = q as usize - base;
         let was_active = gate[k].active;
         match kernel(pairs[k], &mut gate[k], &mut hist[k]) {
             Some(c) => {
+                touching += 1;
                 out[k] = c;
                 live[k] = !c.is_empty();
                 if live[k] {
@@ -576,6 +677,7 @@ where
             None => {}
         }
     }
+    touching
 }
 
 /// How many pairs ahead [`PairList::evaluate`] fetches the history and output slot of a pair that
@@ -766,5 +868,53 @@ mod tests {
                 "sphere {s}"
             );
         }
+    }
+    /// The blocks are cut where the kernel work, not the pair count, is halved: a chain of
+    /// spheres whose first quarter touches its neighbours. Each block's planned work is the
+    /// work of its own pairs counted pair by pair, the two differ by less than twice one
+    /// sphere's pairs, and the plan flags work that drifts from it by more than 5 % of a
+    /// block's share.
+    #[test]
+    fn blocks_balance_the_kernel_work() {
+        let n = 4000u32;
+        let ss: Vec<(u32, u32)> = (0..n - 2).flat_map(|i| [(i, i + 1), (i, i + 2)]).collect();
+        let mut l = PairList::default();
+        l.replace(ss);
+        for k in 0..l.len() {
+            if l.pairs[k].0 < n / 4 {
+                l.hist[k] = touching(1.0);
+                l.gate[k].active = true;
+            }
+        }
+        let sw = PairList::default();
+        let b = Blocks::plan(2, n as usize, &l, &sw);
+        assert_eq!(b.sphere_at.len(), 3);
+        // By pair count the cut would be at the middle sphere; by work it is earlier.
+        let cut = b.sphere_at[1];
+        assert!(cut < n / 2, "cut at sphere {cut}");
+        let work_of = |lo: u32, hi: u32| -> u64 {
+            l.pairs
+                .iter()
+                .zip(l.gates())
+                .filter(|(p, _)| p.0 >= lo && p.0 < hi)
+                .map(|(_, g)| Blocks::work(1, u64::from(g.active)))
+                .sum()
+        };
+        assert_eq!(b.planned, vec![work_of(0, cut), work_of(cut, n)]);
+        // A sphere's pairs: two, touching (work 2 × 7). The cut falls after the sphere whose
+        // work takes the first block past half the total, so the first holds less than one
+        // sphere's work more than half, the second as much less.
+        let one_sphere = 2 * Blocks::work(1, 1);
+        assert!(b.planned[0].abs_diff(b.planned[1]) < 2 * one_sphere, "{:?}", b.planned);
+        assert_eq!(b.ss_at[1], l.pairs.partition_point(|p| p.0 < cut));
+        assert!(!b.drifted(&b.planned));
+        let share = (b.planned[0] + b.planned[1]) / 2;
+        let off = share / 10;
+        assert!(b.drifted(&[b.planned[0] + off, b.planned[1] - off]));
+        assert!(!b.drifted(&[b.planned[0] + off / 3, b.planned[1]]));
+        // One thread: one block, never replanned for drift.
+        let one = Blocks::plan(1, n as usize, &l, &sw);
+        assert_eq!(one.sphere_at, vec![0, n]);
+        assert!(!one.drifted(&[0]));
     }
 }

@@ -86,6 +86,11 @@ pub struct Stats {
     /// Builds of the near lists (see [`World::update_lists`]).
     #[serde(default)]
     pub near_builds: u64,
+    /// Plans of the threads' blocks (see [`Blocks`]): at list and near builds, and when the
+    /// kernels' work has drifted from the plan. A count of the speed's bookkeeping, which
+    /// differs between thread counts: not saved.
+    #[serde(skip)]
+    pub block_plans: u64,
     pub kinetic: Vec<KineticEnergy>,
 }
 
@@ -121,6 +126,9 @@ pub struct World {
     /// thread count; workspace).
     #[serde(skip)]
     blocks: Blocks,
+    /// The kernel work each block did this step (see [`Blocks::drifted`]; workspace).
+    #[serde(skip)]
+    block_work: Vec<u64>,
     /// Width of the near lists as a fraction of the skin (see [`World::update_lists`]); 1 or
     /// more visits every pair of the Verlet lists. A numerical setting: no result depends on it.
     #[serde(skip, default = "default_near_fraction")]
@@ -280,6 +288,7 @@ impl World {
             index: SphereIndex::default(),
             scattered: Scattered::None,
             blocks: Blocks::default(),
+            block_work: Vec::new(),
             near_fraction: NEAR_FRACTION,
             near_payback: NEAR_PAYBACK,
             near_pos: Vec::new(),
@@ -444,6 +453,8 @@ impl World {
         self.near_step = self.step;
         self.near_built = margin;
         self.stats.near_builds += 1;
+        // The blocks are cut by the work of the pairs the kernels visit: planned again.
+        self.blocks.threads = 0;
     }
 
     /// Builds the near lists if they do not describe the current lists (changed by hand, or
@@ -517,6 +528,9 @@ impl World {
     /// left out cannot touch before the next near build, so the kernel would have returned
     /// nothing for it: the results are those of visiting every pair, bit for bit.
     pub fn update_lists(&mut self) {
+        if self.blocks.drifted(&self.block_work) {
+            self.blocks.threads = 0;
+        }
         let m = self.moved();
         if self.needs_rebuild(&m) {
             self.rebuild_lists();
@@ -565,8 +579,8 @@ impl World {
     /// are live, each a 112 B slot at a scattered place in an 18 MB array, and the sums were
     /// 39 % of the 1-thread step.
     pub fn sphere_forces(&mut self) {
-        self.check_index();
         self.check_near();
+        self.check_index();
         let dt = self.params.dt;
         let materials = &self.materials;
         let live = &mut self.index.ss_live;
@@ -580,11 +594,15 @@ impl World {
             torque,
             boundary: &blocks.boundary,
         };
+        let work = &mut self.block_work;
+        work.clear();
+        work.resize(blocks.planned.len(), 0);
         self.contacts.evaluate_blocks(
             live,
             blocks,
             &blocks.ss_at,
             sums,
+            work,
             |(i, j), g, h| sphere_sphere(&kin, materials, i as usize, j as usize, g, h, dt),
             |sums, (i, j), c| {
                 sums.add(i as usize, c.force, &c.torque1);
@@ -597,8 +615,8 @@ impl World {
     /// Stage 3 of [`Self::compute_forces`]: sphere–wall contacts, added to the sums as
     /// [`Self::sphere_forces`] adds the sphere pairs (after them, as the gather adds them).
     pub fn wall_forces(&mut self) {
-        self.check_index();
         self.check_near();
+        self.check_index();
         let dt = self.params.dt;
         let materials = &self.materials;
         let walls = &self.walls;
@@ -620,6 +638,7 @@ impl World {
                 blocks,
                 &blocks.sw_at,
                 sums,
+                &mut self.block_work,
                 |p, g, h| kernel(p, g, h, &kin),
                 |sums, (s, _), c| sums.add(s as usize, c.force, &c.torque1),
             );
@@ -697,6 +716,12 @@ impl World {
         (self.blocks.boundaries, self.state.spheres.len())
     }
 
+    /// The kernel work ([`Blocks::work`]) each thread's block did in the last step, one
+    /// entry per block.
+    pub fn block_work(&self) -> &[u64] {
+        &self.block_work
+    }
+
     /// Fibre bonds still intact, of all bonds.
     pub fn bonds_intact(&self) -> (usize, usize) {
         let st = &self.bonds.state;
@@ -729,8 +754,8 @@ impl World {
     /// integration): the floor against which a full step is measured.
     pub fn contact_kernel_only(&mut self) {
         let dt = self.params.dt;
-        self.check_index();
         self.check_near();
+        self.check_index();
         let kin = Kin::of(&self.state);
         let materials = &self.materials;
         let live = &mut self.index.ss_live;
@@ -761,7 +786,9 @@ impl World {
         }
         let threads = rayon::current_num_threads();
         if self.blocks.threads != threads {
-            self.blocks = Blocks::plan(threads, n, &self.contacts.pairs, &self.wall_contacts.pairs);
+            self.blocks
+                .replan(threads, n, &self.contacts, &self.wall_contacts);
+            self.stats.block_plans += 1;
             // Sums the kernels made this step belong to the old blocks (lists changed by hand
             // or another thread count mid-step): gather them all instead.
             self.scattered = Scattered::None;
