@@ -14,8 +14,6 @@ pub struct Contribution {
     pub torque1: Vec3,
     /// Moment on the second sphere (or the wall, about its reference point) .
     pub torque2: Vec3,
-    /// Contact point.
-    pub point: Vec3,
     /// Normal force magnitude.
     pub fn_mag: f64,
     /// Elastic energy in the springs.
@@ -402,7 +400,17 @@ fn in_blocks<F, S>(
     let (s0, s1) = sums.split_at((sphere_at[mid] - sphere_at[0]) as usize);
     let (w0, w1) = work.split_at_mut(mid);
     rayon::join(
-        || in_blocks(r0, &pair_at[..=mid], &sphere_at[..=mid], s0, w0, kernel, sink),
+        || {
+            in_blocks(
+                r0,
+                &pair_at[..=mid],
+                &sphere_at[..=mid],
+                s0,
+                w0,
+                kernel,
+                sink,
+            )
+        },
         || in_blocks(r1, &pair_at[mid..], &sphere_at[mid..], s1, w1, kernel, sink),
     );
 }
@@ -542,7 +550,8 @@ impl Blocks {
                 (None, None) => break,
                 (x, y) => x.unwrap_or(u32::MAX).min(y.unwrap_or(u32::MAX)),
             };
-            while self.sphere_at.len() < p && done * p as u64 >= total * self.sphere_at.len() as u64 {
+            while self.sphere_at.len() < p && done * p as u64 >= total * self.sphere_at.len() as u64
+            {
                 self.sphere_at.push(s);
                 self.planned.push(done - cut);
                 cut = done;
@@ -562,7 +571,11 @@ impl Blocks {
         self.sphere_at.push(n as u32);
         let at = |l: &PairList, out: &mut Vec<usize>, sphere_at: &[u32]| {
             out.clear();
-            out.extend(sphere_at.iter().map(|&s| l.pairs.partition_point(|q| q.0 < s)));
+            out.extend(
+                sphere_at
+                    .iter()
+                    .map(|&s| l.pairs.partition_point(|q| q.0 < s)),
+            );
         };
         at(ss, &mut self.ss_at, &self.sphere_at);
         at(sw, &mut self.sw_at, &self.sphere_at);
@@ -905,7 +918,11 @@ mod tests {
         // work takes the first block past half the total, so the first holds less than one
         // sphere's work more than half, the second as much less.
         let one_sphere = 2 * Blocks::work(1, 1);
-        assert!(b.planned[0].abs_diff(b.planned[1]) < 2 * one_sphere, "{:?}", b.planned);
+        assert!(
+            b.planned[0].abs_diff(b.planned[1]) < 2 * one_sphere,
+            "{:?}",
+            b.planned
+        );
         assert_eq!(b.ss_at[1], l.pairs.partition_point(|p| p.0 < cut));
         assert!(!b.drifted(&b.planned));
         let share = (b.planned[0] + b.planned[1]) / 2;

@@ -722,6 +722,26 @@ impl World {
         &self.block_work
     }
 
+    /// The contact point of spheres `i` and `j` at the current positions, as the kernels place
+    /// it (the middle of the overlap on the line of centres). Not stored with the contributions:
+    /// it is read rarely, and the kernels' stores are what a step costs.
+    pub fn sphere_contact_point(&self, i: usize, j: usize) -> Vec3 {
+        let sp = &self.state.spheres;
+        let (xi, ri) = (sp.pos[i], sp.radius[i]);
+        let d = sp.pos[j] - xi;
+        let dist = d.norm_squared().sqrt();
+        point_of(&xi, &(d / dist), ri, ri + sp.radius[j] - dist)
+    }
+
+    /// The contact point of sphere `s` and wall `w` at the current positions, as the kernels
+    /// place it; `None` when the sphere is beyond the wall's reach.
+    pub fn wall_contact_point(&self, s: usize, w: usize) -> Option<Vec3> {
+        let sp = &self.state.spheres;
+        let (x, r) = (sp.pos[s], sp.radius[s]);
+        let geo = self.walls[w].geometry(&x, r, 0.0)?;
+        Some(point_of(&x, &geo.normal, r, geo.overlap))
+    }
+
     /// Fibre bonds still intact, of all bonds.
     pub fn bonds_intact(&self) -> (usize, usize) {
         let st = &self.bonds.state;
@@ -1100,7 +1120,7 @@ fn sphere_sphere(
     let dist = dist_sq.sqrt();
     let overlap = sum - dist;
     let n = d / dist;
-    let c = xi + n * (ri - 0.5 * overlap);
+    let c = point_of(&xi, &n, ri, overlap);
     let (bi, bj) = (k.body[i] as usize, k.body[j] as usize);
     let (wi, wj) = (k.omega[bi], k.omega[bj]);
     let ci = c - xi;
@@ -1129,10 +1149,17 @@ fn sphere_sphere(
         force: f.force,
         torque1: ci.cross(&f.force) + f.moment,
         torque2: -cj.cross(&f.force) - f.moment,
-        point: c,
         fn_mag: f.fn_mag,
         energy: f.energy,
     })
+}
+
+/// The contact point of a sphere at `x` of radius `r` whose surface overlaps another's (or a
+/// wall's) by `overlap` along the unit normal `n` (from the sphere towards the other): the
+/// middle of the overlap on the line of centres.
+#[inline(always)]
+fn point_of(x: &Vec3, n: &Vec3, r: f64, overlap: f64) -> Vec3 {
+    x + n * (r - 0.5 * overlap)
 }
 
 /// One sphere and a wall; as [`sphere_sphere`], the history `h` is read and written only if the
@@ -1153,7 +1180,7 @@ fn sphere_wall(
         return None;
     };
     let n = geo.normal;
-    let c = x + n * (r - 0.5 * geo.overlap);
+    let c = point_of(&x, &n, r, geo.overlap);
     let b = k.body[s] as usize;
     let w = k.omega[b];
     let cs = c - x;
@@ -1176,7 +1203,6 @@ fn sphere_wall(
         force: f.force,
         torque1: cs.cross(&f.force) + f.moment,
         torque2: -(c - wall.reference()).cross(&f.force) - f.moment,
-        point: c,
         fn_mag: f.fn_mag,
         energy: f.energy,
     })
@@ -1200,7 +1226,7 @@ fn bond_force(
     }
     let n = d / dist;
     let overlap = ri + rj - dist;
-    let c = xi + n * (ri - 0.5 * overlap);
+    let c = point_of(&xi, &n, ri, overlap);
     let (wi, wj) = (k.omega[k.body[i] as usize], k.omega[k.body[j] as usize]);
     let (ci, cj) = (c - xi, c - xj);
     let rel_vel = (k.vel[j] + wj.cross(&cj)) - (k.vel[i] + wi.cross(&ci));
@@ -1215,7 +1241,6 @@ fn bond_force(
         force: f.force,
         torque1: ci.cross(&f.force) + f.moment,
         torque2: -cj.cross(&f.force) - f.moment,
-        point: c,
         fn_mag: b.f_n,
         energy: f.energy,
     })
