@@ -482,6 +482,8 @@ pub struct Blocks {
     pub boundary: Vec<bool>,
     /// How many spheres are boundary spheres.
     pub boundaries: usize,
+    /// The boundary spheres, ascending.
+    pub boundary_list: Vec<u32>,
     /// Block `b`'s kernel work ([`Self::work`]) when planned: the work of its pairs as the
     /// gates stood then (0 for a single block, never planned again for drift).
     pub planned: Vec<u64>,
@@ -522,6 +524,7 @@ impl Blocks {
             self.boundary.clear();
             self.boundary.resize(n, false);
             self.boundaries = 0;
+            self.boundary_list.clear();
             return;
         }
         // The k-th pair the kernels visit, and its first sphere.
@@ -588,7 +591,15 @@ impl Blocks {
                 }
             }
         }
-        self.boundaries = self.boundary.iter().filter(|&&x| x).count();
+        self.boundary_list.clear();
+        self.boundary_list.extend(
+            self.boundary
+                .iter()
+                .enumerate()
+                .filter(|(_, &x)| x)
+                .map(|(s, _)| s as u32),
+        );
+        self.boundaries = self.boundary_list.len();
     }
 
     /// True when the kernel work the blocks just did (`work[b]`, added by

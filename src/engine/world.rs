@@ -129,6 +129,9 @@ pub struct World {
     /// The kernel work each block did this step (see [`Blocks::drifted`]; workspace).
     #[serde(skip)]
     block_work: Vec<u64>,
+    /// The boundary spheres' sums, gathered (workspace of [`Self::sum_forces`]).
+    #[serde(skip)]
+    gathered: Vec<(Vec3, Vec3)>,
     /// Width of the near lists as a fraction of the skin (see [`World::update_lists`]); 1 or
     /// more visits every pair of the Verlet lists. A numerical setting: no result depends on it.
     #[serde(skip, default = "default_near_fraction")]
@@ -289,6 +292,7 @@ impl World {
             scattered: Scattered::None,
             blocks: Blocks::default(),
             block_work: Vec::new(),
+            gathered: Vec::new(),
             near_fraction: NEAR_FRACTION,
             near_payback: NEAR_PAYBACK,
             near_pos: Vec::new(),
@@ -576,8 +580,8 @@ impl World {
     /// output slots by [`Self::sum_forces`]. The same additions in the same order as the gather
     /// of every sphere: bit-identical sums, without reading most output slots back. That read
     /// was the gather's cost: on bench scenario A a sphere has 16.5 index entries, of which 2.8
-    /// are live, each a 112 B slot at a scattered place in an 18 MB array, and the sums were
-    /// 39 % of the 1-thread step.
+    /// are live, each a 112 B slot (88 B since) at a scattered place in an 18 MB array, and the
+    /// sums were 39 % of the 1-thread step.
     pub fn sphere_forces(&mut self) {
         self.check_near();
         self.check_index();
@@ -699,7 +703,6 @@ impl World {
             &self.contacts.out,
             &self.wall_contacts.out,
             Some(&self.bonds.out),
-            None,
         );
         let bits = |v: &[Vec3]| -> Vec<[u64; 3]> {
             v.iter()
@@ -826,7 +829,20 @@ impl World {
             // spheres; those are gathered, and the bonds come last for all, in list order, as
             // the gather adds them.
             if self.blocks.boundaries > 0 {
-                Self::gather(sp, ix, cout, wout, None, Some(&self.blocks.boundary));
+                // In parallel over the boundary spheres into a workspace, then stored: the
+                // boundary spheres lie together (next to a cut between blocks), and a gather
+                // over all spheres that skips the others leaves them to one thread.
+                let list = &self.blocks.boundary_list;
+                let out = &mut self.gathered;
+                out.resize(list.len(), (Vec3::zeros(), Vec3::zeros()));
+                out.par_iter_mut()
+                    .zip(list.par_iter())
+                    .with_min_len(grain::PAIRS)
+                    .for_each(|(o, &s)| *o = gathered_sum(ix, cout, wout, None, s as usize));
+                for (&(f, t), &s) in out.iter().zip(list) {
+                    sp.force[s as usize] = f;
+                    sp.torque[s as usize] = t;
+                }
             }
             for (&(i, j), o) in self.bonds.pairs.iter().zip(bout) {
                 let (i, j) = (i as usize, j as usize);
@@ -834,7 +850,7 @@ impl World {
                 add_entry(&mut sp.force[j], &mut sp.torque[j], o, 1);
             }
         } else {
-            Self::gather(sp, ix, cout, wout, Some(bout), None);
+            Self::gather(sp, ix, cout, wout, Some(bout));
         }
         for w in &mut self.walls {
             w.force = Vec3::zeros();
@@ -877,52 +893,21 @@ impl World {
         }
     }
 
-    /// The per-sphere sums gathered from the output slots, in parallel over spheres: of the
-    /// spheres marked in `only` (all if `None`), and without the bonds if `bout` is `None`.
+    /// The per-sphere sums gathered from the output slots, in parallel over spheres, without
+    /// the bonds if `bout` is `None`.
     fn gather(
         sp: &mut crate::engine::state::Spheres,
         ix: &SphereIndex,
         cout: &[Contribution],
         wout: &[Contribution],
         bout: Option<&[Contribution]>,
-        only: Option<&[bool]>,
     ) {
-        // Per sphere, in list order: sphere pairs, then walls, then bonds (a serial pass over the
-        // three lists adds in this order too). A slot of a pair not touching is skipped.
-        // A slot is skipped when empty (its live flag says so without reading it).
         sp.force
             .par_iter_mut()
             .zip(sp.torque.par_iter_mut())
             .enumerate()
             .with_min_len(grain::PAIRS)
-            .for_each(|(s, (f, t))| {
-                if only.is_some_and(|m| !m[s]) {
-                    return;
-                }
-                let mut fs = Vec3::zeros();
-                let mut ts = Vec3::zeros();
-                for &e in &ix.ss[ix.ss_start[s] as usize..ix.ss_start[s + 1] as usize] {
-                    if !ix.ss_live[(e >> 1) as usize] {
-                        continue;
-                    }
-                    add_entry(&mut fs, &mut ts, &cout[(e >> 1) as usize], e);
-                }
-                for &k in &ix.sw[ix.sw_start[s] as usize..ix.sw_start[s + 1] as usize] {
-                    if !ix.sw_live[k as usize] {
-                        continue;
-                    }
-                    let o = &wout[k as usize];
-                    fs += o.force;
-                    ts += o.torque1;
-                }
-                if let Some(bout) = bout {
-                    for &e in &ix.bd[ix.bd_start[s] as usize..ix.bd_start[s + 1] as usize] {
-                        add_entry(&mut fs, &mut ts, &bout[(e >> 1) as usize], e);
-                    }
-                }
-                *f = fs;
-                *t = ts;
-            });
+            .for_each(|(s, (f, t))| (*f, *t) = gathered_sum(ix, cout, wout, bout, s));
     }
 
     /// Moves every sphere with its body: `x_s = X + q·local`, `v_s = V + ω × (q·local)`.
@@ -1152,6 +1137,42 @@ fn sphere_sphere(
         fn_mag: f.fn_mag,
         energy: f.energy,
     })
+}
+
+/// Sphere `s`'s force and torque gathered from the output slots, in list order: sphere pairs,
+/// then walls, then bonds (without them if `bout` is `None`; a serial pass over the three lists
+/// adds in this order too). A slot is skipped when empty (its live flag says so without
+/// reading it).
+#[inline]
+fn gathered_sum(
+    ix: &SphereIndex,
+    cout: &[Contribution],
+    wout: &[Contribution],
+    bout: Option<&[Contribution]>,
+    s: usize,
+) -> (Vec3, Vec3) {
+    let mut fs = Vec3::zeros();
+    let mut ts = Vec3::zeros();
+    for &e in &ix.ss[ix.ss_start[s] as usize..ix.ss_start[s + 1] as usize] {
+        if !ix.ss_live[(e >> 1) as usize] {
+            continue;
+        }
+        add_entry(&mut fs, &mut ts, &cout[(e >> 1) as usize], e);
+    }
+    for &k in &ix.sw[ix.sw_start[s] as usize..ix.sw_start[s + 1] as usize] {
+        if !ix.sw_live[k as usize] {
+            continue;
+        }
+        let o = &wout[k as usize];
+        fs += o.force;
+        ts += o.torque1;
+    }
+    if let Some(bout) = bout {
+        for &e in &ix.bd[ix.bd_start[s] as usize..ix.bd_start[s + 1] as usize] {
+            add_entry(&mut fs, &mut ts, &bout[(e >> 1) as usize], e);
+        }
+    }
+    (fs, ts)
 }
 
 /// The contact point of a sphere at `x` of radius `r` whose surface overlaps another's (or a
