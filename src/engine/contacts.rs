@@ -245,17 +245,16 @@ impl PairList {
     }
 
     /// As [`Self::evaluate`], with the sums made in the kernel: the list is cut into the runs
-    /// of `blocks` (one per thread, each the pairs whose first sphere lies in one block of
+    /// of the blocks (one per thread, each the pairs whose first sphere lies in one block of
     /// spheres), every run is evaluated in list order on one thread, and each non-empty
     /// contribution goes to `sink` with that block's [`Sums`] as it is made; `work[b]` gets
-    /// block b's kernel work ([`Blocks::work`]) added. Same kernel, same
-    /// outputs and live flags as [`Self::evaluate`]. `pair_at` is `blocks.ss_at` or
-    /// `blocks.sw_at`, whichever this list is.
+    /// block b's kernel work ([`Blocks::work`]) added. Same kernel, same outputs and live flags
+    /// as [`Self::evaluate`]. `runs` is [`Blocks::ss_runs`] or [`Blocks::sw_runs`], whichever
+    /// this list is.
     pub(super) fn evaluate_blocks<F, S>(
         &mut self,
         live: &mut [bool],
-        blocks: &Blocks,
-        pair_at: &[usize],
+        runs: BlockRuns,
         sums: Sums,
         work: &mut [u64],
         kernel: F,
@@ -266,6 +265,7 @@ impl PairList {
     {
         assert!(self.near_ok(), "the near list is not built for these pairs");
         let len = self.pairs.len();
+        let BlockRuns { sphere_at, pair_at } = runs;
         assert!(
             self.gate.len() == len
                 && self.hist.len() == len
@@ -273,9 +273,9 @@ impl PairList {
                 && live.len() == len
                 && pair_at.first() == Some(&0)
                 && pair_at.last() == Some(&len)
-                && pair_at.len() == blocks.sphere_at.len()
-                && sums.force.len() == *blocks.sphere_at.last().unwrap_or(&0) as usize
-                && work.len() + 1 == blocks.sphere_at.len(),
+                && pair_at.len() == sphere_at.len()
+                && sums.force.len() == *sphere_at.last().unwrap_or(&0) as usize
+                && work.len() + 1 == sphere_at.len(),
             "pair list arrays, blocks and sums of unequal lengths"
         );
         in_blocks(
@@ -289,7 +289,7 @@ impl PairList {
                 base: 0,
             },
             pair_at,
-            &blocks.sphere_at,
+            sphere_at,
             sums,
             work,
             &kernel,
@@ -489,7 +489,31 @@ pub struct Blocks {
     pub planned: Vec<u64>,
 }
 
+/// The runs of one list that the blocks cut: block `b` holds spheres
+/// `sphere_at[b]..sphere_at[b + 1]` and the list's pairs `pair_at[b]..pair_at[b + 1]`.
+#[derive(Clone, Copy)]
+pub(super) struct BlockRuns<'a> {
+    pub sphere_at: &'a [u32],
+    pub pair_at: &'a [usize],
+}
+
 impl Blocks {
+    /// The runs of the sphere–sphere list.
+    pub(super) fn ss_runs(&self) -> BlockRuns<'_> {
+        BlockRuns {
+            sphere_at: &self.sphere_at,
+            pair_at: &self.ss_at,
+        }
+    }
+
+    /// The runs of the sphere–wall list.
+    pub(super) fn sw_runs(&self) -> BlockRuns<'_> {
+        BlockRuns {
+            sphere_at: &self.sphere_at,
+            pair_at: &self.sw_at,
+        }
+    }
+
     /// Blocks for `threads` threads over `n` spheres, cut where each holds about the same
     /// kernel work, counted as [`Self::cost`] over the pairs the kernels visit (the near
     /// lists when built, else every candidate) of the sphere–sphere list `ss` and the

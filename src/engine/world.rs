@@ -603,8 +603,7 @@ impl World {
         work.resize(blocks.planned.len(), 0);
         self.contacts.evaluate_blocks(
             live,
-            blocks,
-            &blocks.ss_at,
+            blocks.ss_runs(),
             sums,
             work,
             |(i, j), g, h| sphere_sphere(&kin, materials, i as usize, j as usize, g, h, dt),
@@ -639,8 +638,7 @@ impl World {
             };
             self.wall_contacts.evaluate_blocks(
                 live,
-                blocks,
-                &blocks.sw_at,
+                blocks.sw_runs(),
                 sums,
                 &mut self.block_work,
                 |p, g, h| kernel(p, g, h, &kin),
