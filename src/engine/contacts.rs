@@ -515,7 +515,7 @@ impl Blocks {
     }
 
     /// Blocks for `threads` threads over `n` spheres, cut where each holds about the same
-    /// kernel work, counted as [`Self::cost`] over the pairs the kernels visit (the near
+    /// kernel work, counted as [`Self::work`] over the pairs the kernels visit (the near
     /// lists when built, else every candidate) of the sphere–sphere list `ss` and the
     /// sphere–wall list `sw`. A block gets at least [`grain::PAIRS`] candidate pairs
     /// (sphere–sphere and sphere–wall): below that one block is planned and the kernels run on
@@ -629,9 +629,9 @@ impl Blocks {
     /// True when the kernel work the blocks just did (`work[b]`, added by
     /// [`PairList::evaluate_blocks`]) has moved away from the plan by more than 5 % of a
     /// block's share in some block: contacts have formed or broken unevenly since, and a plan
-    /// from the current gates would balance the threads again. (A plan costs about one pass
-    /// over the visited pairs, a tenth of a step or less; 5 % of imbalance costs 2.5 % of the
-    /// kernels' time every step.)
+    /// from the current gates would balance the threads again. (A plan is a few serial passes
+    /// over the lists, of the order of the near build it usually comes with; 5 % of imbalance
+    /// costs 2.5 % of the kernels' time at every step.)
     pub fn drifted(&self, work: &[u64]) -> bool {
         let p = self.planned.len();
         if p <= 1 || work.len() != p {
