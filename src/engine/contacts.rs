@@ -480,8 +480,6 @@ pub struct Blocks {
     pub sw_at: Vec<usize>,
     /// Per sphere: some sphere–sphere candidate of it starts in an earlier block.
     pub boundary: Vec<bool>,
-    /// How many spheres are boundary spheres.
-    pub boundaries: usize,
     /// The boundary spheres, ascending.
     pub boundary_list: Vec<u32>,
     /// Block `b`'s kernel work ([`Self::work`]) when planned: the work of its pairs as the
@@ -514,44 +512,67 @@ impl Blocks {
         }
     }
 
-    /// Blocks for `threads` threads over `n` spheres, cut where each holds about the same
-    /// kernel work, counted as [`Self::work`] over the pairs the kernels visit (the near
-    /// lists when built, else every candidate) of the sphere–sphere list `ss` and the
+    /// Plans these blocks for `threads` threads over `n` spheres, cut where each holds about
+    /// the same kernel work, counted as [`Self::work`] over the pairs the kernels visit (the
+    /// near lists when built, else every candidate) of the sphere–sphere list `ss` and the
     /// sphere–wall list `sw`. A block gets at least [`grain::PAIRS`] candidate pairs
     /// (sphere–sphere and sphere–wall): below that one block is planned and the kernels run on
     /// the calling thread. Handing a few dozen pairs to another thread every step costs more
     /// than the pairs (a clump on a plane, 30,000 steps: 0.06 s of work on one thread, 3 s
     /// with two blocks, nearly all of it waking and parking threads). The sums do not depend
     /// on the number of blocks nor on where they are cut (see above), so neither do the
-    /// results: the plan decides the speed only.
-    pub fn plan(threads: usize, n: usize, ss: &PairList, sw: &PairList) -> Blocks {
-        let mut b = Blocks::default();
-        b.replan(threads, n, ss, sw);
-        b
-    }
-
-    /// [`Self::plan`] into these blocks, reusing their storage: planned again at every near
-    /// build, which must not allocate in the steady state.
+    /// results: the plan decides the speed only. The storage is reused: blocks are planned
+    /// again at every near build, which must not allocate in the steady state.
     pub fn replan(&mut self, threads: usize, n: usize, ss: &PairList, sw: &PairList) {
         let p = threads.min((ss.len() + sw.len()) / grain::PAIRS).max(1);
         self.threads = threads.max(1);
-        if p == 1 {
-            // One block: no cut to place, no boundary sphere, no drift to watch.
-            self.sphere_at.clear();
-            self.sphere_at.extend([0, n as u32]);
-            self.ss_at.clear();
-            self.ss_at.extend([0, ss.len()]);
-            self.sw_at.clear();
-            self.sw_at.extend([0, sw.len()]);
-            self.planned.clear();
+        self.sphere_at.clear();
+        self.sphere_at.push(0);
+        self.planned.clear();
+        if p > 1 {
+            self.cut_by_work(p, n, ss, sw);
+        } else {
+            // One block: no cut to place and no drift to watch.
             self.planned.push(0);
-            self.boundary.clear();
-            self.boundary.resize(n, false);
-            self.boundaries = 0;
-            self.boundary_list.clear();
-            return;
         }
-        // The k-th pair the kernels visit, and its first sphere.
+        self.sphere_at.push(n as u32);
+        let at = |l: &PairList, out: &mut Vec<usize>, sphere_at: &[u32]| {
+            out.clear();
+            out.extend(
+                sphere_at
+                    .iter()
+                    .map(|&s| l.pairs.partition_point(|q| q.0 < s)),
+            );
+        };
+        at(ss, &mut self.ss_at, &self.sphere_at);
+        at(sw, &mut self.sw_at, &self.sphere_at);
+        self.boundary.clear();
+        self.boundary.resize(n, false);
+        // The last block has no later block to reach into.
+        for b in 0..p - 1 {
+            for &(_, j) in &ss.pairs[self.ss_at[b]..self.ss_at[b + 1]] {
+                if j >= self.sphere_at[b + 1] {
+                    self.boundary[j as usize] = true;
+                }
+            }
+        }
+        self.boundary_list.clear();
+        self.boundary_list.extend(
+            self.boundary
+                .iter()
+                .enumerate()
+                .filter(|(_, &x)| x)
+                .map(|(s, _)| s as u32),
+        );
+    }
+
+    /// The first spheres of blocks 1..p of `n` spheres, pushed onto `sphere_at` (which holds
+    /// block 0's), and
+    /// every block's planned work: one pass over the spheres in order, both lists' visited
+    /// pairs merged by their first sphere (both are sorted by it); block b starts at the first
+    /// sphere before which the work done reaches b/p of the total.
+    fn cut_by_work(&mut self, p: usize, n: usize, ss: &PairList, sw: &PairList) {
+        // The k-th pair the kernels visit.
         let visited = |l: &PairList, k: usize| -> Option<usize> {
             if l.near_ok {
                 l.near.get(k).map(|&q| q as usize)
@@ -565,12 +586,6 @@ impl Blocks {
         };
         let work = |l: &PairList| (0..).map_while(|k| weight(l, k)).sum::<u64>();
         let total = work(ss) + work(sw);
-        // One pass over the spheres in order, both lists' visited pairs merged by their first
-        // sphere (both are sorted by it): block b starts at the first sphere before which the
-        // work done reaches b/p of the total.
-        self.sphere_at.clear();
-        self.sphere_at.push(0);
-        self.planned.clear();
         let (mut a, mut c, mut done, mut cut) = (0usize, 0usize, 0u64, 0u64);
         loop {
             let s = match (first(ss, a), first(sw, c)) {
@@ -593,37 +608,9 @@ impl Blocks {
             }
         }
         self.planned.push(total - cut);
+        // Blocks left without pairs start at the end.
         self.planned.resize(p, 0);
         self.sphere_at.resize(p, n as u32);
-        self.sphere_at.push(n as u32);
-        let at = |l: &PairList, out: &mut Vec<usize>, sphere_at: &[u32]| {
-            out.clear();
-            out.extend(
-                sphere_at
-                    .iter()
-                    .map(|&s| l.pairs.partition_point(|q| q.0 < s)),
-            );
-        };
-        at(ss, &mut self.ss_at, &self.sphere_at);
-        at(sw, &mut self.sw_at, &self.sphere_at);
-        self.boundary.clear();
-        self.boundary.resize(n, false);
-        for b in 0..p {
-            for &(_, j) in &ss.pairs[self.ss_at[b]..self.ss_at[b + 1]] {
-                if j >= self.sphere_at[b + 1] {
-                    self.boundary[j as usize] = true;
-                }
-            }
-        }
-        self.boundary_list.clear();
-        self.boundary_list.extend(
-            self.boundary
-                .iter()
-                .enumerate()
-                .filter(|(_, &x)| x)
-                .map(|(s, _)| s as u32),
-        );
-        self.boundaries = self.boundary_list.len();
     }
 
     /// True when the kernel work the blocks just did (`work[b]`, added by
@@ -935,7 +922,8 @@ mod tests {
             }
         }
         let sw = PairList::default();
-        let b = Blocks::plan(2, n as usize, &l, &sw);
+        let mut b = Blocks::default();
+        b.replan(2, n as usize, &l, &sw);
         assert_eq!(b.sphere_at.len(), 3);
         // By pair count the cut would be at the middle sphere; by work it is earlier.
         let cut = b.sphere_at[1];
@@ -965,7 +953,8 @@ mod tests {
         assert!(b.drifted(&[b.planned[0] + off, b.planned[1] - off]));
         assert!(!b.drifted(&[b.planned[0] + off / 3, b.planned[1]]));
         // One thread: one block, never replanned for drift.
-        let one = Blocks::plan(1, n as usize, &l, &sw);
+        let mut one = Blocks::default();
+        one.replan(1, n as usize, &l, &sw);
         assert_eq!(one.sphere_at, vec![0, n]);
         assert!(!one.drifted(&[0]));
     }

@@ -105,7 +105,14 @@ pub fn advance_body(
     ang_mom: &mut Vec3,
     ori: &mut Quat,
 ) -> KineticEnergy {
-    let body = Body::new(mass, inertia, aspherical, blocked, force, torque);
+    let body = Body {
+        mass,
+        inertia,
+        aspherical,
+        blocked,
+        force,
+        torque,
+    };
     let (ke, spin) = advance_rates(s, &body, pos, vel, omega, ang_mom, ori);
     if !aspherical {
         if let Some((axis, half)) = turn_axis(s.dt, omega) {
@@ -188,30 +195,9 @@ struct Body<'a> {
     torque: &'a Vec3,
 }
 
-impl<'a> Body<'a> {
-    #[inline(always)]
-    fn new(
-        mass: f64,
-        inertia: &'a Vec3,
-        aspherical: bool,
-        blocked: u8,
-        force: &'a Vec3,
-        torque: &'a Vec3,
-    ) -> Self {
-        Body {
-            mass,
-            inertia,
-            aspherical,
-            blocked,
-            force,
-            torque,
-        }
-    }
-}
-
-/// [`advance_body`] but for the orientation: the turn of a spherical body
-/// ([`turn_axis`], [`apply_turn`]) and the last two stages of an aspherical one ([`Spin`], returned when
-/// its rotation is free) are left to the caller.
+/// [`advance_body`] but for the orientation: the turn of a spherical body ([`turn_axis`],
+/// [`apply_turn`]) and the last two stages of an aspherical one ([`Spin`], returned when its
+/// rotation is free) are left to the caller.
 #[inline(always)]
 fn advance_rates(
     s: &Settings,
@@ -315,8 +301,14 @@ pub fn advance_all(s: &Settings, b: &mut Bodies, ke: &mut Vec<KineticEnergy>) {
             let (force, torque) = (&force[at..at + m], &torque[at..at + m]);
             let mut spins: [Option<Spin>; GROUP] = [None; GROUP];
             for k in 0..m {
-                let (f, t) = (&force[k], &torque[k]);
-                let body = Body::new(mass[k], &inertia[k], aspherical[k], blocked[k], f, t);
+                let body = Body {
+                    mass: mass[k],
+                    inertia: &inertia[k],
+                    aspherical: aspherical[k],
+                    blocked: blocked[k],
+                    force: &force[k],
+                    torque: &torque[k],
+                };
                 (e[k], spins[k]) =
                     advance_rates(s, &body, &mut p[k], &mut v[k], &mut w[k], &mut l[k], &q[k]);
             }

@@ -714,7 +714,7 @@ impl World {
     /// Spheres whose sums are gathered rather than made in the kernels (see [`Blocks`]), of
     /// all, as planned for the last step's thread count.
     pub fn gathered_spheres(&self) -> (usize, usize) {
-        (self.blocks.boundaries, self.state.spheres.len())
+        (self.blocks.boundary_list.len(), self.state.spheres.len())
     }
 
     /// The kernel work ([`Blocks::work`]) each thread's block did in the last step, one
@@ -826,7 +826,7 @@ impl World {
             // The kernels have added the sphere and wall contributions of all but the boundary
             // spheres; those are gathered, and the bonds come last for all, in list order, as
             // the gather adds them.
-            if self.blocks.boundaries > 0 {
+            if !self.blocks.boundary_list.is_empty() {
                 // In parallel over the boundary spheres into a workspace, then stored: the
                 // boundary spheres lie together (next to a cut between blocks), and a gather
                 // over all spheres that skips the others leaves them to one thread.
