@@ -283,8 +283,14 @@ width = "1 mm"
         broke,
         "the fibre did not break (peak {peak} N, load {load} N)"
     );
-    // The broken bonds' pairs are ordinary contacts again, in both parts of their history.
-    assert!(w.contacts.gates_agree());
+    // The broken bonds' pairs are ordinary contacts again; the intact ones stay bonded.
+    let mut broken = 0;
+    for (p, b) in w.bonds.pairs.iter().zip(&w.bonds.state) {
+        let k = w.contacts.pairs.binary_search(p).expect("bond pair listed");
+        assert_eq!(w.contacts.gates()[k].part.is_some(), b.intact, "pair {p:?}");
+        broken += usize::from(!b.intact);
+    }
+    assert!(broken > 0);
     eprintln!("bond breakage: peak {peak:.6e} N vs σt·πR̄² = {load:.6e} N");
     assert!(
         (peak / load - 1.0).abs() < 1e-2,

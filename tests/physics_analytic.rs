@@ -67,8 +67,8 @@ velocity = [-0.1, 0, 0]
         if prev_overlap > 0.0 && overlap <= 0.0 && t_out.is_nan() {
             t_out = w.time - dt * overlap / (overlap - prev_overlap);
         }
-        if let Some(h) = w.contacts.hist.iter().find(|h| h.active) {
-            kn = h.params.kn;
+        if let Some(k) = (0..w.contacts.len()).find(|&k| w.contacts.touching(k)) {
+            kn = w.contacts.hist[k].kn;
         }
         prev_overlap = overlap;
         w.integrate();

@@ -38,8 +38,9 @@ pub fn samples(world: &World) -> Vec<ContactSample> {
         .iter()
         .zip(&world.contacts.hist)
         .zip(&world.contacts.out)
-        .filter(|((_, h), _)| h.active && h.bond.is_none())
-        .map(|((&(i, j), h), o)| {
+        .zip(world.contacts.gates())
+        .filter(|(_, g)| g.active && g.part.is_none())
+        .map(|(((&(i, j), h), o), _)| {
             let (a, b) = (sp.material[i as usize], sp.material[j as usize]);
             ContactSample {
                 normal: h.normal,

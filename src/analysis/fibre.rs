@@ -104,7 +104,7 @@ pub fn axial_force(world: &World, b: usize) -> f64 {
         .pairs
         .binary_search(&bonds.pairs[b])
         .ok()
-        .filter(|&k| world.contacts.hist[k].active)
+        .filter(|&k| world.contacts.touching(k))
         .map(|k| world.contacts.out[k].fn_mag)
         .unwrap_or(0.0);
     f_bond - lin
@@ -133,14 +133,8 @@ pub fn descriptors(world: &World) -> Descriptors {
         }
     }
     let (mut fsum, mut fcount) = (0.0, 0usize);
-    for ((h, o), _) in world
-        .contacts
-        .hist
-        .iter()
-        .zip(&world.contacts.out)
-        .zip(&world.contacts.pairs)
-    {
-        if h.active && h.bond.is_none() {
+    for (g, o) in world.contacts.gates().iter().zip(&world.contacts.out) {
+        if g.active && g.part.is_none() {
             fsum += o.fn_mag;
             fcount += 1;
         }

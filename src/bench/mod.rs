@@ -373,7 +373,8 @@ fn traffic(w: &World) -> (f64, String) {
     let v3 = 24.0;
     // Contact kernel: per candidate pair the pair and its gate (read); if touching its gate
     // written back, its history read and written back and its output written (a pair leaving
-    // contact, a few per step, is left out); per sphere the gathered position, velocity,
+    // contact, a few per step, is left out; the rolling moment, read only by a law with rolling
+    // resistance, which no bench scenario has, too); per sphere the gathered position, velocity,
     // radius, body, material and the body's ω.
     let kernel =
         pairs * (8.0 + g) + touching * (g + 2.0 * h + c) + ns * (v3 + v3 + 8.0 + 4.0 + 2.0 + v3);
@@ -788,6 +789,7 @@ pub fn memory_bytes(w: &World) -> usize {
         size_of_val(&l.pairs[..])
             + size_of_val(l.gates())
             + size_of_val(&l.hist[..])
+            + size_of_val(&l.rolling[..])
             + size_of_val(&l.out[..])
     };
     // The per-sphere index: one u32 per entry (two per pair) plus the starts.

@@ -3,7 +3,7 @@
 
 use super::{grain, Vec3};
 use crate::physics::bond::parallel_bond::LinearPart;
-use crate::physics::contact::History;
+use crate::physics::contact::{History, Springs};
 
 /// What one contact contributes this step (zero when not touching).
 #[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
@@ -28,16 +28,16 @@ impl Contribution {
     }
 }
 
-/// The hot part of a pair's history: what the contact kernels read for every candidate, touching
+/// The hot part of a pair's state: what the contact kernels read for every candidate, touching
 /// or not. That is whether the pair touched at the last step and, for two bonded spheres, the
 /// gate `sphere_sphere` applies before its distance test (the reference overlap and
-/// [`LinearPart`], what [`LinearPart::contact_terms`] takes). The rest of the history (the
-/// contact's parameters, shear spring, normal, rolling moment) is read only while the pair
-/// touches or was touching.
+/// [`LinearPart`], what [`LinearPart::contact_terms`] takes). The [`History`] (stiffnesses,
+/// shear spring, normal) and the rolling moment are read only while the pair touches or was
+/// touching. The gate is the one place these three are kept.
 ///
 /// Why apart: on the settled packing of bench scenario A (20,000 spheres) there are 8.2
 /// candidates per sphere and 83 % of them do not touch; for those the kernel needs 2 fields of
-/// the 120 B of a [`History`], yet reading them from one array of histories streamed all of it
+/// what was then a 120 B history, yet reading them from one array of histories streamed all of it
 /// through the caches (19.8 MB a step on A), and perf showed the kernel limited by that stream.
 /// A gate is 16 B, four to a cache line (2.6 MB a step on A; the bench's traffic model for the
 /// kernel went from 1,527 to 794 B per sphere-step). Measured with `sandrubber bench --baseline`
@@ -62,45 +62,39 @@ pub struct Gate {
 const _: () = assert!(std::mem::size_of::<Gate>() == 16);
 
 impl Gate {
-    /// The pair does not touch this step: clears `active` in the gate and its history `h` (a
-    /// pair that did not touch before leaves both alone, so far candidates cost no store).
+    /// The pair does not touch this step: clears `active` (a pair that did not touch before
+    /// is left alone, so far candidates cost no store).
     #[inline]
-    pub fn leave(&mut self, h: &mut History) {
+    pub fn leave(&mut self) {
         if self.active {
             self.active = false;
-            h.active = false;
         }
     }
 
-    /// The gate of a history (its `active` and `bond`).
-    pub fn of(h: &History) -> Gate {
-        let (reference, part) = match h.bond {
-            Some((r, p)) => (r, Some(p)),
-            None => (0.0, None),
-        };
-        Gate {
-            reference,
-            part,
-            active: h.active,
-        }
+    /// The bond of two spheres of a fibre: the overlap when bonded and how the linear part
+    /// acts (see [`LinearPart`]); `None` for ordinary pairs.
+    pub fn bond(&self) -> Option<(f64, LinearPart)> {
+        self.part.map(|p| (self.reference, p))
     }
 }
 
 /// Candidate pairs with their histories and this step's contributions, sorted by `(a, b)`.
 ///
-/// A pair's history is held in two arrays: its hot part [`Gate`] in `gate`, read for every
-/// candidate at every step, and the whole [`History`] in `hist`, which the kernels read and write
-/// only for pairs that touch or were touching. `hist[k].active` and `hist[k].bond` stay what
-/// every other reader of a contact uses (outputs, analyses, servo, health checks), so `gate[k]`
-/// repeats them: the kernels write both when a pair comes into or leaves contact, and bonds are
-/// set through [`Self::set_bond`]. Nothing else writes those two fields.
+/// A pair's state is held in three arrays: its hot part [`Gate`] in `gate` (whether it touches,
+/// its bond), read for every candidate at every step; its [`History`] in `hist`, which the
+/// kernels read and write only for pairs that touch or were touching; and its rolling moment in
+/// `rolling`, read only by a law with rolling resistance. Whether a pair touches is
+/// [`Self::touching`]; bonds are set through [`Self::set_bond`] and read with [`Gate::bond`].
 #[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct PairList {
     /// Sphere–sphere: `(i, j)` sphere indices, `i < j`. Sphere–wall: `(sphere, wall)`.
     pub pairs: Vec<(u32, u32)>,
-    /// `Gate::of(&hist[k])` for every pair (see [`Gate`]).
+    /// Whether pair `k` touches and its bond (see [`Gate`]).
     gate: Vec<Gate>,
     pub hist: Vec<History>,
+    /// Rolling moment of pair `k`, acting on its second sphere (zero unless its law has
+    /// rolling resistance).
+    pub rolling: Vec<Vec3>,
     pub out: Vec<Contribution>,
     /// The near list: indices of the pairs that may touch before it is built again, ascending
     /// (see [`Self::build_near`]); the kernels visit only these. Workspace, rebuilt after a
@@ -125,6 +119,7 @@ impl PairList {
     pub fn replace(&mut self, new_pairs: Vec<(u32, u32)>) {
         let mut gate = Vec::with_capacity(new_pairs.len());
         let mut hist = Vec::with_capacity(new_pairs.len());
+        let mut rolling = Vec::with_capacity(new_pairs.len());
         let mut k = 0;
         for p in &new_pairs {
             while k < self.pairs.len() && self.pairs[k] < *p {
@@ -133,9 +128,11 @@ impl PairList {
             if k < self.pairs.len() && self.pairs[k] == *p {
                 gate.push(self.gate[k]);
                 hist.push(self.hist[k]);
+                rolling.push(self.rolling[k]);
             } else {
                 gate.push(Gate::default());
                 hist.push(History::default());
+                rolling.push(Vec3::zeros());
             }
         }
         self.out.clear();
@@ -143,6 +140,7 @@ impl PairList {
         self.pairs = new_pairs;
         self.gate = gate;
         self.hist = hist;
+        self.rolling = rolling;
         self.near_ok = false;
     }
 
@@ -151,14 +149,23 @@ impl PairList {
         self.gate.iter().filter(|g| g.active).count()
     }
 
-    /// Sets the bond of pair `k` (`None` for an ordinary pair), in its history and its gate.
+    /// True while pair `k` touches.
+    #[inline]
+    pub fn touching(&self, k: usize) -> bool {
+        self.gate[k].active
+    }
+
+    /// Sets the bond of pair `k` (`None` for an ordinary pair) in its gate.
     pub fn set_bond(&mut self, k: usize, bond: Option<(f64, LinearPart)>) {
         // A bonded pair may be in tension at any distance: it must be in the near list.
         if bond.is_some() {
             self.near_ok = false;
         }
-        self.hist[k].bond = bond;
-        self.gate[k] = Gate::of(&self.hist[k]);
+        let g = &mut self.gate[k];
+        (g.reference, g.part) = match bond {
+            Some((r, p)) => (r, Some(p)),
+            None => (0.0, None),
+        };
     }
 
     /// Builds the near list: every pair that touches now or is bonded, and every pair for which
@@ -197,7 +204,7 @@ impl PairList {
     }
 
     /// Runs a contact kernel over every pair of the near list (built by [`Self::build_near`]),
-    /// in parallel: `kernel(pair, gate, history)` returns the pair's contribution when it
+    /// in parallel: `kernel(pair, gate, springs)` returns the pair's contribution when it
     /// touches, else `None` (it must then leave the history alone unless `gate.active`, and
     /// clear `active` in both). Each task writes only its own entries: the output slot and its
     /// live flag (`live[k]`, see [`SphereIndex`]). The pairs left out of the near list neither
@@ -215,19 +222,24 @@ impl PairList {
     /// change no result.
     pub(super) fn evaluate<F>(&mut self, live: &mut [bool], kernel: F)
     where
-        F: Fn((u32, u32), &mut Gate, &mut History) -> Option<Contribution> + Sync,
+        F: Fn((u32, u32), &mut Gate, Springs) -> Option<Contribution> + Sync,
     {
         assert!(self.near_ok(), "the near list is not built for these pairs");
         let PairList {
             pairs,
             gate,
             hist,
+            rolling,
             out,
             ..
         } = self;
         let len = pairs.len();
         assert!(
-            gate.len() == len && hist.len() == len && out.len() == len && live.len() == len,
+            gate.len() == len
+                && hist.len() == len
+                && rolling.len() == len
+                && out.len() == len
+                && live.len() == len,
             "pair list arrays of unequal lengths"
         );
         in_halves(
@@ -235,6 +247,7 @@ impl PairList {
                 pairs,
                 gate,
                 hist,
+                rolling,
                 out,
                 live,
                 near: &self.near,
@@ -260,7 +273,7 @@ impl PairList {
         kernel: F,
         sink: S,
     ) where
-        F: Fn((u32, u32), &mut Gate, &mut History) -> Option<Contribution> + Sync,
+        F: Fn((u32, u32), &mut Gate, Springs) -> Option<Contribution> + Sync,
         S: Fn(&mut Sums, (u32, u32), &Contribution) + Sync,
     {
         assert!(self.near_ok(), "the near list is not built for these pairs");
@@ -269,6 +282,7 @@ impl PairList {
         assert!(
             self.gate.len() == len
                 && self.hist.len() == len
+                && self.rolling.len() == len
                 && self.out.len() == len
                 && live.len() == len
                 && pair_at.first() == Some(&0)
@@ -283,6 +297,7 @@ impl PairList {
                 pairs: &self.pairs,
                 gate: &mut self.gate,
                 hist: &mut self.hist,
+                rolling: &mut self.rolling,
                 out: &mut self.out,
                 live,
                 near: &self.near,
@@ -301,25 +316,17 @@ impl PairList {
     pub fn gates(&self) -> &[Gate] {
         &self.gate
     }
-
-    /// True when every gate is its history's (the two copies of `active` and `bond` agree).
-    pub fn gates_agree(&self) -> bool {
-        self.gate.len() == self.hist.len()
-            && self
-                .gate
-                .iter()
-                .zip(&self.hist)
-                .all(|(g, h)| *g == Gate::of(h))
-    }
 }
 
-/// One run of consecutive pairs of a list, with their gates, histories, outputs and live flags,
+/// One run of consecutive pairs of a list, with their gates, histories, rolling moments, outputs
+/// and live flags,
 /// and the part of the near list that falls in it (list indices; `base` is the list index of
 /// the run's first pair).
 struct Run<'a> {
     pairs: &'a [(u32, u32)],
     gate: &'a mut [Gate],
     hist: &'a mut [History],
+    rolling: &'a mut [Vec3],
     out: &'a mut [Contribution],
     live: &'a mut [bool],
     near: &'a [u32],
@@ -331,6 +338,7 @@ impl<'a> Run<'a> {
         let (p0, p1) = self.pairs.split_at(k);
         let (g0, g1) = self.gate.split_at_mut(k);
         let (h0, h1) = self.hist.split_at_mut(k);
+        let (r0, r1) = self.rolling.split_at_mut(k);
         let (o0, o1) = self.out.split_at_mut(k);
         let (l0, l1) = self.live.split_at_mut(k);
         let m = self.near.partition_point(|&q| (q as usize) < self.base + k);
@@ -340,6 +348,7 @@ impl<'a> Run<'a> {
                 pairs: p0,
                 gate: g0,
                 hist: h0,
+                rolling: r0,
                 out: o0,
                 live: l0,
                 near: n0,
@@ -349,6 +358,7 @@ impl<'a> Run<'a> {
                 pairs: p1,
                 gate: g1,
                 hist: h1,
+                rolling: r1,
                 out: o1,
                 live: l1,
                 near: n1,
@@ -362,7 +372,7 @@ impl<'a> Run<'a> {
 /// [`grain::PAIRS`] are left, the halves on two threads (`rayon::join`), then runs the kernel.
 fn in_halves<F>(r: Run, kernel: &F)
 where
-    F: Fn((u32, u32), &mut Gate, &mut History) -> Option<Contribution> + Sync,
+    F: Fn((u32, u32), &mut Gate, Springs) -> Option<Contribution> + Sync,
 {
     if r.near.len() <= grain::PAIRS {
         run(r, kernel, |_, _| {});
@@ -384,7 +394,7 @@ fn in_blocks<F, S>(
     kernel: &F,
     sink: &S,
 ) where
-    F: Fn((u32, u32), &mut Gate, &mut History) -> Option<Contribution> + Sync,
+    F: Fn((u32, u32), &mut Gate, Springs) -> Option<Contribution> + Sync,
     S: Fn(&mut Sums, (u32, u32), &Contribution) + Sync,
 {
     let nb = pair_at.len() - 1;
@@ -653,22 +663,24 @@ impl Blocks {
 #[inline(always)]
 fn run<F, S>(r: Run, kernel: &F, mut sink: S) -> u64
 where
-    F: Fn((u32, u32), &mut Gate, &mut History) -> Option<Contribution>,
+    F: Fn((u32, u32), &mut Gate, Springs) -> Option<Contribution>,
     S: FnMut((u32, u32), &Contribution),
 {
     let Run {
         pairs,
         gate,
         hist,
+        rolling,
         out,
         live,
         near,
         base,
     } = r;
     let n = pairs.len();
-    let (gate, hist, out, live) = (
+    let (gate, hist, rolling, out, live) = (
         &mut gate[..n],
         &mut hist[..n],
+        &mut rolling[..n],
         &mut out[..n],
         &mut live[..n],
     );
@@ -689,7 +701,11 @@ where
         fetch(m + AHEAD, gate, hist, out);
         let k = q as usize - base;
         let was_active = gate[k].active;
-        match kernel(pairs[k], &mut gate[k], &mut hist[k]) {
+        let springs = Springs {
+            hist: &mut hist[k],
+            rolling: &mut rolling[k],
+        };
+        match kernel(pairs[k], &mut gate[k], springs) {
             Some(c) => {
                 touching += 1;
                 out[k] = c;
@@ -820,45 +836,43 @@ impl SphereIndex {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::physics::contact::ContactParams;
-
     fn touching(kn: f64) -> History {
         History {
-            active: true,
-            params: ContactParams {
-                kn,
-                ks: kn,
-                mu: 0.5,
-            },
+            kn,
+            ks: kn,
             shear: Vec3::new(kn, 0.0, 0.0),
             ..Default::default()
         }
     }
 
-    /// A rebuild keeps both parts of the history of the pairs still listed, and gives new pairs
-    /// an empty one; bonds set through `set_bond` reach the gate.
+    /// A rebuild keeps the three parts of the state of the pairs still listed together (gate,
+    /// history, rolling moment), and gives new pairs empty ones; `set_bond` sets the bond in
+    /// the gate and leaves whether the pair touches alone.
     #[test]
-    fn replace_and_set_bond_keep_gate_and_history_together() {
+    fn replace_and_set_bond_keep_the_parts_of_a_pair_together() {
         let mut l = PairList::default();
         l.replace(vec![(0, 1), (0, 2), (1, 2)]);
         l.hist[0] = touching(1.0);
         l.gate[0].active = true;
         l.hist[2] = touching(3.0);
         l.gate[2].active = true;
+        l.rolling[2] = Vec3::new(0.0, 0.0, 3.0);
         l.set_bond(2, Some((1e-5, LinearPart::Bilateral)));
-        assert!(l.gates_agree());
         assert_eq!(l.gates()[2].part, Some(LinearPart::Bilateral));
         assert_eq!(l.gates()[2].reference, 1e-5);
+        assert!(l.touching(2));
         l.replace(vec![(0, 1), (0, 3), (1, 2), (2, 3)]);
-        assert!(l.gates_agree());
         assert_eq!(l.hist[0], touching(1.0));
+        assert!(l.touching(0));
         assert_eq!(l.hist[1], History::default());
-        assert_eq!(l.hist[2].bond, Some((1e-5, LinearPart::Bilateral)));
-        assert_eq!(l.hist[2].params.kn, 3.0);
+        assert_eq!(l.gates()[1], Gate::default());
+        assert_eq!(l.gates()[2].bond(), Some((1e-5, LinearPart::Bilateral)));
+        assert_eq!(l.hist[2], touching(3.0));
+        assert_eq!(l.rolling[2], Vec3::new(0.0, 0.0, 3.0));
         assert_eq!(l.hist[3], History::default());
+        assert_eq!(l.rolling[3], Vec3::zeros());
         assert_eq!(l.active(), 2);
         l.set_bond(2, None);
-        assert!(l.gates_agree());
         assert_eq!(
             l.gates()[2],
             Gate {

@@ -99,13 +99,13 @@ fn diagnose(w: &World, s: usize, frac: f64, finite: bool) -> BlowUp {
     let mut sum_kn = 0.0;
     let mut max_kn: f64 = 0.0;
     let m = &w.materials;
-    for (&(i, j), h) in w.contacts.pairs.iter().zip(&w.contacts.hist) {
+    for (k, &(i, j)) in w.contacts.pairs.iter().enumerate() {
         let (i, j) = (i as usize, j as usize);
         if !(of_body(i) || of_body(j)) {
             continue;
         }
-        if h.active {
-            sum_kn += h.params.kn;
+        if w.contacts.touching(k) {
+            sum_kn += w.contacts.hist[k].kn;
         }
         if let Some(law) = m.law(sp.material[i], sp.material[j]) {
             max_kn = max_kn.max(law.birth(sp.radius[i], Some(sp.radius[j])).kn);
@@ -118,13 +118,13 @@ fn diagnose(w: &World, s: usize, frac: f64, finite: bool) -> BlowUp {
             }
         }
     }
-    for (&(i, wl), h) in w.wall_contacts.pairs.iter().zip(&w.wall_contacts.hist) {
+    for (k, &(i, wl)) in w.wall_contacts.pairs.iter().enumerate() {
         let i = i as usize;
         if !of_body(i) {
             continue;
         }
-        if h.active {
-            sum_kn += h.params.kn;
+        if w.wall_contacts.touching(k) {
+            sum_kn += w.wall_contacts.hist[k].kn;
         }
         if let Some(law) = m.law(sp.material[i], w.walls[wl as usize].material) {
             max_kn = max_kn.max(law.birth(sp.radius[i], None).kn);

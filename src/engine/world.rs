@@ -6,7 +6,7 @@ use super::state::State;
 use super::wall::Wall;
 use super::{grain, grid, Vec3};
 use crate::physics::bond::parallel_bond::{self as pbond, BondParams, BondState};
-use crate::physics::contact::{self, Geometry, PairLaw};
+use crate::physics::contact::{self, Geometry, PairLaw, Springs};
 use rayon::prelude::*;
 
 /// Materials and the contact law of every pair of them.
@@ -265,8 +265,8 @@ fn sphere_contacts(
     live: &mut [bool],
     dt: f64,
 ) {
-    list.evaluate(live, |(i, j), g, h| {
-        sphere_sphere(kin, materials, i as usize, j as usize, g, h, dt)
+    list.evaluate(live, |(i, j), g, s| {
+        sphere_sphere(kin, materials, i as usize, j as usize, g, s, dt)
     });
 }
 
@@ -606,7 +606,7 @@ impl World {
             blocks.ss_runs(),
             sums,
             work,
-            |(i, j), g, h| sphere_sphere(&kin, materials, i as usize, j as usize, g, h, dt),
+            |(i, j), g, s| sphere_sphere(&kin, materials, i as usize, j as usize, g, s, dt),
             |sums, (i, j), c| {
                 sums.add(i as usize, c.force, &c.torque1);
                 sums.add(j as usize, -c.force, &c.torque2);
@@ -624,8 +624,8 @@ impl World {
         let materials = &self.materials;
         let walls = &self.walls;
         let live = &mut self.index.sw_live;
-        let kernel = |(s, w): (u32, u32), g: &mut Gate, h: &mut contact::History, kin: &Kin| {
-            sphere_wall(kin, materials, &walls[w as usize], s as usize, g, h, dt)
+        let kernel = |(s, w): (u32, u32), g: &mut Gate, sp: Springs, kin: &Kin| {
+            sphere_wall(kin, materials, &walls[w as usize], s as usize, g, sp, dt)
         };
         if self.scattered == Scattered::Spheres {
             let blocks = &self.blocks;
@@ -641,14 +641,14 @@ impl World {
                 blocks.sw_runs(),
                 sums,
                 &mut self.block_work,
-                |p, g, h| kernel(p, g, h, &kin),
+                |p, g, s| kernel(p, g, s, &kin),
                 |sums, (s, _), c| sums.add(s as usize, c.force, &c.torque1),
             );
             self.scattered = Scattered::SpheresAndWalls;
         } else {
             let kin = Kin::of(&self.state);
             self.wall_contacts
-                .evaluate(live, |p, g, h| kernel(p, g, h, &kin));
+                .evaluate(live, |p, g, s| kernel(p, g, s, &kin));
             self.scattered = Scattered::None;
         }
     }
@@ -998,36 +998,12 @@ impl World {
         (e, v, w)
     }
 
-    /// Replaces the material table (e.g. friction switched on after a frictionless assembly) and
-    /// gives every existing contact the new law's friction coefficient. Stiffnesses stay as fixed
-    /// at the contact's birth; the shear springs are capped by the new μ on the next step.
+    /// Replaces the material table (e.g. friction switched on after a frictionless assembly).
+    /// Existing contacts keep the stiffnesses fixed at their birth and take the new law's
+    /// friction coefficient (a contact's μ is always its law's); the shear springs are capped by
+    /// the new μ on the next step.
     pub fn set_materials(&mut self, materials: MaterialTable) {
         self.materials = materials;
-        let sp = &self.state.spheres;
-        let m = &self.materials;
-        for (&(i, j), h) in self
-            .contacts
-            .pairs
-            .iter()
-            .zip(self.contacts.hist.iter_mut())
-        {
-            if let Some(law) = m.law(sp.material[i as usize], sp.material[j as usize]) {
-                h.params.mu = law
-                    .birth(sp.radius[i as usize], Some(sp.radius[j as usize]))
-                    .mu;
-            }
-        }
-        for (&(s, w), h) in self
-            .wall_contacts
-            .pairs
-            .iter()
-            .zip(self.wall_contacts.hist.iter_mut())
-        {
-            let wm = self.walls[w as usize].material;
-            if let Some(law) = m.law(sp.material[s as usize], wm) {
-                h.params.mu = law.birth(sp.radius[s as usize], None).mu;
-            }
-        }
     }
 
     /// Number of sphere–sphere contacts currently touching.
@@ -1048,8 +1024,8 @@ impl World {
             .contacts
             .pairs
             .iter()
-            .zip(&self.contacts.hist)
-            .filter(|(_, h)| h.active)
+            .zip(self.contacts.gates())
+            .filter(|(_, g)| g.active)
             .map(|(&(i, j), _)| {
                 let (a, b) = (body[i as usize], body[j as usize]);
                 (a.min(b), a.max(b))
@@ -1074,8 +1050,8 @@ fn add_entry(fs: &mut Vec3, ts: &mut Vec3, o: &Contribution, e: u32) {
     }
 }
 
-/// One sphere pair: the gate `gate` decides whether the pair touches, the history `h` (with the
-/// same `active` and `bond`) is read and written only if it does or did.
+/// One sphere pair: the gate `gate` (whether the pair touched, its bond) decides whether the
+/// pair touches; the `springs` are read and written only if it does or did.
 #[inline(always)]
 fn sphere_sphere(
     k: &Kin,
@@ -1083,7 +1059,7 @@ fn sphere_sphere(
     i: usize,
     j: usize,
     gate: &mut Gate,
-    h: &mut contact::History,
+    springs: Springs,
     dt: f64,
 ) -> Option<Contribution> {
     let (xi, xj) = (k.pos[i], k.pos[j]);
@@ -1091,13 +1067,12 @@ fn sphere_sphere(
     let d = xj - xi;
     let dist_sq = d.norm_squared();
     let sum = ri + rj;
-    // `gate.part`/`gate.reference` are `h.bond`.
     let (reference, tension) = match gate.part {
         None => (0.0, false),
         Some(part) => part.contact_terms(gate.reference)?,
     };
     if !tension && dist_sq >= (sum - reference) * (sum - reference) {
-        gate.leave(h);
+        gate.leave();
         return None;
     }
     let dist = dist_sq.sqrt();
@@ -1126,7 +1101,7 @@ fn sphere_sphere(
             0.0
         },
     };
-    let f = contact::update(law, h, &g, dt, ri, Some(rj));
+    let f = contact::update(law, !gate.active, springs, &g, dt, ri, Some(rj));
     gate.active = true;
     Some(Contribution {
         force: f.force,
@@ -1181,7 +1156,7 @@ fn point_of(x: &Vec3, n: &Vec3, r: f64, overlap: f64) -> Vec3 {
     x + n * (r - 0.5 * overlap)
 }
 
-/// One sphere and a wall; as [`sphere_sphere`], the history `h` is read and written only if the
+/// One sphere and a wall; as [`sphere_sphere`], the `springs` are read and written only if the
 /// sphere touches the wall or did (`gate.active`).
 #[inline(always)]
 fn sphere_wall(
@@ -1190,12 +1165,12 @@ fn sphere_wall(
     wall: &Wall,
     s: usize,
     gate: &mut Gate,
-    h: &mut contact::History,
+    springs: Springs,
     dt: f64,
 ) -> Option<Contribution> {
     let (x, r) = (k.pos[s], k.radius[s]);
     let Some(geo) = wall.geometry(&x, r, 0.0).filter(|g| g.overlap > 0.0) else {
-        gate.leave(h);
+        gate.leave();
         return None;
     };
     let n = geo.normal;
@@ -1216,7 +1191,7 @@ fn sphere_wall(
         tension: false,
         mass: k.mass[b],
     };
-    let f = contact::update(law, h, &g, dt, r, None);
+    let f = contact::update(law, !gate.active, springs, &g, dt, r, None);
     gate.active = true;
     Some(Contribution {
         force: f.force,

@@ -514,15 +514,21 @@ pub fn liggghts_start_velocities(world: &World) -> (Vec<Vec3>, Vec<Vec3>) {
         v[b] += f * (half / bd.mass[b]);
         om[b] += t.component_div(&bd.inertia[b]) * half;
     };
-    for (&(i, j), h) in w0.contacts.pairs.iter().zip(&w0.contacts.hist) {
-        if h.active {
+    for (k, (&(i, j), h)) in w0.contacts.pairs.iter().zip(&w0.contacts.hist).enumerate() {
+        if w0.contacts.touching(k) {
             let point = w0.sphere_contact_point(i as usize, j as usize);
             add(i as usize, -h.shear, point);
             add(j as usize, h.shear, point);
         }
     }
-    for (&(s, w), h) in w0.wall_contacts.pairs.iter().zip(&w0.wall_contacts.hist) {
-        if h.active {
+    for (k, (&(s, w), h)) in w0
+        .wall_contacts
+        .pairs
+        .iter()
+        .zip(&w0.wall_contacts.hist)
+        .enumerate()
+    {
+        if w0.wall_contacts.touching(k) {
             if let Some(point) = w0.wall_contact_point(s as usize, w as usize) {
                 add(s as usize, -h.shear, point);
             }

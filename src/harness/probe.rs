@@ -172,7 +172,7 @@ impl Recorder {
             Probe::ContactFn { a, b: bb } => {
                 let key = (a.min(bb) as u32, a.max(bb) as u32);
                 match w.contacts.pairs.binary_search(&key) {
-                    Ok(k) if w.contacts.hist[k].active => w.contacts.out[k].fn_mag,
+                    Ok(k) if w.contacts.touching(k) => w.contacts.out[k].fn_mag,
                     _ => 0.0,
                 }
             }
@@ -223,8 +223,8 @@ impl Recorder {
                 .contacts
                 .pairs
                 .iter()
-                .zip(&w.contacts.hist)
-                .filter(|((i, j), h)| h.active && sp.body[*i as usize] != sp.body[*j as usize])
+                .zip(w.contacts.gates())
+                .filter(|((i, j), g)| g.active && sp.body[*i as usize] != sp.body[*j as usize])
                 .count() as f64,
             Probe::Coordination => w.coordination(),
             Probe::SolidFraction { lo, hi } => solid_fraction(&sp.pos, &sp.radius, lo, hi),

@@ -312,14 +312,15 @@ pub fn write_frame(
     let mut cpts = Vec::new();
     let mut lines = Vec::new();
     let (mut f_n, mut f_t, mut force, mut kind) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    for ((&(i, j), h), o) in world
+    for (((&(i, j), h), o), g) in world
         .contacts
         .pairs
         .iter()
         .zip(&world.contacts.hist)
         .zip(&world.contacts.out)
+        .zip(world.contacts.gates())
     {
-        if !h.active {
+        if !g.active {
             continue;
         }
         let n = cpts.len() as u32;

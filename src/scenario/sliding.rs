@@ -220,10 +220,8 @@ pub fn trial(o: &Options, p: &Particle, mu: f64) -> (bool, World) {
     let th = o.angle_deg.to_radians();
     w.params.gravity = Vec3::new(9.81 * th.sin(), 0.0, -9.81 * th.cos());
     let pp = w.materials.laws[0];
+    // The contacts already touching the slope take the new μ with the law.
     w.materials.laws = vec![pp, Some(law(o, mu)), Some(law(o, mu)), Some(law(o, mu))];
-    for h in w.wall_contacts.hist.iter_mut() {
-        h.params.mu = mu;
-    }
     // A grain may first rock onto new contacts under the tilted gravity and then stop: only the
     // motion during the second half of the watch window counts.
     let n = (o.watch / dt) as usize;

@@ -72,23 +72,47 @@ pub struct ContactParams {
     pub mu: f64,
 }
 
-/// State carried by a contact from step to step. In a pair list, `active` and `bond` are
-/// repeated in the pair's [`crate::engine::contacts::Gate`], the part the kernels read for every
-/// candidate; the list keeps the two equal.
+/// State carried by a contact from step to step: what the kernels read and write for a pair
+/// that touches, one cache line of 64 B.
+///
+/// Whether the pair touches and, for two spheres of a fibre, its bond are kept apart in the
+/// pair's [`crate::engine::contacts::Gate`] (read for every candidate, touching or not); the
+/// rolling moment, used only by a law with rolling resistance, in an array of its own
+/// ([`crate::engine::contacts::PairList::rolling`]); the friction coefficient is the law's
+/// (it is the same for every contact of a pair of materials, and a new material table gives
+/// it to the existing contacts too, see [`crate::engine::World::set_materials`]).
+///
+/// Why one line: on the settled packing of bench scenario A the touching pairs are most of the
+/// kernel's cost, and perf saw the prefetches of a touching pair's history and output slot
+/// stall. The history was 120 B (with the flag, the bond, the friction coefficient and the
+/// rolling moment), 2–3 cache lines per touching pair; it is now one, aligned to the line, and
+/// nothing of a pair's state is kept twice. Measured against the 120 B layout (`bench
+/// --scenario A --ours-only --threads 1,2 --repeat 5 --baseline`, side by side): kernel floor
+/// 1.050 (1 thread) and 1.025 (2 threads), full step 0.983 and 0.976 (medians; the host's
+/// noise is ±10 %), so the stall was not what limits the step; memory 2,421 → 2,152 B per
+/// sphere, the traffic model 1,423 → 1,258 B per sphere-step. Results unchanged bit for bit.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[repr(C, align(64))]
 pub struct History {
-    /// True while the spheres overlap.
-    pub active: bool,
-    pub params: ContactParams,
     /// Elastic shear force (acting on sphere 2 with the YADE sign: the force on sphere 1 is `−shear`).
     pub shear: Vec3,
-    /// Normal at the previous step, to rotate `shear` into the new tangent plane.
+    /// Normal at the previous step, to rotate `shear` (and the rolling moment) into the new
+    /// tangent plane.
     pub normal: Vec3,
-    /// For two spheres joined by a fibre bond: the overlap when bonded and how the linear part
-    /// acts (see [`crate::physics::bond::parallel_bond::LinearPart`]); `None` for ordinary pairs.
-    pub bond: Option<(f64, crate::physics::bond::parallel_bond::LinearPart)>,
-    /// Rolling moment acting on sphere 2 (zero unless the law has rolling resistance).
-    pub rolling: Vec3,
+    /// Normal stiffness, fixed when the contact forms (for Hertz, the tangent stiffness of
+    /// this step).
+    pub kn: f64,
+    /// Shear stiffness, as `kn`.
+    pub ks: f64,
+}
+
+const _: () = assert!(std::mem::size_of::<History>() == 64);
+
+/// What a contact law updates in place for one contact: its [`History`] and its rolling
+/// moment (acting on sphere 2), which are kept in separate arrays.
+pub struct Springs<'a> {
+    pub hist: &'a mut History,
+    pub rolling: &'a mut Vec3,
 }
 
 impl PairLaw {
@@ -168,7 +192,10 @@ pub struct ContactForce {
     pub moment: Vec3,
 }
 
-/// Updates a contact's history and returns its force. Call only while `g.overlap > 0`.
+/// Updates a contact's history and rolling moment (`springs`; the rolling moment is zeroed when
+/// the contact forms, otherwise left alone unless the law has rolling resistance) and returns the contact's force. `fresh` is true when
+/// the pair did not touch at the last step: the contact forms, with the law's stiffnesses. Call
+/// only while `g.overlap > 0`.
 ///
 /// Order of operations as in YADE's `Law2_ScGeom_FrictPhys_CundallStrack`: the shear force is
 /// first rotated with the contact (the small-rotation update of ScGeom, `Fs −= Fs × (n_old × n)`,
@@ -181,52 +208,51 @@ pub struct ContactForce {
 #[inline(always)]
 pub fn update(
     law: &PairLaw,
-    h: &mut History,
+    fresh: bool,
+    springs: Springs,
     g: &Geometry,
     dt: f64,
     r1: f64,
     r2: Option<f64>,
 ) -> ContactForce {
-    if !h.active {
-        h.active = true;
-        h.params = law.birth(r1, r2);
+    let Springs { hist: h, rolling } = springs;
+    let Tangential::Coulomb { mu, .. } = law.tangential;
+    if fresh {
+        let p = law.birth(r1, r2);
+        (h.kn, h.ks) = (p.kn, p.ks);
         h.shear = Vec3::zeros();
-        h.rolling = Vec3::zeros();
+        *rolling = Vec3::zeros();
     } else {
         let orth = h.normal.cross(&g.normal);
         let twist = h.normal * (dt * 0.5 * h.normal.dot(&g.omega_sum));
         h.shear -= h.shear.cross(&orth);
         h.shear -= h.shear.cross(&twist);
         if law.rolling.is_some() {
-            h.rolling -= h.rolling.cross(&orth);
-            h.rolling -= h.rolling.cross(&twist);
+            *rolling -= rolling.cross(&orth);
+            *rolling -= rolling.cross(&twist);
         }
     }
     h.normal = g.normal;
     let mut fn_signed = match law.normal {
         Normal::Hertz { e_star, poisson } => {
             let rs = normal_hertz::effective_radius(r1, r2);
-            h.params.kn = normal_hertz::stiffness(e_star, rs, g.overlap);
-            h.params.ks = h.params.kn * normal_hertz::shear_ratio(poisson);
+            h.kn = normal_hertz::stiffness(e_star, rs, g.overlap);
+            h.ks = h.kn * normal_hertz::shear_ratio(poisson);
             normal_hertz::force(e_star, rs, g.overlap)
         }
-        _ if g.tension => h.params.kn * g.overlap,
-        _ => normal_linear::force(h.params.kn, g.overlap),
+        _ if g.tension => h.kn * g.overlap,
+        _ => normal_linear::force(h.kn, g.overlap),
     };
     let fn_mag = fn_signed.abs();
     let vt = g.rel_vel - g.normal * g.normal.dot(&g.rel_vel);
-    match law.tangential {
-        Tangential::Coulomb { .. } => {
-            tangential_coulomb::update(&mut h.shear, &vt, h.params.ks, h.params.mu, fn_mag, dt)
-        }
-    }
+    tangential_coulomb::update(&mut h.shear, &vt, h.ks, mu, fn_mag, dt);
     let elastic_normal = match law.normal {
         Normal::Hertz { .. } => 0.4 * fn_signed * g.overlap,
         _ => 0.5 * fn_signed * g.overlap,
     };
     let mut energy = elastic_normal
-        + if h.params.ks > 0.0 {
-            0.5 * h.shear.norm_squared() / h.params.ks
+        + if h.ks > 0.0 {
+            0.5 * h.shear.norm_squared() / h.ks
         } else {
             0.0
         };
@@ -234,10 +260,10 @@ pub fn update(
     let mut shear_total = h.shear;
     if let Some(Damping::Viscous { ratio }) = law.damping {
         let vn = g.normal.dot(&g.rel_vel);
-        fn_signed -= damping_viscous::coefficient(ratio, g.mass, h.params.kn) * vn;
-        if h.shear.norm() < h.params.mu * fn_mag {
+        fn_signed -= damping_viscous::coefficient(ratio, g.mass, h.kn) * vn;
+        if h.shear.norm() < mu * fn_mag {
             // `shear` acts on body 2: its dashpot opposes body 2's tangential velocity.
-            shear_total -= vt * damping_viscous::coefficient(ratio, g.mass, h.params.ks);
+            shear_total -= vt * damping_viscous::coefficient(ratio, g.mass, h.ks);
         }
     }
     if let Some(Cohesion::Constant { stress }) = law.cohesion {
@@ -247,14 +273,14 @@ pub fn update(
     if let Some(Rolling::Rrlinear { mu_r }) = law.rolling {
         let rbar = rolling_rrlinear::effective_radius(r1, r2);
         energy += rolling_rrlinear::update(
-            &mut h.rolling,
+            rolling,
             &g.rel_omega,
             &g.normal,
-            rolling_rrlinear::stiffness(h.params.ks, rbar),
+            rolling_rrlinear::stiffness(h.ks, rbar),
             rolling_rrlinear::limit(mu_r, rbar, fn_signed),
             dt,
         );
-        moment = -h.rolling;
+        moment = -*rolling;
     }
     ContactForce {
         force: -(g.normal * fn_signed + shear_total),

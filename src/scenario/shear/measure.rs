@@ -190,8 +190,8 @@ impl Probe {
             .contacts
             .pairs
             .iter()
-            .zip(&w.contacts.hist)
-            .filter(|(_, h)| h.active)
+            .zip(w.contacts.gates())
+            .filter(|(_, g)| g.active)
             .filter_map(|(&(i, j), _)| {
                 let a = self.particle[body[i as usize] as usize];
                 let b = self.particle[body[j as usize] as usize];

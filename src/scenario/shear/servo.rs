@@ -47,9 +47,10 @@ impl Servo {
         let dt = w.params.dt;
         if self.count.is_multiple_of(GAIN_EVERY) || self.kp == 0.0 {
             let mut k = 0.0;
-            for (&(_, wi), h) in w.wall_contacts.pairs.iter().zip(&w.wall_contacts.hist) {
-                if wi as usize == top && h.active {
-                    k += h.params.kn;
+            let list = &w.wall_contacts;
+            for (q, (&(_, wi), h)) in list.pairs.iter().zip(&list.hist).enumerate() {
+                if wi as usize == top && list.touching(q) {
+                    k += h.kn;
                 }
             }
             if k > 0.0 {
