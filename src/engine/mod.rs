@@ -24,6 +24,10 @@ pub type Quat = nalgebra::UnitQuaternion<f64>;
 /// 1,024 its kernel was one task), large enough that a task outweighs its scheduling. Results
 /// do not depend on it: every slot is written by one task and the sums gather in list order.
 /// Measured with `sandrubber bench --baseline` (D on 2 threads: kernel 1.87×, step 1.10×).
+/// Coarser grains for the cheap loops (placing 4,096, the rebuild test 8,192, so D runs both on
+/// one thread) made D's 2-thread step slower, 0.86× (3 repetitions side by side): between two
+/// parallel regions the idle thread goes to sleep, and the longer the serial stretch, the more
+/// often the next region pays for waking it.
 pub(crate) mod grain {
     /// Pair lists (sphere–sphere, sphere–wall, bonds) and per-sphere sums.
     pub const PAIRS: usize = 256;

@@ -854,8 +854,15 @@ impl World {
             w.force = Vec3::zeros();
             w.moment = Vec3::zeros();
         }
-        for (&(_, w), o) in self.wall_contacts.pairs.iter().zip(&self.wall_contacts.out) {
-            if o.is_empty() {
+        // The live flags say which slots are not empty without reading them.
+        for ((&(_, w), o), &live) in self
+            .wall_contacts
+            .pairs
+            .iter()
+            .zip(&self.wall_contacts.out)
+            .zip(&ix.sw_live)
+        {
+            if !live {
                 continue;
             }
             let wall = &mut self.walls[w as usize];
