@@ -18,6 +18,86 @@ pub fn on_worker<R: Send>(f: impl FnOnce() -> R + Send) -> R {
     }
 }
 
+thread_local! {
+    /// True while this thread runs a loop of [`stepping`] (its loop is on this thread's stack).
+    static STEPPING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    /// True while this thread runs a keep-awake task of [`stepping`].
+    static AWAKE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Runs the stepping loop `f` on a pool thread ([`on_worker`]) with the pool's other threads
+/// kept awake until it returns, so that the parallel regions of every step start at once.
+///
+/// Why: a step of a small specimen has ~6 parallel regions of a few µs each (the mini shear,
+/// 1,867 spheres: 1.3e7 sphere-steps/s on 1 thread, a step of 140 µs). Between two of them an
+/// idle rayon thread yields, then sleeps, and the next region wakes it through the kernel: the
+/// 2-thread bench of that specimen spent 1 min of system time per 2.5 min of user time and ran
+/// 1.11× its 1-thread speed where the machine allows 2.01×. Here each other thread of the pool
+/// takes a task that runs whatever work the pool has (`rayon::yield_now`) and otherwise spins,
+/// until the loop ends or no work has come for [`KEEP_AWAKE_IDLE`] (a specimen too small to
+/// split, a long serial stretch such as output; from then on the pool's threads idle as rayon
+/// makes them). While it spins it holds that thread's core, which a run on that many threads
+/// has asked for. Scheduling only: no result changes.
+///
+/// Deadlock-free: a keep-awake task taken by a thread that has a stepping loop of its own on its
+/// stack (two loops sharing a pool, as in the tests) returns at once instead of spinning; the
+/// loop's own thread can only take its keep-awake task once no other thread has (thieves take
+/// the oldest task first), and then returns at once too. The loop ending or panicking releases
+/// every keep-awake task.
+pub fn stepping<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    on_worker(|| {
+        let others = rayon::current_num_threads().saturating_sub(1);
+        if others == 0 || STEPPING.get() {
+            return f();
+        }
+        let done = std::sync::atomic::AtomicBool::new(false);
+        /// Ends the keep-awake tasks when the loop returns or unwinds.
+        struct Release<'a>(&'a std::sync::atomic::AtomicBool);
+        impl Drop for Release<'_> {
+            fn drop(&mut self) {
+                STEPPING.set(false);
+                self.0.store(true, std::sync::atomic::Ordering::Release);
+            }
+        }
+        rayon::scope(|s| {
+            for _ in 0..others {
+                s.spawn(|_| keep_awake(&done));
+            }
+            STEPPING.set(true);
+            let _release = Release(&done);
+            f()
+        })
+    })
+}
+
+/// How long a keep-awake task of [`stepping`] spins without finding work before it ends: many
+/// steps of a small specimen (a step of the mini shear takes ~0.1 ms), short against a run.
+const KEEP_AWAKE_IDLE: std::time::Duration = std::time::Duration::from_millis(20);
+
+/// The task of [`stepping`] on another thread of the pool: runs the pool's pending work as it
+/// comes and spins in between, until `done`.
+fn keep_awake(done: &std::sync::atomic::AtomicBool) {
+    // A thread already keeping a loop awake, or with a loop of its own, does not spin for
+    // another loop on top of it (that would hold the one beneath until the other ends).
+    if STEPPING.get() || AWAKE.get() {
+        return;
+    }
+    AWAKE.set(true);
+    let mut idle_since = std::time::Instant::now();
+    while !done.load(std::sync::atomic::Ordering::Acquire) {
+        if rayon::yield_now() == Some(rayon::Yield::Executed) {
+            idle_since = std::time::Instant::now();
+        } else if idle_since.elapsed() > KEEP_AWAKE_IDLE {
+            // The loop has no parallel work (a specimen too small to split) or a long serial
+            // stretch: leave the core to others, as rayon's own idle threads do.
+            break;
+        } else {
+            std::hint::spin_loop();
+        }
+    }
+    AWAKE.set(false);
+}
+
 /// Runs `f` on a rayon pool of one thread of its own (on the current pool if that cannot be
 /// started), so that independent runs side by side each keep one core without waking another.
 pub fn on_one_thread<R: Send>(f: impl FnOnce() -> R + Send) -> R {
@@ -98,6 +178,57 @@ mod tests {
             assert_eq!(r, vec![0, 1, 4, 9, 16], "jobs = {jobs}");
         }
         assert!(side_by_side(0, 2, |k| k).is_empty());
+    }
+
+    /// A loop of joins, as a step's parallel regions: the sum of `0..n` over `rounds` rounds.
+    fn joins(rounds: u64, n: u64) -> u64 {
+        use rayon::prelude::*;
+        (0..rounds)
+            .map(|_| {
+                (0..n as u32)
+                    .into_par_iter()
+                    .with_min_len(64)
+                    .map(u64::from)
+                    .sum::<u64>()
+            })
+            .sum()
+    }
+
+    /// Stepping loops end and give their result however they share a pool: one alone, two
+    /// started from inside the pool at once, two started from outside at once (as tests
+    /// running side by side), one inside another; a loop that panics passes its panic on and
+    /// releases the other threads (the pool stays usable).
+    #[test]
+    fn stepping_loops_never_wait_on_each_other() {
+        let want = 200 * (4096 * 4095 / 2);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            assert_eq!(stepping(|| joins(200, 4096)), want);
+            let (a, b) = rayon::join(
+                || stepping(|| joins(200, 4096)),
+                || stepping(|| joins(200, 4096)),
+            );
+            assert_eq!((a, b), (want, want));
+            assert_eq!(stepping(|| stepping(|| joins(200, 4096))), want);
+        });
+        std::thread::scope(|s| {
+            let runs: Vec<_> = (0..3)
+                .map(|_| s.spawn(|| pool.install(|| stepping(|| joins(200, 4096)))))
+                .collect();
+            for r in runs {
+                assert_eq!(r.join().unwrap(), want);
+            }
+        });
+        let caught = pool
+            .install(|| std::panic::catch_unwind(|| stepping(|| -> u64 { panic!("loop failed") })));
+        assert!(caught.is_err());
+        assert_eq!(
+            pool.install(|| stepping(|| joins(10, 4096))),
+            10 * (4096 * 4095 / 2)
+        );
     }
 
     #[test]

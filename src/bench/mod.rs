@@ -195,66 +195,68 @@ fn time_ours(
     }
     let mut servo = sc.new_servo();
     Ok(pool.install(|| {
-        for _ in 0..20 {
-            sc.step(&mut w, &mut servo);
-        }
-        let (r0, n0, b0) = (w.stats.rebuilds, w.stats.near_builds, w.stats.block_plans);
-        let counter = count.then(alloc::Counter::start);
-        let t0 = Instant::now();
-        for _ in 0..steps {
-            sc.step(&mut w, &mut servo);
-        }
-        let full = t0.elapsed().as_secs_f64();
-        let allocations = counter.map(|c| c.stop());
-        let rebuilds = w.stats.rebuilds - r0;
-        let near_builds = w.stats.near_builds - n0;
-        let block_plans = w.stats.block_plans - b0;
-        // The same stages as World::step, each timed (a clock read costs ~25 ns, a step ms).
-        let stage_steps = (steps / 4).max(10);
-        let mut st = Stages::default();
-        for _ in 0..stage_steps {
-            let mut t = Instant::now();
-            let mut lap = |acc: &mut f64| {
-                let now = Instant::now();
-                *acc += (now - t).as_secs_f64();
-                t = now;
-            };
-            w.update_lists();
-            lap(&mut st.lists);
-            w.sphere_forces();
-            lap(&mut st.spheres);
-            w.wall_forces();
-            lap(&mut st.walls);
-            w.bond_forces();
-            lap(&mut st.bonds);
-            w.sum_forces();
-            if let (Some((top, _)), Some(s)) = (sc.servo, servo.as_mut()) {
-                s.apply(&mut w, top);
+        crate::parallel::stepping(|| {
+            for _ in 0..20 {
+                sc.step(&mut w, &mut servo);
             }
-            lap(&mut st.sums);
-            w.integrate();
-            lap(&mut st.integrate);
-        }
-        let kt = Instant::now();
-        for _ in 0..stage_steps {
-            w.contact_kernel_only();
-        }
-        let kern = kt.elapsed().as_secs_f64();
-        let n = w.state.spheres.len() as f64;
-        OurTiming {
-            threads,
-            rate: n * steps as f64 / full,
-            kernel_rate: n * stage_steps as f64 / kern,
-            stages: st,
-            stage_steps,
-            allocations,
-            rebuilds,
-            gathered: w.gathered_spheres(),
-            near_builds,
-            block_plans,
-            block_work: w.block_work().to_vec(),
-            near: w.near_lists(),
-        }
+            let (r0, n0, b0) = (w.stats.rebuilds, w.stats.near_builds, w.stats.block_plans);
+            let counter = count.then(alloc::Counter::start);
+            let t0 = Instant::now();
+            for _ in 0..steps {
+                sc.step(&mut w, &mut servo);
+            }
+            let full = t0.elapsed().as_secs_f64();
+            let allocations = counter.map(|c| c.stop());
+            let rebuilds = w.stats.rebuilds - r0;
+            let near_builds = w.stats.near_builds - n0;
+            let block_plans = w.stats.block_plans - b0;
+            // The same stages as World::step, each timed (a clock read costs ~25 ns, a step ms).
+            let stage_steps = (steps / 4).max(10);
+            let mut st = Stages::default();
+            for _ in 0..stage_steps {
+                let mut t = Instant::now();
+                let mut lap = |acc: &mut f64| {
+                    let now = Instant::now();
+                    *acc += (now - t).as_secs_f64();
+                    t = now;
+                };
+                w.update_lists();
+                lap(&mut st.lists);
+                w.sphere_forces();
+                lap(&mut st.spheres);
+                w.wall_forces();
+                lap(&mut st.walls);
+                w.bond_forces();
+                lap(&mut st.bonds);
+                w.sum_forces();
+                if let (Some((top, _)), Some(s)) = (sc.servo, servo.as_mut()) {
+                    s.apply(&mut w, top);
+                }
+                lap(&mut st.sums);
+                w.integrate();
+                lap(&mut st.integrate);
+            }
+            let kt = Instant::now();
+            for _ in 0..stage_steps {
+                w.contact_kernel_only();
+            }
+            let kern = kt.elapsed().as_secs_f64();
+            let n = w.state.spheres.len() as f64;
+            OurTiming {
+                threads,
+                rate: n * steps as f64 / full,
+                kernel_rate: n * stage_steps as f64 / kern,
+                stages: st,
+                stage_steps,
+                allocations,
+                rebuilds,
+                gathered: w.gathered_spheres(),
+                near_builds,
+                block_plans,
+                block_work: w.block_work().to_vec(),
+                near: w.near_lists(),
+            }
+        })
     }))
 }
 

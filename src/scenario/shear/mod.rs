@@ -835,7 +835,7 @@ pub fn execute(
     let p = dir.join("run_config.txt");
     crate::io::atomic::write_atomic(&p, cfg_text.as_bytes())
         .map_err(|e| format!("{}: {e}", p.display()))?;
-    crate::parallel::on_worker(|| {
+    crate::parallel::stepping(|| {
         execute_from(cfg, &shapes, &materials, dir, progress, Vec::new(), None)
     })
 }
@@ -880,7 +880,7 @@ pub fn resume(
         ),
         0.0,
     );
-    let (text, outcome) = crate::parallel::on_worker(|| {
+    let (text, outcome) = crate::parallel::stepping(|| {
         execute_from(
             &cfg,
             &saved.shapes,
