@@ -27,10 +27,19 @@ use std::path::{Path, PathBuf};
 pub const FORMAT: u32 = 1;
 const MAGIC: &str = "sandrubber checkpoint";
 
+/// Version of the run state the payload encodes, within one program version: bumped when a
+/// saved type changes (2: the contact history became one cache line, its flag and bond moved to
+/// the gate and the rolling moment to an array of its own), so an older checkpoint is refused by
+/// name rather than failing to decode.
+pub const STATE_LAYOUT: u32 = 2;
+
 /// The program that writes and reads checkpoints: the payload is the in-memory layout of this
 /// build's run state, so a checkpoint is resumed by the version that wrote it.
 pub fn program() -> String {
-    format!("sandrubber {}", env!("CARGO_PKG_VERSION"))
+    format!(
+        "sandrubber {} (state layout {STATE_LAYOUT})",
+        env!("CARGO_PKG_VERSION")
+    )
 }
 
 /// The JSON line that describes a checkpoint.
@@ -255,6 +264,20 @@ mod tests {
         // Wrong kind.
         let e = read::<S>(&p, "shear").unwrap_err().to_string();
         assert!(e.contains("'test' run, expected a 'shear'"), "{e}");
+        // Written by a build with the earlier state layout (its header names no layout).
+        let bytes = std::fs::read(&p).unwrap();
+        let ours = program().into_bytes();
+        let at = bytes
+            .windows(ours.len())
+            .position(|w| w == ours.as_slice())
+            .expect("the header names the program");
+        let mut old = bytes[..at].to_vec();
+        old.extend(format!("sandrubber {}", env!("CARGO_PKG_VERSION")).bytes());
+        old.extend(&bytes[at + ours.len()..]);
+        let q = d.join("old.bin");
+        std::fs::write(&q, &old).unwrap();
+        let e = read::<S>(&q, "test").unwrap_err().to_string();
+        assert!(e.contains(&format!("this is {}", program())), "{e}");
         // Flipped payload byte.
         let mut bytes = std::fs::read(&p).unwrap();
         let last = bytes.len() - 1;
