@@ -237,7 +237,7 @@ fn missing_foreign_and_damaged_checkpoints_are_refused() {
     std::fs::write(&ck, b"sandrubber checkpoint 1\n{not json\n").unwrap();
     fails_with(&["shear", "--resume", d], "header (line 2) is not valid");
     // A real header whose payload was cut short.
-    let program = format!("sandrubber {}", env!("CARGO_PKG_VERSION"));
+    let program = sandrubber::io::checkpoint::program();
     let header = format!(
         r#"{{"kind":"shear","program":"{program}","step":1,"stage":"x","time":0.0,"config":{{}},"payload_bytes":100,"payload_sha256":"00"}}"#
     );
