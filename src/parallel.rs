@@ -31,8 +31,9 @@ thread_local! {
 /// Why: a step of a small specimen has ~6 parallel regions of a few µs each (the mini shear,
 /// 1,867 spheres: 1.3e7 sphere-steps/s on 1 thread, a step of 140 µs). Between two of them an
 /// idle rayon thread yields, then sleeps, and the next region wakes it through the kernel: the
-/// 2-thread bench of that specimen spent 1 min of system time per 2.5 min of user time and ran
-/// 1.11× its 1-thread speed where the machine allows 2.01×. Here each other thread of the pool
+/// bench of that specimen (scenario D, 1 and 2 threads and the machine's ceiling, one process)
+/// spent 1 min of system time per 2.5 min of user time, and its 2-thread step ran 1.11× its
+/// 1-thread speed where the machine allows 2.01×. Here each other thread of the pool
 /// takes a task that runs whatever work the pool has (`rayon::yield_now`) and otherwise spins,
 /// until the loop ends or no work has come for [`KEEP_AWAKE_IDLE`] (a specimen too small to
 /// split, a long serial stretch such as output; from then on the pool's threads idle as rayon

@@ -70,12 +70,6 @@ impl Gate {
             self.active = false;
         }
     }
-
-    /// The bond of two spheres of a fibre: the overlap when bonded and how the linear part
-    /// acts (see [`LinearPart`]); `None` for ordinary pairs.
-    pub fn bond(&self) -> Option<(f64, LinearPart)> {
-        self.part.map(|p| (self.reference, p))
-    }
 }
 
 /// Candidate pairs with their histories and this step's contributions, sorted by `(a, b)`.
@@ -84,7 +78,7 @@ impl Gate {
 /// its bond), read for every candidate at every step; its [`History`] in `hist`, which the
 /// kernels read and write only for pairs that touch or were touching; and its rolling moment in
 /// `rolling`, read only by a law with rolling resistance. Whether a pair touches is
-/// [`Self::touching`]; bonds are set through [`Self::set_bond`] and read with [`Gate::bond`].
+/// [`Self::touching`]; bonds are set through [`Self::set_bond`].
 #[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct PairList {
     /// Sphere–sphere: `(i, j)` sphere indices, `i < j`. Sphere–wall: `(sphere, wall)`.
@@ -866,7 +860,8 @@ mod tests {
         assert!(l.touching(0));
         assert_eq!(l.hist[1], History::default());
         assert_eq!(l.gates()[1], Gate::default());
-        assert_eq!(l.gates()[2].bond(), Some((1e-5, LinearPart::Bilateral)));
+        assert_eq!(l.gates()[2].part, Some(LinearPart::Bilateral));
+        assert_eq!(l.gates()[2].reference, 1e-5);
         assert_eq!(l.hist[2], touching(3.0));
         assert_eq!(l.rolling[2], Vec3::new(0.0, 0.0, 3.0));
         assert_eq!(l.hist[3], History::default());

@@ -193,9 +193,9 @@ pub struct ContactForce {
 }
 
 /// Updates a contact's history and rolling moment (`springs`; the rolling moment is zeroed when
-/// the contact forms, otherwise left alone unless the law has rolling resistance) and returns the contact's force. `fresh` is true when
-/// the pair did not touch at the last step: the contact forms, with the law's stiffnesses. Call
-/// only while `g.overlap > 0`.
+/// the contact forms, otherwise left alone unless the law has rolling resistance) and returns
+/// the contact's force. `fresh` is true when the pair did not touch at the last step: the
+/// contact forms, with the law's stiffnesses. Call only while `g.overlap > 0`.
 ///
 /// Order of operations as in YADE's `Law2_ScGeom_FrictPhys_CundallStrack`: the shear force is
 /// first rotated with the contact (the small-rotation update of ScGeom, `Fs −= Fs × (n_old × n)`,
