@@ -399,7 +399,8 @@ pub enum Command {
     /// LIGGGHTS and YADE on the same states, for the scenarios A (settled packing), B (clumps),
     /// C (fibres), D (mini direct shear); the kernel floor, stage breakdown and allocations.
     Bench {
-        /// Scenarios to run, letters from A, B, C, D.
+        /// Scenarios to run, letters from A, B, C, D, P (P, the paper specimen at a tenth of its
+        /// volume, is prepared once in ~8 min on 2 cores and cached; not in the default list).
         #[arg(long, value_delimiter = ',', default_value = "A,B,C,D")]
         scenario: Vec<String>,
         /// Number of spheres of scenario A.
@@ -417,10 +418,11 @@ pub enum Command {
         /// Time our engine only (do not run LIGGGHTS or YADE).
         #[arg(long)]
         ours_only: bool,
-        /// Cache folder for the settled packing of scenario A.
+        /// Cache folder for the settled packing of scenario A and the consolidated specimens of D
+        /// and P.
         #[arg(long, default_value = ".sandrubber-cache/bench")]
         cache: PathBuf,
-        /// Settle the packing again instead of reading the cache.
+        /// Settle the packing and prepare the specimens again instead of reading the cache.
         #[arg(long)]
         no_cache: bool,
         /// Repetitions, interleaved: each figure is the median over them, and the ratio to

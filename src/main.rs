@@ -994,9 +994,9 @@ fn try_main(cli: Cli) -> Result<()> {
             for s in &scenario {
                 let s = s.trim().to_ascii_uppercase();
                 match s.as_str() {
-                    "A" | "B" | "C" | "D" => scenarios.push(s.chars().next().expect("one letter")),
+                    "A" | "B" | "C" | "D" | "P" => scenarios.push(s.chars().next().expect("one letter")),
                     _ => anyhow::bail!(
-                        "--scenario: expected letters from A, B, C, D separated by commas, got '{s}'"
+                        "--scenario: expected letters from A, B, C, D, P separated by commas, got '{s}'"
                     ),
                 }
             }

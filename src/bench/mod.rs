@@ -23,7 +23,7 @@ use std::time::Instant;
 /// What to run.
 #[derive(Debug, Clone)]
 pub struct Options {
-    /// Scenario letters, from `A`, `B`, `C`, `D`.
+    /// Scenario letters, from `A`, `B`, `C`, `D`, `P`.
     pub scenarios: Vec<char>,
     /// Spheres of scenario A.
     pub spheres: usize,
@@ -34,7 +34,8 @@ pub struct Options {
     pub threads: Vec<usize>,
     /// Run LIGGGHTS and YADE where installed and able to express the scenario.
     pub external: bool,
-    /// Cache folder of the settled packing of scenario A (`None`: settle every time).
+    /// Cache folder of the settled packing of scenario A and of the consolidated specimens of D
+    /// and P (`None`: prepare them every time).
     pub cache: Option<PathBuf>,
     /// Folder the shipped presets and materials are read from (scenario D).
     pub base: PathBuf,
@@ -463,8 +464,9 @@ fn build(key: char, opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Resu
             world: scenarios::fibres(1000),
             servo: None,
         },
-        'D' => scenarios::shear_mini(&opts.base, log)?,
-        other => anyhow::bail!("unknown scenario '{other}': expected letters from A, B, C, D"),
+        'D' => scenarios::shear_mini(&opts.base, opts.cache.as_deref(), log)?,
+        'P' => scenarios::shear_paper_tenth(&opts.base, opts.cache.as_deref(), log)?,
+        other => anyhow::bail!("unknown scenario '{other}': expected letters from A, B, C, D, P"),
     })
 }
 
@@ -694,8 +696,11 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
         }
         let mem = memory_bytes(&probe) as f64 / n as f64;
         writeln!(rep, "memory held by the world: {mem:.0} B per sphere").ok();
-        if key == 'D' {
+        // The paper-scale estimate takes P's speed and memory (paper grains, dense) when P ran,
+        // else D's (the mini specimen's coarser grains: fewer spheres per grain).
+        if key == 'P' || (key == 'D' && !matches!(paper_rates, Some(('P', _, _)))) {
             paper_rates = Some((
+                key,
                 ours.iter().map(|o| (o.threads, o.rate)).collect::<Vec<_>>(),
                 mem,
             ));
@@ -755,9 +760,9 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
             .ok();
         }
     }
-    if let Some((rates, bytes)) = paper_rates {
+    if let Some((key, rates, bytes)) = paper_rates {
         log("paper preset: building its first layer for the step counts".into());
-        match paper_at(&opts.base, &rates, bytes) {
+        match paper_at(&opts.base, key, &rates, bytes) {
             Ok(t) => writeln!(rep, "\n{t}").ok(),
             Err(e) => writeln!(rep, "\npaper preset: not estimated: {e}").ok(),
         };
@@ -804,11 +809,14 @@ pub fn memory_bytes(w: &World) -> usize {
 }
 
 /// The paper preset's run time at a measured speed: sphere count and step counts from
-/// [`crate::scenario::shear::estimate`], speed `rate` (sphere-steps/s) from scenario D, the
-/// dense consolidated mini specimen (same materials, laws and grain sizes; its contacts per
-/// sphere are those of a dense specimen, unlike the loose first layer the estimate times).
+/// [`crate::scenario::shear::estimate`], speed `rate` (sphere-steps/s) and memory per sphere from
+/// scenario `key`: P, the paper specimen at a tenth of its volume (its grains, dense, under the
+/// servo), or D, the dense consolidated mini specimen (same materials and laws, coarser grains);
+/// either has the contacts per sphere of a dense specimen, unlike the loose first layer the
+/// estimate times.
 fn paper_at(
     base: &std::path::Path,
+    key: char,
     rates: &[(usize, f64)],
     bytes_per_sphere: f64,
 ) -> anyhow::Result<String> {
@@ -827,7 +835,7 @@ fn paper_at(
         let steps = e.preparation_steps + e.consolidation_steps + e.shear_steps;
         let _ = writeln!(
             out,
-            "paper preset, run.mass_scaling = {scaling}: {} spheres ({} grains, {} fibres); dt {:.3e} s, set by {}; steps: preparation ≤ {}, consolidation ≤ {}, shear {} ({} in all); memory at the mini specimen's density {:.0} B/sphere → {:.2} GB",
+            "paper preset, run.mass_scaling = {scaling}: {} spheres ({} grains, {} fibres); dt {:.3e} s, set by {}; steps: preparation ≤ {}, consolidation ≤ {}, shear {} ({} in all); memory at scenario {key}'s {:.0} B/sphere → {:.2} GB",
             e.spheres, e.grains, e.fibres, e.dt, e.dt_set_by, e.preparation_steps, e.consolidation_steps,
             e.shear_steps, steps, bytes_per_sphere, bytes_per_sphere * e.spheres as f64 / 1e9
         );
@@ -836,7 +844,7 @@ fn paper_at(
             let hs = e.spheres as f64 * e.shear_steps as f64 / r / 3600.0;
             let _ = writeln!(
                 out,
-                "  at scenario D's {:.3e} sphere-steps/s on {t} thread(s): {:.1} h in all, of which the shear {:.1} h (target < 24 h on 2 cores: {})",
+                "  at scenario {key}'s {:.3e} sphere-steps/s on {t} thread(s): {:.1} h in all, of which the shear {:.1} h (target < 24 h on 2 cores: {})",
                 r, h, hs, if h < 24.0 { "met" } else { "not met" }
             );
         }

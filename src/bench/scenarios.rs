@@ -13,6 +13,11 @@
 //!   bond between neighbours: linear part "none") plus contacts (kn = 1e3 N/m).
 //! - **D** — the mini direct shear (`scenarios/shear_mini.toml`): prepared and consolidated as
 //!   `sandrubber shear` does, then the shear step itself (lower half moving, servo on the plate).
+//! - **P** — the same for the paper specimen at a tenth of its volume ([`PAPER_SLAB`]): the
+//!   paper's grains and density of contacts at 55,100 spheres, the figure the paper-scale
+//!   estimate rests on. Not in the default list (preparing it takes ~8 min on 2 cores, once).
+//!
+//! The consolidated specimens of D and P are cached as checkpoints next to A's packing.
 
 use crate::engine::clump::{self, InertiaRule, MassProperties};
 use crate::engine::state::{BodySpec, State};
@@ -397,17 +402,148 @@ pub fn fibres(count: usize) -> World {
     w
 }
 
+/// The run file of scenario P: the paper preset at a tenth of the paper specimen's volume with
+/// its aspect ratio (70 × 20 mm → 32.5 × 9.3 mm: D/H = 3.5 kept, 55,100 spheres of the 570,264),
+/// the same grains (200 procedural shapes at ratio 0.55 and distance 140, ~25 spheres each),
+/// fibres, porosity and laws, and `run.mass_scaling = 100`, the setting the paper-scale target is
+/// quoted at (the cost of a sphere-step does not depend on the scaling; the preparation takes
+/// √100 = 10 times fewer steps).
+pub const PAPER_SLAB: &str = "preset = \"paper\"\nname = \"paper-tenth\"\n[box]\ndiameter = \"32.5 mm\"\nheight = \"9.3 mm\"\n[run]\nmass_scaling = 100\n";
+
+/// Kind of the checkpoint files that cache the prepared specimens of scenarios D and P.
+const SPECIMEN_CACHE: &str = "bench-specimen";
+
 /// Scenario D: the mini direct shear, prepared and consolidated, at the start of shearing.
-pub fn shear_mini(base: &Path, log: &mut dyn FnMut(String)) -> anyhow::Result<Scenario> {
+pub fn shear_mini(
+    base: &Path,
+    cache: Option<&Path>,
+    log: &mut dyn FnMut(String),
+) -> anyhow::Result<Scenario> {
+    shear_step(
+        'D',
+        "preset = \"mini\"\n",
+        "mini direct shear",
+        base,
+        cache,
+        log,
+    )
+}
+
+/// Scenario P: the paper specimen at a tenth of its volume ([`PAPER_SLAB`]), prepared and
+/// consolidated, at the start of shearing.
+pub fn shear_paper_tenth(
+    base: &Path,
+    cache: Option<&Path>,
+    log: &mut dyn FnMut(String),
+) -> anyhow::Result<Scenario> {
+    shear_step(
+        'P',
+        PAPER_SLAB,
+        "the paper specimen at a tenth of its volume (32.5 × 9.3 mm, paper grains, mass scaling 100)",
+        base,
+        cache,
+        log,
+    )
+}
+
+/// The direct shear of the run file `text` as `sandrubber shear` prepares and consolidates it,
+/// at the start of shearing: the lower half moving at the shear speed, the servo on the plate.
+/// The consolidated specimen is cached as a checkpoint (`cache/specimen_<key>.ckpt`) and read
+/// back bit for bit when it was written by this program version for the same configuration;
+/// anything else (another version, another configuration, a damaged file) prepares it again.
+fn shear_step(
+    key: char,
+    text: &str,
+    what: &str,
+    base: &Path,
+    cache: Option<&Path>,
+    log: &mut dyn FnMut(String),
+) -> anyhow::Result<Scenario> {
     use crate::scenario::shear::{self, config as sc};
-    let cfg = sc::from_str("preset = \"mini\"\n", "(preset mini)")?;
-    let materials = crate::io::config::materials("table1", base)?;
-    let shapes = shear::grain_shapes(&cfg, base).map_err(|e| anyhow::anyhow!(e))?;
+    let cfg = sc::from_str(text, &format!("(scenario {key})"))?;
+    let file = cache.map(|d| d.join(format!("specimen_{key}.ckpt")));
+    let cached = file.as_ref().and_then(|f| {
+        if !f.exists() {
+            return None;
+        }
+        match crate::io::checkpoint::read::<shear::specimen::Specimen>(f, SPECIMEN_CACHE) {
+            Ok((h, sp)) if h.config == serde_json::to_value(&cfg).ok()? => Some(sp),
+            Ok(_) => {
+                log(format!(
+                    "scenario {key}: {} holds another configuration: prepared again",
+                    f.display()
+                ));
+                None
+            }
+            Err(e) => {
+                log(format!("scenario {key}: cache not used: {e}"));
+                None
+            }
+        }
+    });
     let t0 = Instant::now();
-    let mut quiet = |_: &str, _: f64| {};
-    let mut sp =
-        shear::prepare(&cfg, &shapes, &materials, &mut quiet).map_err(|e| anyhow::anyhow!(e))?;
-    shear::consolidate(&cfg, &mut sp, &mut quiet).map_err(|e| anyhow::anyhow!(e))?;
+    let (mut sp, origin) = match cached {
+        Some(sp) => (
+            sp,
+            format!(
+                "read from {}",
+                file.as_ref()
+                    .map_or(String::new(), |f| f.display().to_string())
+            ),
+        ),
+        None => {
+            let materials = crate::io::config::materials("table1", base)?;
+            let shapes = shear::grain_shapes(&cfg, base).map_err(|e| anyhow::anyhow!(e))?;
+            log(format!(
+                "scenario {key}: preparing and consolidating {what}"
+            ));
+            let mut quiet = |_: &str, _: f64| {};
+            let mut sp = crate::parallel::stepping(|| -> anyhow::Result<_> {
+                let mut sp = shear::prepare(&cfg, &shapes, &materials, &mut quiet)
+                    .map_err(|e| anyhow::anyhow!(e))?;
+                shear::consolidate(&cfg, &mut sp, &mut quiet).map_err(|e| anyhow::anyhow!(e))?;
+                Ok(sp)
+            })?;
+            let mut origin = format!(
+                "prepared and consolidated in {:.0} s",
+                t0.elapsed().as_secs_f64()
+            );
+            if let Some(f) = &file {
+                let written = std::fs::create_dir_all(f.parent().unwrap_or(Path::new(".")))
+                    .map_err(|e| e.to_string())
+                    .and_then(|_| {
+                        crate::io::checkpoint::write(
+                            f,
+                            SPECIMEN_CACHE,
+                            0,
+                            "consolidated",
+                            0.0,
+                            &cfg,
+                            &sp,
+                        )
+                        .map_err(|e| e.to_string())
+                    });
+                match written {
+                    // Read back, so a first run and a cached run time the same state.
+                    Ok(_) => match crate::io::checkpoint::read(f, SPECIMEN_CACHE) {
+                        Ok((_, back)) => {
+                            sp = back;
+                            origin += &format!(", cached in {}", f.display());
+                        }
+                        Err(e) => log(format!(
+                            "note: the cache {} cannot be read back: {e}",
+                            f.display()
+                        )),
+                    },
+                    Err(e) => log(format!(
+                        "note: could not write the cache {}: {e}",
+                        f.display()
+                    )),
+                }
+            }
+            (sp, origin)
+        }
+    };
     let (_, _, _, h0, _) = shear::composition(&sp);
     crate::scenario::shear::specimen::set_split(&mut sp.world, &sp.walls, 0.5 * h0);
     let v = cfg.loading.shear_velocity.0;
@@ -418,8 +554,7 @@ pub fn shear_mini(base: &Path, log: &mut dyn FnMut(String)) -> anyhow::Result<Sc
     let d = cfg.box_.diameter.0;
     let target = cfg.loading.normal_stress.0 * std::f64::consts::PI * 0.25 * d * d;
     log(format!(
-        "scenario D: mini shear specimen prepared and consolidated in {:.0} s ({} spheres, {} bodies, {} fibres, dt {:.3e} s set by {})",
-        t0.elapsed().as_secs_f64(),
+        "scenario {key}: {what}: specimen {origin} ({} spheres, {} bodies, {} fibres, dt {:.3e} s set by {})",
         sp.world.state.spheres.len(),
         sp.world.state.bodies.len(),
         sp.world.fibres.len(),
@@ -427,9 +562,9 @@ pub fn shear_mini(base: &Path, log: &mut dyn FnMut(String)) -> anyhow::Result<Sc
         sp.dt_what
     ));
     Ok(Scenario {
-        key: 'D',
+        key,
         title: format!(
-            "D: mini direct shear (sand clumps + fibres, servo at {:.0} kPa, {} spheres, dt {:.2e} s)",
+            "{key}: {what} (sand clumps + fibres, servo at {:.0} kPa, {} spheres, dt {:.2e} s)",
             cfg.loading.normal_stress.0 / 1e3,
             sp.world.state.spheres.len(),
             sp.world.params.dt
@@ -437,4 +572,68 @@ pub fn shear_mini(base: &Path, log: &mut dyn FnMut(String)) -> anyhow::Result<Sc
         servo: Some((sp.walls.top, target)),
         world: sp.world,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A direct shear small enough to prepare in seconds (one layer in a 6 × 3 mm box).
+    const TINY: &str = "preset = \"mini\"\nname = \"bench-cache\"\n[box]\ndiameter = \"6 mm\"\nheight = \"3 mm\"\n[specimen]\nlayers = 1\n[loading]\ncompaction_velocity = \"2 m/s\"\n";
+
+    fn bytes(w: &World) -> Vec<u8> {
+        rmp_serde::to_vec(w).expect("a world encodes")
+    }
+
+    /// The prepared specimen read from the cache is the one a run without the cache prepares,
+    /// to the bit; a damaged cache file or one of another configuration is not used (the
+    /// specimen is prepared again and the cache rewritten), and nothing panics.
+    #[test]
+    fn a_cached_specimen_is_the_prepared_one_bit_for_bit() {
+        let base = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let dir =
+            std::env::temp_dir().join(format!("sandrubber-bench-cache-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut said = Vec::new();
+        let run = |text: &str, cache: Option<&Path>, said: &mut Vec<String>| {
+            let mut log = |s: String| said.push(s);
+            shear_step('T', text, "tiny shear", base, cache, &mut log).expect("tiny shear builds")
+        };
+        let fresh = run(TINY, None, &mut said);
+        let first = run(TINY, Some(&dir), &mut said);
+        assert!(said.last().unwrap().contains("cached in"), "{said:?}");
+        let cached = run(TINY, Some(&dir), &mut said);
+        assert!(said.last().unwrap().contains("read from"), "{said:?}");
+        assert_eq!(bytes(&fresh.world), bytes(&first.world));
+        assert_eq!(bytes(&fresh.world), bytes(&cached.world));
+        assert_eq!(
+            fresh.servo.map(|s| s.1.to_bits()),
+            cached.servo.map(|s| s.1.to_bits())
+        );
+        // Another configuration under the same key: prepared again, the cache rewritten.
+        let other = format!("{TINY}[run]\nseed = 2\n");
+        let reseeded = run(&other, Some(&dir), &mut said);
+        assert!(
+            said.iter()
+                .any(|s| s.contains("holds another configuration")),
+            "{said:?}"
+        );
+        assert_ne!(bytes(&reseeded.world), bytes(&fresh.world));
+        // A truncated file: refused by the checkpoint reader, prepared again.
+        let file = dir.join("specimen_T.ckpt");
+        let len = std::fs::metadata(&file).unwrap().len();
+        std::fs::OpenOptions::new()
+            .write(true)
+            .open(&file)
+            .unwrap()
+            .set_len(len / 2)
+            .unwrap();
+        let again = run(&other, Some(&dir), &mut said);
+        assert!(
+            said.iter().any(|s| s.contains("cache not used")),
+            "{said:?}"
+        );
+        assert_eq!(bytes(&again.world), bytes(&reseeded.world));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
