@@ -671,7 +671,7 @@ fn try_main(cli: Cli) -> Result<()> {
                     .install(|| shear::estimate(&cfg, &shapes, &materials))
                     .map_err(|e| anyhow::anyhow!(e))?;
                 println!(
-                    "estimate for {}: {} grains, {} fibres, {} spheres; dt {:.3e} s (set by {}); steps: preparation ≤ {}, consolidation ≤ {}, shear {}; {:.3e} sphere-steps/s on {n} thread(s) (measured over {} steps of the loose first layer, {} list rebuilds among them); wall time ≥ {:.1} h at that speed (a dense specimen is ~3× slower); ~{:.0} bytes per sphere",
+                    "estimate for {}: {} grains, {} fibres, {} spheres; dt {:.3e} s (set by {}); steps: preparation ≤ {}, consolidation ≤ {}, shear {}; {:.3e} sphere-steps/s on {n} thread(s) (measured over {} steps of the loose first layer, {} list rebuilds among them); wall time ≥ {:.1} h at that speed (a dense specimen is 1.5–2× slower: `sandrubber bench --scenario P` times the paper grains consolidated); ~{:.0} bytes per sphere in the world's arrays",
                     cfg.name, e.grains, e.fibres, e.spheres, e.dt, e.dt_set_by, e.preparation_steps,
                     e.consolidation_steps, e.shear_steps, e.sphere_steps_per_second,
                     shear::ESTIMATE_STEPS, e.timed_rebuilds, e.hours, e.bytes_per_sphere

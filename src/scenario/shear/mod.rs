@@ -986,9 +986,10 @@ pub const ESTIMATE_STEPS: u64 = 300;
 /// consolidation: the caps of the run's loops, [`compaction_cap`] per layer and
 /// [`consolidation_cap`]; shear: `γ_max·D/(v·dt)`), and times [`ESTIMATE_STEPS`] steps of the first
 /// layer, after 20 that build its lists, to get the speed. That layer is a loose cloud with few
-/// contacts: a dense specimen of the paper preset ran at about a third of its speed (1.2e7
-/// against 3.5e7 sphere-steps/s on 2 threads), so read the wall time as a lower bound at these
-/// step counts; `sandrubber bench --scenario D` gives it at a dense specimen's speed.
+/// contacts: the consolidated paper grains of `sandrubber bench --scenario P` (the paper
+/// specimen at a tenth of its volume) ran at 3.6e7 sphere-steps/s on 2 threads where the loose
+/// layers of the same grains ran at 4.7–7.9e7, so read the wall time as a lower bound at these
+/// step counts; the bench gives it at the dense specimen's speed.
 pub fn estimate(
     cfg: &ShearConfig,
     shapes: &[GrainShape],
