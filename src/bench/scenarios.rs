@@ -14,7 +14,7 @@
 //! - **D** — the mini direct shear (`scenarios/shear_mini.toml`): prepared and consolidated as
 //!   `sandrubber shear` does, then the shear step itself (lower half moving, servo on the plate).
 //! - **P** — the same for the paper specimen at a tenth of its volume ([`PAPER_SLAB`]): the
-//!   paper's grains and density of contacts at 55,100 spheres, the figure the paper-scale
+//!   paper's grains and density of contacts at 56,246 spheres, the figure the paper-scale
 //!   estimate rests on. Not in the default list (preparing it takes ~8 min on 2 cores, once).
 //!
 //! The consolidated specimens of D and P are cached as checkpoints next to A's packing.
@@ -403,7 +403,7 @@ pub fn fibres(count: usize) -> World {
 }
 
 /// The run file of scenario P: the paper preset at a tenth of the paper specimen's volume with
-/// its aspect ratio (70 × 20 mm → 32.5 × 9.3 mm: D/H = 3.5 kept, 55,100 spheres of the 570,264),
+/// its aspect ratio (70 × 20 mm → 32.5 × 9.3 mm: D/H = 3.5 kept, 56,246 spheres of the 570,264),
 /// the same grains (200 procedural shapes at ratio 0.55 and distance 140, ~25 spheres each),
 /// fibres, porosity and laws, and `run.mass_scaling = 100`, the setting the paper-scale target is
 /// quoted at (the cost of a sphere-step does not depend on the scaling; the preparation takes
