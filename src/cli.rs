@@ -397,7 +397,8 @@ pub enum Command {
     },
     /// Benchmark: sphere-steps per second of our engine on 1 and 2 threads, side by side with
     /// LIGGGHTS and YADE on the same states, for the scenarios A (settled packing), B (clumps),
-    /// C (fibres), D (mini direct shear); the kernel floor, stage breakdown and allocations.
+    /// C (fibres), D (mini direct shear), P (the paper specimen at a tenth of its volume); the
+    /// kernel floor, stage breakdown and allocations.
     Bench {
         /// Scenarios to run, letters from A, B, C, D, P (P, the paper specimen at a tenth of its
         /// volume, is prepared once in ~8 min on 2 cores and cached; not in the default list).

@@ -835,7 +835,7 @@ fn paper_at(
         let steps = e.preparation_steps + e.consolidation_steps + e.shear_steps;
         let _ = writeln!(
             out,
-            "paper preset, run.mass_scaling = {scaling}: {} spheres ({} grains, {} fibres); dt {:.3e} s, set by {}; steps: preparation ≤ {}, consolidation ≤ {}, shear {} ({} in all); memory at scenario {key}'s {:.0} B/sphere → {:.2} GB",
+            "paper preset, run.mass_scaling = {scaling}: {} spheres ({} grains, {} fibres); dt {:.3e} s, set by {}; steps: preparation ≤ {}, consolidation ≤ {}, shear {} ({} in all); world arrays at scenario {key}'s {:.0} B/sphere → {:.2} GB (a run's peak with its outputs is several times that: README)",
             e.spheres, e.grains, e.fibres, e.dt, e.dt_set_by, e.preparation_steps, e.consolidation_steps,
             e.shear_steps, steps, bytes_per_sphere, bytes_per_sphere * e.spheres as f64 / 1e9
         );
