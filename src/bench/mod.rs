@@ -37,7 +37,7 @@ pub struct Options {
     /// Cache folder of the settled packing of scenario A and of the consolidated specimens of D
     /// and P (`None`: prepare them every time).
     pub cache: Option<PathBuf>,
-    /// Folder the shipped presets and materials are read from (scenario D).
+    /// Folder the shipped presets and materials are read from (scenarios D and P).
     pub base: PathBuf,
     /// Repetitions, interleaved (each figure is the median; ratios are also given per
     /// repetition, measured side by side).
@@ -464,8 +464,16 @@ fn build(key: char, opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Resu
             world: scenarios::fibres(1000),
             servo: None,
         },
-        'D' => scenarios::shear_mini(&opts.base, opts.cache.as_deref(), log)?,
-        'P' => scenarios::shear_paper_tenth(&opts.base, opts.cache.as_deref(), log)?,
+        'D' | 'P' => {
+            let (text, what) = match key {
+                'D' => (scenarios::MINI_SHEAR, "mini direct shear"),
+                _ => (
+                    scenarios::PAPER_TENTH,
+                    "the paper specimen at a tenth of its volume (32.5 × 9.3 mm, paper grains, mass scaling 100)",
+                ),
+            };
+            scenarios::shear_step(key, text, what, &opts.base, opts.cache.as_deref(), log)?
+        }
         other => anyhow::bail!("unknown scenario '{other}': expected letters from A, B, C, D, P"),
     })
 }

@@ -13,7 +13,7 @@
 //!   bond between neighbours: linear part "none") plus contacts (kn = 1e3 N/m).
 //! - **D** — the mini direct shear (`scenarios/shear_mini.toml`): prepared and consolidated as
 //!   `sandrubber shear` does, then the shear step itself (lower half moving, servo on the plate).
-//! - **P** — the same for the paper specimen at a tenth of its volume ([`PAPER_SLAB`]): the
+//! - **P** — the same for the paper specimen at a tenth of its volume ([`PAPER_TENTH`]): the
 //!   paper's grains and density of contacts at 56,246 spheres, the figure the paper-scale
 //!   estimate rests on. Not in the default list (preparing it takes ~8 min on 2 cores, once).
 //!
@@ -402,56 +402,27 @@ pub fn fibres(count: usize) -> World {
     w
 }
 
+/// The run file of scenario D: the mini preset as shipped.
+pub const MINI_SHEAR: &str = "preset = \"mini\"\n";
+
 /// The run file of scenario P: the paper preset at a tenth of the paper specimen's volume with
 /// its aspect ratio (70 × 20 mm → 32.5 × 9.3 mm: D/H = 3.5 kept, 56,246 spheres of the 570,264),
 /// the same grains (200 procedural shapes at ratio 0.55 and distance 140, ~25 spheres each),
 /// fibres, porosity and laws, and `run.mass_scaling = 100`, the setting the paper-scale target is
 /// quoted at (the cost of a sphere-step does not depend on the scaling; the preparation takes
 /// √100 = 10 times fewer steps).
-pub const PAPER_SLAB: &str = "preset = \"paper\"\nname = \"paper-tenth\"\n[box]\ndiameter = \"32.5 mm\"\nheight = \"9.3 mm\"\n[run]\nmass_scaling = 100\n";
+pub const PAPER_TENTH: &str = "preset = \"paper\"\nname = \"paper-tenth\"\n[box]\ndiameter = \"32.5 mm\"\nheight = \"9.3 mm\"\n[run]\nmass_scaling = 100\n";
 
 /// Kind of the checkpoint files that cache the prepared specimens of scenarios D and P.
 const SPECIMEN_CACHE: &str = "bench-specimen";
-
-/// Scenario D: the mini direct shear, prepared and consolidated, at the start of shearing.
-pub fn shear_mini(
-    base: &Path,
-    cache: Option<&Path>,
-    log: &mut dyn FnMut(String),
-) -> anyhow::Result<Scenario> {
-    shear_step(
-        'D',
-        "preset = \"mini\"\n",
-        "mini direct shear",
-        base,
-        cache,
-        log,
-    )
-}
-
-/// Scenario P: the paper specimen at a tenth of its volume ([`PAPER_SLAB`]), prepared and
-/// consolidated, at the start of shearing.
-pub fn shear_paper_tenth(
-    base: &Path,
-    cache: Option<&Path>,
-    log: &mut dyn FnMut(String),
-) -> anyhow::Result<Scenario> {
-    shear_step(
-        'P',
-        PAPER_SLAB,
-        "the paper specimen at a tenth of its volume (32.5 × 9.3 mm, paper grains, mass scaling 100)",
-        base,
-        cache,
-        log,
-    )
-}
 
 /// The direct shear of the run file `text` as `sandrubber shear` prepares and consolidates it,
 /// at the start of shearing: the lower half moving at the shear speed, the servo on the plate.
 /// The consolidated specimen is cached as a checkpoint (`cache/specimen_<key>.ckpt`) and read
 /// back bit for bit when it was written by this program version for the same configuration;
 /// anything else (another version, another configuration, a damaged file) prepares it again.
-fn shear_step(
+/// Scenarios D ([`MINI_SHEAR`]) and P ([`PAPER_TENTH`]).
+pub fn shear_step(
     key: char,
     text: &str,
     what: &str,
@@ -467,7 +438,9 @@ fn shear_step(
             return None;
         }
         match crate::io::checkpoint::read::<shear::specimen::Specimen>(f, SPECIMEN_CACHE) {
-            Ok((h, sp)) if h.config == serde_json::to_value(&cfg).ok()? => Some(sp),
+            Ok((h, sp)) if serde_json::to_value(&cfg).is_ok_and(|c| c == h.config) => {
+                Some((sp, format!("read from {}", f.display())))
+            }
             Ok(_) => {
                 log(format!(
                     "scenario {key}: {} holds another configuration: prepared again",
@@ -483,14 +456,7 @@ fn shear_step(
     });
     let t0 = Instant::now();
     let (mut sp, origin) = match cached {
-        Some(sp) => (
-            sp,
-            format!(
-                "read from {}",
-                file.as_ref()
-                    .map_or(String::new(), |f| f.display().to_string())
-            ),
-        ),
+        Some(read) => read,
         None => {
             let materials = crate::io::config::materials("table1", base)?;
             let shapes = shear::grain_shapes(&cfg, base).map_err(|e| anyhow::anyhow!(e))?;
