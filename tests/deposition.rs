@@ -129,6 +129,10 @@ enum Near {
     Default,
     /// The width changed by hand every 1,000 steps (0.05, 0.2, 1, 0.05, …; always kept).
     Switching,
+    /// Default near lists, and the Verlet skin changed by hand every 1,000 steps (× 0.25, 3
+    /// and 1 of the file's, as a shear run narrows it after compaction and a resumed run may
+    /// widen it): no result depends on the skin.
+    Skins,
 }
 
 /// Near lists of the engine's default width, always used.
@@ -149,7 +153,9 @@ fn run_on(threads: usize, near: Near, text: &str) -> World {
         }
         Near::Default => {}
         Near::Switching => w.near_payback = 0.0,
+        Near::Skins => {}
     }
+    let skin = w.params.skin;
     for v in w.state.bodies.vel.iter_mut() {
         *v = Vec3::new(0.0, 0.0, -0.5);
     }
@@ -158,6 +164,9 @@ fn run_on(threads: usize, near: Near, text: &str) -> World {
         for k in 0..steps {
             if matches!(near, Near::Switching) && k % 1000 == 0 {
                 w.near_fraction = [0.05, 0.2, 1.0][(k / 1000 % 3) as usize];
+            }
+            if matches!(near, Near::Skins) && k % 1000 == 0 {
+                w.set_skin(skin * [0.25, 3.0, 1.0][(k / 1000 % 3) as usize]);
             }
             w.compute_forces();
             // The sums the kernels make (one block of spheres per thread, the spheres on a
@@ -276,6 +285,16 @@ region = { min = [0, 0, 0], max = [10e-3, 10e-3, 48e-3] }"#;
     assert_identical(&a, &b);
     // Near lists made narrower and wider by hand mid-run.
     assert_identical(&a, &run_on(2, Near::Switching, &text));
+    // The Verlet skin made narrower and wider mid-run: the lists are rebuilt at other steps
+    // and hold other candidates (a widened skin whose lists were not rebuilt at once would
+    // let pairs approach unseen, and this comparison fail).
+    let c = run_on(1, Near::Skins, &text);
+    assert!(
+        c.stats.rebuilds != a.stats.rebuilds,
+        "the skins changed nothing in the rebuilds ({})",
+        a.stats.rebuilds
+    );
+    assert_identical(&a, &c);
 }
 
 #[test]

@@ -275,15 +275,17 @@ fn bad_run_files_are_refused_with_file_and_field() {
     }
 }
 
+/// Also for other Verlet skins (a numerical setting): the compaction's narrower and the
+/// shear's wider than the defaults give the same rows, bit for bit.
 #[test]
-fn same_seed_gives_bit_identical_shear_rows_on_one_and_two_threads() {
+fn same_seed_gives_bit_identical_shear_rows_on_one_and_two_threads_and_any_skin() {
     // A small box (6 × 3 mm, ~40 grains) keeps this quick; determinism does not need a big one.
     let mut cfg = test_config(0.2, "clumps", 3);
     cfg.box_.diameter = sandrubber::units::Length(6e-3);
     cfg.box_.height = sandrubber::units::Length(3e-3);
     cfg.loading.max_shear_strain = 0.004;
     cfg.run.record_every_strain = 0.001;
-    let rows = |threads: usize| {
+    let rows = |threads: usize, cfg: &config::ShearConfig| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
@@ -295,16 +297,20 @@ fn same_seed_gives_bit_identical_shear_rows_on_one_and_two_threads() {
         sandrubber::io::output::prepare_dir(&dir, true).unwrap();
         let mut cb = |_: &str, _: f64| {};
         let (_, o) = pool
-            .install(|| shear::execute(&cfg, Path::new("."), &dir, &mut cb))
+            .install(|| shear::execute(cfg, Path::new("."), &dir, &mut cb))
             .unwrap_or_else(|e| panic!("{e}"));
         o.rows
             .iter()
             .map(|r| r.values().map(f64::to_bits))
             .collect::<Vec<_>>()
     };
-    let (a, b) = (rows(1), rows(2));
+    let (a, b) = (rows(1, &cfg), rows(2, &cfg));
     assert!(!a.is_empty());
     assert_eq!(a, b, "1 and 2 threads differ");
+    let mut skins = cfg.clone();
+    skins.run.compaction_skin = 0.2;
+    skins.run.skin = 0.6;
+    assert_eq!(a, rows(2, &skins), "other skins change the rows");
 }
 
 #[test]
@@ -396,8 +402,8 @@ vtk_frames = 1
 
 /// The estimate times the first layer as the run places it: a loose cloud at rest under the
 /// plate raised above it. Falling from rest for 320 steps of ~1.4e-7 s, a grain moves
-/// g·t²/2 ≈ 1e-8 m, a thousandth of the half skin (~9e-6 m): no list rebuild can be due, and the
-/// step counts follow from the configuration alone. (The estimate once boxed the cloud under a
+/// g·t²/2 ≈ 1e-8 m, a two-thousandth of the compaction's half skin (~2e-5 m): no list rebuild
+/// can be due, and the step counts follow from the configuration alone. (The estimate once boxed the cloud under a
 /// plate at the layer's final height; the cloud exploded, rebuilt its lists every step and the
 /// speed came out ~10× too low.)
 #[test]

@@ -469,6 +469,16 @@ impl World {
         }
     }
 
+    /// Sets the Verlet skin. A different skin makes the lists be built again at the next step
+    /// (lists built for a narrower skin would miss pairs the wider one lets approach), carrying
+    /// the histories over as any rebuild does: no result depends on the skin, only the speed.
+    pub fn set_skin(&mut self, skin: f64) {
+        if skin != self.params.skin {
+            self.params.skin = skin;
+            self.built = false;
+        }
+    }
+
     /// Rebuilds both candidate lists, carrying contact histories over.
     pub fn rebuild_lists(&mut self) {
         let sp = &self.state.spheres;

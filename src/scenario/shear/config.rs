@@ -162,10 +162,36 @@ pub struct RunDef {
     /// number √f times larger. 1 (the default): real masses.
     #[serde(default = "unit")]
     pub mass_scaling: f64,
+    /// Verlet skin of consolidation and shear, as a fraction of the smallest sphere radius
+    /// (pairs closer than `r1 + r2 + skin` are candidates; the lists are rebuilt when a sphere
+    /// has moved half of it). A numerical setting: no result depends on it, bit for bit (a pair
+    /// left out cannot touch before the next rebuild, and the sums run in partner order, not
+    /// list order); only the wall time does. Default 0.2.
+    #[serde(default = "skin_run")]
+    pub skin: f64,
+    /// The same while the layers are compacted, where the plate drives grains at up to the
+    /// compaction speed and a narrow skin is used up in a few steps. Default 0.5: on the paper
+    /// grains at a tenth of the paper volume (56,246 spheres) it compacted the four layers
+    /// 1.54× faster than 0.2 with every output identical (README §Benchmark).
+    #[serde(default = "skin_compaction")]
+    pub compaction_skin: f64,
 }
 
 fn unit() -> f64 {
     1.0
+}
+
+/// Default [`RunDef::skin`].
+pub const SKIN: f64 = 0.2;
+/// Default [`RunDef::compaction_skin`].
+pub const COMPACTION_SKIN: f64 = 0.5;
+
+fn skin_run() -> f64 {
+    SKIN
+}
+
+fn skin_compaction() -> f64 {
+    COMPACTION_SKIN
 }
 
 /// A direct-shear run.
@@ -579,6 +605,22 @@ pub fn validate(c: &ShearConfig, file: &str) -> Result<(), ShearConfigError> {
                 r.mass_scaling
             ),
         ));
+    }
+    for (field, v) in [
+        ("run.skin", r.skin),
+        ("run.compaction_skin", r.compaction_skin),
+    ] {
+        // Above a few radii the lists hold most of a clump's neighbourhood and cost memory
+        // for no gain; 0 would rebuild them every step.
+        if !(v > 0.0 && v <= 4.0) {
+            return Err(err(
+                file,
+                field,
+                format!(
+                    "expected a Verlet skin as a fraction of the smallest sphere radius in (0, 4] (a numerical setting: results do not depend on it, only the speed), got {v}"
+                ),
+            ));
+        }
     }
     if !(r.dt_safety > 0.0 && r.dt_safety <= 1.0) {
         return Err(err(

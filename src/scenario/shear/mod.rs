@@ -56,7 +56,7 @@ fn set_plate_z(w: &mut World, walls: &BoxWalls, z: f64) {
 }
 
 /// The box of the run of `cfg` (full height, rims for its largest shear displacement and
-/// spheres) and the smallest sphere radius that can occur in it (the skin is a fifth of it).
+/// spheres) and the smallest sphere radius that can occur in it (the skins are fractions of it).
 fn run_box(
     cfg: &ShearConfig,
     shapes: &[GrainShape],
@@ -205,9 +205,13 @@ pub fn prepare_resumable(
     );
     let dt = cfg.run.dt_safety * dt_c;
     let (walls_v, walls, r_min) = run_box(cfg, shapes, wall);
+    // The compaction's skin (`run.compaction_skin`), set again on a resumed state (whose
+    // checkpoint may have been written with another); the run's own from consolidation on.
+    let compaction_skin = cfg.run.compaction_skin * r_min;
     let mut st = match start {
-        Some(st) => {
+        Some(mut st) => {
             builder.rng = st.rng.clone();
+            st.world.set_skin(compaction_skin);
             st
         }
         None => Layering {
@@ -216,7 +220,7 @@ pub fn prepare_resumable(
                 materials.clone(),
                 dt,
                 cfg.run.damping,
-                0.2 * r_min,
+                compaction_skin,
                 bond,
             ),
             info: Vec::new(),
@@ -332,11 +336,12 @@ pub fn prepare_resumable(
         after_layer(&st)?;
     }
     let Layering {
-        world,
+        mut world,
         info,
         layers,
         ..
     } = st;
+    world.set_skin(cfg.run.skin * r_min);
     let mut final_materials = materials.clone();
     let mu_r = match (s.rolling_resistance, s.variant) {
         (Some(m), _) => Some(m),
@@ -1021,7 +1026,7 @@ pub fn estimate(
         materials.clone(),
         dt,
         cfg.run.damping,
-        0.2 * r_min,
+        cfg.run.compaction_skin * r_min,
         bond,
     );
     let mut info = Vec::new();
