@@ -401,7 +401,7 @@ pub enum Command {
     /// kernel floor, stage breakdown and allocations.
     Bench {
         /// Scenarios to run, letters from A, B, C, D, P (P, the paper specimen at a tenth of its
-        /// volume, is prepared once in ~8 min on 2 cores and cached; not in the default list).
+        /// volume, is prepared once in ~6 min on 2 cores and cached; not in the default list).
         #[arg(long, value_delimiter = ',', default_value = "A,B,C,D")]
         scenario: Vec<String>,
         /// Number of spheres of scenario A.

@@ -15,7 +15,7 @@
 //!   `sandrubber shear` does, then the shear step itself (lower half moving, servo on the plate).
 //! - **P** — the same for the paper specimen at a tenth of its volume ([`PAPER_TENTH`]): the
 //!   paper's grains and density of contacts at 56,246 spheres, the figure the paper-scale
-//!   estimate rests on. Not in the default list (preparing it takes ~8 min on 2 cores, once).
+//!   estimate rests on. Not in the default list (preparing it takes ~6 min on 2 cores, once).
 //!
 //! The consolidated specimens of D and P are cached as checkpoints next to A's packing.
 

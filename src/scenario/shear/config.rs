@@ -172,7 +172,8 @@ pub struct RunDef {
     /// The same while the layers are compacted, where the plate drives grains at up to the
     /// compaction speed and a narrow skin is used up in a few steps. Default 0.5: on the paper
     /// grains at a tenth of the paper volume (56,246 spheres) it compacted the four layers
-    /// 1.54× faster than 0.2 with every output identical (README §Benchmark).
+    /// 1.45× faster than 0.2 (267 s against 388 s on 2 threads) with every output identical;
+    /// on the mini preset's small grains 1.0 was slower than both (README §Benchmark).
     #[serde(default = "skin_compaction")]
     pub compaction_skin: f64,
 }
