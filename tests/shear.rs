@@ -275,8 +275,8 @@ fn bad_run_files_are_refused_with_file_and_field() {
     }
 }
 
-/// Also for other Verlet skins (a numerical setting): the compaction's narrower and the
-/// shear's wider than the defaults give the same rows, bit for bit.
+/// Also for other Verlet skins (a numerical setting): the compaction's and the shear's wider
+/// than the defaults give the same rows, bit for bit.
 #[test]
 fn same_seed_gives_bit_identical_shear_rows_on_one_and_two_threads_and_any_skin() {
     // A small box (6 × 3 mm, ~40 grains) keeps this quick; determinism does not need a big one.
@@ -308,7 +308,7 @@ fn same_seed_gives_bit_identical_shear_rows_on_one_and_two_threads_and_any_skin(
     assert!(!a.is_empty());
     assert_eq!(a, b, "1 and 2 threads differ");
     let mut skins = cfg.clone();
-    skins.run.compaction_skin = 0.2;
+    skins.run.compaction_skin = 0.5;
     skins.run.skin = 0.6;
     assert_eq!(a, rows(2, &skins), "other skins change the rows");
 }
@@ -402,7 +402,7 @@ vtk_frames = 1
 
 /// The estimate times the first layer as the run places it: a loose cloud at rest under the
 /// plate raised above it. Falling from rest for 320 steps of ~1.4e-7 s, a grain moves
-/// g·t²/2 ≈ 1e-8 m, a two-thousandth of the compaction's half skin (~2e-5 m): no list rebuild
+/// g·t²/2 ≈ 1e-8 m, a thousandth of the compaction's half skin (~9e-6 m): no list rebuild
 /// can be due, and the step counts follow from the configuration alone. (The estimate once boxed the cloud under a
 /// plate at the layer's final height; the cloud exploded, rebuilt its lists every step and the
 /// speed came out ~10× too low.)

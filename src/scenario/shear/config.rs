@@ -170,10 +170,11 @@ pub struct RunDef {
     #[serde(default = "skin_run")]
     pub skin: f64,
     /// The same while the layers are compacted, where the plate drives grains at up to the
-    /// compaction speed and a narrow skin is used up in a few steps. Default 0.5: on the paper
-    /// grains at a tenth of the paper volume (56,246 spheres) it compacted the four layers
-    /// 1.45× faster than 0.2 (267 s against 388 s on 2 threads) with every output identical;
-    /// on the mini preset's small grains 1.0 was slower than both (README §Benchmark).
+    /// compaction speed and a narrow skin is used up in a dozen steps. Default 0.2; the paper
+    /// preset sets 0.5: on its grains at a tenth of the paper volume (56,246 spheres) that
+    /// compacted the four layers 1.45× faster than 0.2 (267 s against 388 s on 2 threads) with
+    /// every output identical, while on the mini preset's grains of 7–8 spheres it was slower
+    /// (median of 3 runs 55 s against 45 s; README §Benchmark).
     #[serde(default = "skin_compaction")]
     pub compaction_skin: f64,
 }
@@ -185,7 +186,7 @@ fn unit() -> f64 {
 /// Default [`RunDef::skin`].
 pub const SKIN: f64 = 0.2;
 /// Default [`RunDef::compaction_skin`].
-pub const COMPACTION_SKIN: f64 = 0.5;
+pub const COMPACTION_SKIN: f64 = 0.2;
 
 fn skin_run() -> f64 {
     SKIN
@@ -654,4 +655,27 @@ pub fn validate(c: &ShearConfig, file: &str) -> Result<(), ShearConfigError> {
         ));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The skins each preset runs with, and a run file's own value over the preset's.
+    #[test]
+    fn presets_set_their_skins_and_a_run_file_overrides_them() {
+        let mini = from_str("preset = \"mini\"\n", "mini.toml").unwrap();
+        assert_eq!(
+            (mini.run.skin, mini.run.compaction_skin),
+            (SKIN, COMPACTION_SKIN)
+        );
+        let paper = from_str("preset = \"paper\"\n", "paper.toml").unwrap();
+        assert_eq!((paper.run.skin, paper.run.compaction_skin), (SKIN, 0.5));
+        let own = from_str(
+            "preset = \"paper\"\n[run]\ncompaction_skin = 0.3\nskin = 0.25\n",
+            "own.toml",
+        )
+        .unwrap();
+        assert_eq!((own.run.skin, own.run.compaction_skin), (0.25, 0.3));
+    }
 }
