@@ -167,7 +167,7 @@ pub struct RunDef {
     /// has moved half of it). A numerical setting: no result depends on it, bit for bit (a pair
     /// left out cannot touch before the next rebuild, and the sums run in partner order, not
     /// list order); only the wall time does. Default 0.2.
-    #[serde(default = "skin_run")]
+    #[serde(default = "default_skin")]
     pub skin: f64,
     /// The same while the layers are compacted, where the plate drives grains at up to the
     /// compaction speed and a narrow skin is used up in a dozen steps. Default 0.2; the paper
@@ -175,7 +175,7 @@ pub struct RunDef {
     /// compacted the four layers 1.45× faster than 0.2 (267 s against 388 s on 2 threads) with
     /// every output identical, while on the mini preset's grains of 7–8 spheres it was slower
     /// (median of 3 runs 55 s against 45 s; README §Benchmark).
-    #[serde(default = "skin_compaction")]
+    #[serde(default = "default_skin")]
     pub compaction_skin: f64,
 }
 
@@ -183,17 +183,11 @@ fn unit() -> f64 {
     1.0
 }
 
-/// Default [`RunDef::skin`].
+/// Default of both [`RunDef::skin`] and [`RunDef::compaction_skin`].
 pub const SKIN: f64 = 0.2;
-/// Default [`RunDef::compaction_skin`].
-pub const COMPACTION_SKIN: f64 = 0.2;
 
-fn skin_run() -> f64 {
+fn default_skin() -> f64 {
     SKIN
-}
-
-fn skin_compaction() -> f64 {
-    COMPACTION_SKIN
 }
 
 /// A direct-shear run.
@@ -665,10 +659,7 @@ mod tests {
     #[test]
     fn presets_set_their_skins_and_a_run_file_overrides_them() {
         let mini = from_str("preset = \"mini\"\n", "mini.toml").unwrap();
-        assert_eq!(
-            (mini.run.skin, mini.run.compaction_skin),
-            (SKIN, COMPACTION_SKIN)
-        );
+        assert_eq!((mini.run.skin, mini.run.compaction_skin), (SKIN, SKIN));
         let paper = from_str("preset = \"paper\"\n", "paper.toml").unwrap();
         assert_eq!((paper.run.skin, paper.run.compaction_skin), (SKIN, 0.5));
         let own = from_str(
