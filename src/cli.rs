@@ -441,6 +441,11 @@ pub enum Command {
         /// passed to --baseline.
         #[arg(long, value_parser = parse_fraction)]
         near_fraction: Option<f64>,
+        /// Our spherical bodies do not carry their orientation forward (LIGGGHTS' nve/sphere
+        /// carries none; YADE, and ours by default, do). No force or motion depends on it, only
+        /// the speed; not passed to --baseline.
+        #[arg(long)]
+        no_sphere_orientation: bool,
     },
 }
 

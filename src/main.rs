@@ -989,6 +989,7 @@ fn try_main(cli: Cli) -> Result<()> {
             repeat,
             baseline,
             near_fraction,
+            no_sphere_orientation,
         } => {
             let mut scenarios = Vec::new();
             for s in &scenario {
@@ -1012,6 +1013,7 @@ fn try_main(cli: Cli) -> Result<()> {
                 repeat: repeat as usize,
                 baseline,
                 near_fraction,
+                sphere_orientation: !no_sphere_orientation,
             };
             let report = bench::run(&opts, &mut |s| eprintln!("{s}"))?;
             println!("{report}");

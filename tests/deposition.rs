@@ -1,6 +1,8 @@
 //! Many-body runs: a deposited packing carries its weight; results do not depend on threads, nor
-//! on the near lists (the kernels visiting only the pairs near contact, or every candidate).
+//! on the near lists (the kernels visiting only the pairs near contact, or every candidate), the
+//! skins, or the spheres' orientation being carried (it acts on nothing).
 
+use nalgebra::UnitQuaternion;
 use sandrubber::engine::world::World;
 use sandrubber::engine::Vec3;
 use sandrubber::io::config;
@@ -133,6 +135,9 @@ enum Near {
     /// and 1 of the file's, as a shear run narrows it after compaction and a resumed run may
     /// widen it): no result depends on the skin.
     Skins,
+    /// Default near lists, and spherical bodies without the turn of their orientation
+    /// (`World::sphere_orientation` off): nothing else may change.
+    NoSphereTurn,
 }
 
 /// Near lists of the engine's default width, always used.
@@ -154,6 +159,7 @@ fn run_on(threads: usize, near: Near, text: &str) -> World {
         Near::Default => {}
         Near::Switching => w.near_payback = 0.0,
         Near::Skins => {}
+        Near::NoSphereTurn => w.sphere_orientation = false,
     }
     let skin = w.params.skin;
     for v in w.state.bodies.vel.iter_mut() {
@@ -334,4 +340,28 @@ fn one_two_and_three_threads_give_bit_identical_fibres() {
         assert_eq!(p.f_n.to_bits(), q.f_n.to_bits(), "bond forces differ");
     }
     assert_identical(&a, &run_on(3, Near::Default, &text));
+    // Fibre spheres are spherical bodies: without their orientation's turn, the bonds, the
+    // contacts and every motion are the same bit for bit, and the orientations stay at the
+    // start's (the identity). The first run's fibres spun, or this would prove nothing.
+    let c = run_on(2, Near::NoSphereTurn, &text);
+    assert_identical(&a, &c);
+    for (p, q) in a.bonds.state.iter().zip(&c.bonds.state) {
+        assert_eq!(p.f_n.to_bits(), q.f_n.to_bits(), "bond forces differ");
+    }
+    let identity = UnitQuaternion::identity();
+    let turned = a
+        .state
+        .bodies
+        .ori
+        .iter()
+        .filter(|&&q| q != identity)
+        .count();
+    assert!(
+        turned > 1000,
+        "only {turned} fibre spheres turned in the first run"
+    );
+    assert!(
+        c.state.bodies.ori.iter().all(|&q| q == identity),
+        "a sphere turned with its orientation switched off"
+    );
 }

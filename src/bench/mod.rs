@@ -50,6 +50,10 @@ pub struct Options {
     /// Width of our near lists as a fraction of the skin (`World::near_fraction`; `None`: the
     /// engine's default, 1: every pair of the Verlet lists). Not passed to a baseline build.
     pub near_fraction: Option<f64>,
+    /// Our spherical bodies carry their orientation (`World::sphere_orientation`), as YADE's
+    /// do; false: not, as LIGGGHTS' `fix nve/sphere`. No force or motion depends on it. Not
+    /// passed to a baseline build.
+    pub sphere_orientation: bool,
 }
 
 /// Median of `v` (sorted in place).
@@ -516,13 +520,21 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
     .ok();
     let mut paper_rates = None;
     for &key in &opts.scenarios {
-        let sc = build(key, opts, log)?;
+        let mut sc = build(key, opts, log)?;
+        sc.world.sphere_orientation = opts.sphere_orientation;
         let n = sc.world.state.spheres.len();
         let mut probe = sc.world.clone();
         probe.compute_forces();
         let cand = probe.contacts.len() as f64 / n as f64;
         let touch = probe.contact_count() as f64 / n as f64;
         writeln!(rep, "\nscenario {}", sc.title).ok();
+        if !opts.sphere_orientation {
+            writeln!(
+                rep,
+                "ours without the spheres' orientation (--no-sphere-orientation: as LIGGGHTS' nve/sphere; YADE carries it; every force and motion the same bit for bit)"
+            )
+            .ok();
+        }
         // External codes first, ours right after, so all figures of one repetition share the
         // same minute; `repeat` repetitions, interleaved, and each figure is the median over
         // them (a shared machine's speed drifts by tens of % within minutes).
@@ -921,6 +933,7 @@ mod tests {
             repeat: 1,
             baseline: None,
             near_fraction: None,
+            sphere_orientation: true,
         };
         let bin = Path::new("/nonexistent/sandrubber-baseline");
         let e = time_baseline(bin, 'A', &opts, 1).unwrap_err().to_string();

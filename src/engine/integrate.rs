@@ -78,6 +78,10 @@ pub struct Settings {
     pub gravity: Vec3,
     pub damping: f64,
     pub rotation: RotationScheme,
+    /// Whether spherical bodies turn their orientation by `ω·dt` (see
+    /// [`crate::engine::World::sphere_orientation`]). A sphere's orientation acts on nothing:
+    /// without it, every other variable evolves bit for bit as with it.
+    pub turn_spheres: bool,
 }
 
 /// Kinetic energy of a body at the full step `n` (velocities synchronised with positions:
@@ -115,6 +119,9 @@ pub fn advance_body(
     };
     let (ke, spin) = advance_rates(s, &body, pos, vel, omega, ang_mom, ori);
     if !aspherical {
+        if !s.turn_spheres {
+            return ke;
+        }
         if let Some((axis, half)) = turn_axis(s.dt, omega) {
             apply_turn(&axis, half.sin_cos(), ori);
         }
@@ -325,6 +332,9 @@ pub fn advance_all(s: &Settings, b: &mut Bodies, ke: &mut Vec<KineticEnergy>) {
                 }
             }
             // The turns of the spherical bodies in three passes over the group.
+            if !s.turn_spheres {
+                return;
+            }
             let mut turns: [Option<(Vec3, f64)>; GROUP] = [None; GROUP];
             for k in 0..m {
                 if !aspherical[k] {
@@ -399,6 +409,7 @@ mod tests {
                 gravity: Vec3::new(0.0, 0.0, -9.81),
                 damping: 0.7,
                 rotation,
+                turn_spheres: true,
             };
             let n = 3 * GROUP + 5;
             let mut one = mixed_bodies(n);
@@ -463,6 +474,92 @@ mod tests {
                     );
                     assert_eq!(ke[k].rotational.to_bits(), want[k].rotational.to_bits());
                 }
+            }
+        }
+    }
+
+    /// Without the spheres' turn, every variable but a spherical body's orientation is the
+    /// same bit for bit (its orientation feeds nothing back), that orientation stays as it was,
+    /// and the clumps still turn: over 50 steps of bodies pushed by forces and moments, on 1
+    /// and 2 threads, grouped and body by body.
+    #[test]
+    fn without_the_spheres_turn_only_their_orientation_differs() {
+        let with = Settings {
+            dt: 1e-4,
+            gravity: Vec3::new(0.0, 0.0, -9.81),
+            damping: 0.7,
+            rotation: RotationScheme::Fincham,
+            turn_spheres: true,
+        };
+        let without = Settings {
+            turn_spheres: false,
+            ..with
+        };
+        let n = 3 * GROUP + 5;
+        let start = mixed_bodies(n);
+        let mut on = mixed_bodies(n);
+        let mut ke_on = Vec::new();
+        for _ in 0..50 {
+            advance_all(&with, &mut on, &mut ke_on);
+        }
+        let spheres_turned = (0..n)
+            .filter(|&k| !on.aspherical[k] && on.ori[k] != start.ori[k])
+            .count();
+        assert!(
+            spheres_turned > 0,
+            "the bodies must spin for the test to mean anything"
+        );
+        let bits = |v: &Vec3| v.map(f64::to_bits);
+        let q = |q: &Quat| q.coords.map(f64::to_bits);
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let mut off = mixed_bodies(n);
+            let mut ke = Vec::new();
+            pool.install(|| {
+                for _ in 0..50 {
+                    advance_all(&without, &mut off, &mut ke);
+                }
+            });
+            // The same 50 steps body by body.
+            let mut single = mixed_bodies(n);
+            for k in 0..n {
+                for _ in 0..50 {
+                    advance_body(
+                        &without,
+                        single.mass[k],
+                        &single.inertia[k].clone(),
+                        single.aspherical[k],
+                        single.blocked[k],
+                        &single.force[k].clone(),
+                        &single.torque[k].clone(),
+                        &mut single.pos[k],
+                        &mut single.vel[k],
+                        &mut single.omega[k],
+                        &mut single.ang_mom[k],
+                        &mut single.ori[k],
+                    );
+                }
+            }
+            for b in [&off, &single] {
+                for k in 0..n {
+                    assert_eq!(bits(&b.pos[k]), bits(&on.pos[k]), "pos of body {k}");
+                    assert_eq!(bits(&b.vel[k]), bits(&on.vel[k]), "vel of body {k}");
+                    assert_eq!(bits(&b.omega[k]), bits(&on.omega[k]), "omega of {k}");
+                    assert_eq!(bits(&b.ang_mom[k]), bits(&on.ang_mom[k]), "L of {k}");
+                    let want = if on.aspherical[k] {
+                        on.ori[k]
+                    } else {
+                        start.ori[k]
+                    };
+                    assert_eq!(q(&b.ori[k]), q(&want), "orientation of body {k}");
+                }
+            }
+            for (a, b) in ke.iter().zip(&ke_on) {
+                assert_eq!(a.translational.to_bits(), b.translational.to_bits());
+                assert_eq!(a.rotational.to_bits(), b.rotational.to_bits());
             }
         }
     }

@@ -75,6 +75,7 @@ impl Params {
             gravity: self.gravity,
             damping: self.damping,
             rotation: self.rotation,
+            turn_spheres: true,
         }
     }
 }
@@ -136,6 +137,16 @@ pub struct World {
     /// more visits every pair of the Verlet lists. A numerical setting: no result depends on it.
     #[serde(skip, default = "default_near_fraction")]
     pub near_fraction: f64,
+    /// Whether spherical bodies carry their orientation forward (default true, as YADE's
+    /// integrator does). A sphere's orientation enters no force, no position and no velocity
+    /// (a clump's members are placed by the clump's own, which is always integrated): switched
+    /// off, spherical bodies keep the orientation they have, every other variable of the run is
+    /// the same bit for bit, and a step is cheaper by the turn (a norm, a division, a sine and a
+    /// cosine per sphere). LIGGGHTS' `fix nve/sphere` does not track it either. Off only where no
+    /// output reads spherical bodies' orientations (the diagnostics' mean rotation and the
+    /// cross-check's rotation probes do). Set by the caller, not saved in checkpoints.
+    #[serde(skip, default = "default_sphere_orientation")]
+    pub sphere_orientation: bool,
     /// When near lists are judged not to pay for their build (see [`NEAR_PAYBACK`], the
     /// default); 0 keeps them always. Numerical, like `near_fraction`.
     #[serde(skip, default = "default_near_payback")]
@@ -169,6 +180,10 @@ pub const NEAR_FRACTION: f64 = 0.2;
 /// fast for a narrow skin (a deposition with a skin of 0.2 r), near lists would be rebuilt
 /// every few steps; on a packing at rest they last as long as the Verlet lists.
 pub const NEAR_PAYBACK: f64 = 2.0;
+
+fn default_sphere_orientation() -> bool {
+    true
+}
 
 fn default_near_fraction() -> f64 {
     NEAR_FRACTION
@@ -293,6 +308,7 @@ impl World {
             blocks: Blocks::default(),
             block_work: Vec::new(),
             gathered: Vec::new(),
+            sphere_orientation: true,
             near_fraction: NEAR_FRACTION,
             near_payback: NEAR_PAYBACK,
             near_pos: Vec::new(),
@@ -768,10 +784,19 @@ impl World {
         }
     }
 
+    /// The per-body integration settings of this world: its parameters' and whether spheres
+    /// turn ([`Self::sphere_orientation`]).
+    fn integration(&self) -> integrate::Settings {
+        integrate::Settings {
+            turn_spheres: self.sphere_orientation,
+            ..self.params.integration()
+        }
+    }
+
     /// Second half of a step: moves bodies and walls to the next time.
     pub fn integrate(&mut self) {
         let dt = self.params.dt;
-        let settings = self.params.integration();
+        let settings = self.integration();
         integrate::advance_all(&settings, &mut self.state.bodies, &mut self.stats.kinetic);
         for w in &mut self.walls {
             w.advance(dt);
@@ -999,7 +1024,7 @@ impl World {
         let (mut x, mut v, mut w, mut l, mut q) =
             (b.pos[k], b.vel[k], b.omega[k], b.ang_mom[k], b.ori[k]);
         let e = integrate::advance_body(
-            &self.params.integration(),
+            &self.integration(),
             b.mass[k],
             &b.inertia[k],
             b.aspherical[k],
