@@ -360,6 +360,14 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
 
+    /// A pool of `threads` threads.
+    fn pool(threads: usize) -> rayon::ThreadPool {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+    }
+
     /// Bodies of every kind the integrator branches on (spherical, aspherical, at rest, some
     /// degrees of freedom blocked, all blocked), in a count that leaves a part group at the end.
     fn mixed_bodies(n: usize) -> Bodies {
@@ -453,10 +461,7 @@ mod tests {
                 assert_eq!(q(&one.ori[k]), q(&turned), "turn of spherical body {k}");
             }
             for threads in [1, 2] {
-                let pool = rayon::ThreadPoolBuilder::new()
-                    .num_threads(threads)
-                    .build()
-                    .unwrap();
+                let pool = pool(threads);
                 let mut all = mixed_bodies(n);
                 let mut ke = Vec::new();
                 pool.install(|| advance_all(&s, &mut all, &mut ke));
@@ -512,10 +517,7 @@ mod tests {
         let bits = |v: &Vec3| v.map(f64::to_bits);
         let q = |q: &Quat| q.coords.map(f64::to_bits);
         for threads in [1, 2] {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap();
+            let pool = pool(threads);
             let mut off = mixed_bodies(n);
             let mut ke = Vec::new();
             pool.install(|| {
@@ -530,11 +532,11 @@ mod tests {
                     advance_body(
                         &without,
                         single.mass[k],
-                        &single.inertia[k].clone(),
+                        &single.inertia[k],
                         single.aspherical[k],
                         single.blocked[k],
-                        &single.force[k].clone(),
-                        &single.torque[k].clone(),
+                        &single.force[k],
+                        &single.torque[k],
                         &mut single.pos[k],
                         &mut single.vel[k],
                         &mut single.omega[k],

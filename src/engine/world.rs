@@ -67,19 +67,6 @@ pub struct Bonds {
     pub out: Vec<Contribution>,
 }
 
-impl Params {
-    /// The per-body integration settings these parameters imply.
-    pub fn integration(&self) -> integrate::Settings {
-        integrate::Settings {
-            dt: self.dt,
-            gravity: self.gravity,
-            damping: self.damping,
-            rotation: self.rotation,
-            turn_spheres: true,
-        }
-    }
-}
-
 /// Counters and per-step observables.
 #[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct Stats {
@@ -784,12 +771,16 @@ impl World {
         }
     }
 
-    /// The per-body integration settings of this world: its parameters' and whether spheres
-    /// turn ([`Self::sphere_orientation`]).
+    /// The per-body integration settings of this world: from its parameters, and whether
+    /// spheres turn ([`Self::sphere_orientation`]).
     fn integration(&self) -> integrate::Settings {
+        let p = &self.params;
         integrate::Settings {
+            dt: p.dt,
+            gravity: p.gravity,
+            damping: p.damping,
+            rotation: p.rotation,
             turn_spheres: self.sphere_orientation,
-            ..self.params.integration()
         }
     }
 
