@@ -324,6 +324,37 @@ fn median_timings(
     (e_out, o_out)
 }
 
+/// The report's line on our threading: our `t` threads over our `t0` thread(s) and the machine's
+/// ceiling ([`parallel_ceiling`]), one pair per repetition (both measured in it), with their
+/// medians, and the share of the available gain our threading turns into speed (from the
+/// medians; not stated when the machine offers no gain).
+fn threading_line(t: usize, t0: usize, speedups: &[f64], ceilings: &[f64]) -> String {
+    let (s, c) = (
+        median(&mut speedups.to_vec()),
+        median(&mut ceilings.to_vec()),
+    );
+    let share = if c > 1.05 {
+        format!(
+            "our threading turns {:.0} % of the available gain into speed",
+            100.0 * (s - 1.0).max(0.0) / (c - 1.0)
+        )
+    } else {
+        "this machine offers no parallel gain".into()
+    };
+    let what =
+        format!("machine ceiling ({t} independent 1-thread copies at once, summed / one alone)");
+    if speedups.len() == 1 && ceilings.len() == 1 {
+        format!("our {t} threads / our {t0} thread: {s:.2}; {what}: {c:.2}; {share}")
+    } else {
+        format!(
+            "our {t} threads / our {t0} thread, side by side in each of {} repetitions: {} (median {s:.2}); {what} in each: {} (median {c:.2}); {share}",
+            speedups.len(),
+            joined(speedups, 2),
+            joined(ceilings, 2),
+        )
+    }
+}
+
 /// The machine's own parallel ceiling for this scenario: `copies` independent copies of the
 /// 1-thread step run at once, each on its own world in its own 1-thread pool (nothing shared,
 /// no synchronisation); their summed sphere-steps/s over one copy's alone. On a machine whose
@@ -543,6 +574,8 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
         let mut reps_ours: Vec<Vec<OurTiming>> = Vec::new();
         // Per repetition and thread count: the baseline build's (rate, kernel floor).
         let mut reps_base: Vec<Vec<(f64, f64)>> = Vec::new();
+        // Per repetition: the machine's parallel ceiling (with two or more thread counts).
+        let mut reps_ceiling: Vec<f64> = Vec::new();
         for r in 0..opts.repeat.max(1) {
             let tag = if opts.repeat > 1 {
                 format!(" (repetition {}/{})", r + 1, opts.repeat)
@@ -592,6 +625,15 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
                     base.push(time_baseline(bin, key, opts, t)?);
                 }
             }
+            // The machine's ceiling in the same repetition, so that each of our thread ratios
+            // stands next to the ceiling of the same minutes.
+            if opts.threads.len() > 1 {
+                let t = opts.threads[1];
+                log(format!(
+                    "scenario {key}: {t} independent 1-thread copies at once (the machine's ceiling){tag}"
+                ));
+                reps_ceiling.push(parallel_ceiling(&sc, opts.steps, t)?);
+            }
             reps_base.push(base);
             reps_ext.push(ext);
             reps_ours.push(ours);
@@ -626,6 +668,12 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
                 ));
             }
         }
+        // Each repetition's ratio of our first two thread counts, both timed in it.
+        let speedups: Vec<f64> = reps_ours
+            .iter()
+            .filter(|o| o.len() > 1)
+            .map(|o| o[1].rate / o[0].rate)
+            .collect();
         let (ext, ours) = median_timings(reps_ext, reps_ours);
         let l1 = liggghts_1p(&ext);
         let ratio = |x: f64| l1.map_or("—".to_string(), |l| format!("{:.2}", x / l));
@@ -692,25 +740,10 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
             writeln!(rep, "{l}").ok();
         }
         if ours.len() > 1 {
-            let (t, speedup) = (ours[1].threads, ours[1].rate / ours[0].rate);
-            log(format!(
-                "scenario {key}: {t} independent 1-thread copies at once (the machine's ceiling)"
-            ));
-            let ceiling = parallel_ceiling(&sc, opts.steps, t)?;
-            // The share of the machine's available gain that our threading turns into speed
-            // (meaningless when the machine offers no gain: then only the ceiling is stated).
-            let share = if ceiling > 1.05 {
-                format!(
-                    "our threading turns {:.0} % of the available gain into speed",
-                    100.0 * (speedup - 1.0).max(0.0) / (ceiling - 1.0)
-                )
-            } else {
-                "this machine offers no parallel gain".into()
-            };
             writeln!(
                 rep,
-                "our {t} threads / our {} thread: {speedup:.2}; machine ceiling ({t} independent 1-thread copies at once, summed / one alone): {ceiling:.2}; {share}",
-                ours[0].threads,
+                "{}",
+                threading_line(ours[1].threads, ours[0].threads, &speedups, &reps_ceiling)
             )
             .ok();
         }
@@ -911,6 +944,25 @@ mod tests {
         assert_eq!(parse_baseline(&report, 2), Some((1.202e7, 5.512e7)));
         assert_eq!(parse_baseline(&report, 4), None);
         assert_eq!(parse_baseline("no table here", 1), None);
+    }
+
+    /// One repetition gives the single figures; several give each repetition's pair and the
+    /// medians, and the share of the gain is taken from the medians: (1.80 − 1) / (1.90 − 1).
+    #[test]
+    fn the_threading_line_pairs_each_repetition_with_its_ceiling() {
+        let one = threading_line(2, 1, &[1.5], &[2.0]);
+        assert_eq!(
+            one,
+            "our 2 threads / our 1 thread: 1.50; machine ceiling (2 independent 1-thread copies at once, summed / one alone): 2.00; our threading turns 50 % of the available gain into speed"
+        );
+        let three = threading_line(2, 1, &[1.7, 1.8, 1.95], &[1.9, 2.0, 1.85]);
+        assert!(
+            three.contains("in each of 3 repetitions: 1.70, 1.80, 1.95 (median 1.80)")
+                && three.contains("in each: 1.90, 2.00, 1.85 (median 1.90)")
+                && three.ends_with("turns 89 % of the available gain into speed"),
+            "{three}"
+        );
+        assert!(threading_line(2, 1, &[1.0], &[1.02]).ends_with("offers no parallel gain"));
     }
 
     #[test]
