@@ -175,8 +175,9 @@ fn run_on(threads: usize, near: Near, text: &str) -> World {
                 w.set_skin(skin * [0.25, 3.0, 1.0][(k / 1000 % 3) as usize]);
             }
             w.compute_forces();
-            // The sums the kernels make (one block of spheres per thread, the spheres on a
-            // block's edge gathered) are a gather of every sphere in list order, bit for bit.
+            // The sums the kernels make (one block of spheres per thread, the contributions to
+            // the spheres on a block's edge kept by the blocks and added after the kernels) are
+            // a gather of every sphere in list order, bit for bit.
             if k % 5000 == 0 || k + 1 == steps {
                 assert!(
                     w.sums_agree(),
@@ -187,12 +188,12 @@ fn run_on(threads: usize, near: Near, text: &str) -> World {
         }
     });
     if threads > 1 {
-        let (gathered, n) = w.gathered_spheres();
-        eprintln!("{threads} threads: {gathered} of {n} spheres' sums gathered at block edges");
+        let (edge, n) = w.boundary_spheres();
+        eprintln!("{threads} threads: {edge} of {n} spheres' sums added from the blocks' spills");
         // Small lists get one block (no thread handed a few pairs); these runs must end with
         // several, or the comparison with one thread would prove nothing.
         assert!(
-            gathered > 0,
+            edge > 0,
             "{threads} threads: one block of spheres at the end"
         );
         // Blocks planned again when the kernels' work drifted from the plan, not only at the

@@ -173,8 +173,9 @@ struct OurTiming {
     stage_steps: u64,
     allocations: Option<(u64, u64)>,
     rebuilds: u64,
-    /// Spheres whose sums were gathered at the edges of the threads' blocks, of all.
-    gathered: (usize, usize),
+    /// Spheres at the edges of the threads' blocks (their sums added from the blocks' spills
+    /// after the kernels), of all.
+    boundary: (usize, usize),
     /// Near-list builds in the timed steps, and the near list at the end.
     near_builds: u64,
     /// Plans of the threads' blocks in the timed steps, and each block's kernel work in the
@@ -255,7 +256,7 @@ fn time_ours(
                 stage_steps,
                 allocations,
                 rebuilds,
-                gathered: w.gathered_spheres(),
+                boundary: w.boundary_spheres(),
                 near_builds,
                 block_plans,
                 block_work: w.block_work().to_vec(),
@@ -766,7 +767,7 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
             let pct = |x: f64| 100.0 * x / tot;
             writeln!(
                 rep,
-                "{}, full step / kernel = {:.2}; traffic floor at the copy bandwidth {:.3e}; stages over {} steps: lists {:.1} %, sphere contacts {:.1} %, walls {:.1} %, bonds {:.1} %, sums{} {:.1} %, integration {:.1} % (timed loop {:.3e} sphere-steps/s); sums made in the kernels for all but {} of {} spheres (gathered at the edges of the threads' blocks); {} list rebuilds in the {} timed steps; near lists: {:.2} sphere pairs per sphere visited by the kernel ({}), {} near builds; {} plans of the threads' blocks, kernel work per block {} (visited pairs + {} × touching ones); allocations: {}",
+                "{}, full step / kernel = {:.2}; traffic floor at the copy bandwidth {:.3e}; stages over {} steps: lists {:.1} %, sphere contacts {:.1} %, walls {:.1} %, bonds {:.1} %, sums{} {:.1} %, integration {:.1} % (timed loop {:.3e} sphere-steps/s); sums made in the kernels for all but {} of {} spheres (at the edges of the threads' blocks, added from the blocks' spills); {} list rebuilds in the {} timed steps; near lists: {:.2} sphere pairs per sphere visited by the kernel ({}), {} near builds; {} plans of the threads' blocks, kernel work per block {} (visited pairs + {} × touching ones); allocations: {}",
                 kernel_lead(o.threads, o.kernel_rate),
                 o.kernel_rate / o.rate,
                 bw / bytes,
@@ -779,8 +780,8 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
                 pct(s.sums),
                 pct(s.integrate),
                 n as f64 * o.stage_steps as f64 / tot,
-                o.gathered.0,
-                o.gathered.1,
+                o.boundary.0,
+                o.boundary.1,
                 o.rebuilds,
                 opts.steps,
                 o.near.pairs as f64 / n as f64,

@@ -283,7 +283,8 @@ impl PairList {
                 && pair_at.last() == Some(&len)
                 && pair_at.len() == sphere_at.len()
                 && sums.force.len() == *sphere_at.last().unwrap_or(&0) as usize
-                && work.len() + 1 == sphere_at.len(),
+                && work.len() + 1 == sphere_at.len()
+                && sums.spills.len() == work.len(),
             "pair list arrays, blocks and sums of unequal lengths"
         );
         in_blocks(
@@ -401,7 +402,7 @@ fn in_blocks<F, S>(
     }
     let mid = nb / 2;
     let (r0, r1) = run_.split_at(pair_at[mid] - pair_at[0]);
-    let (s0, s1) = sums.split_at((sphere_at[mid] - sphere_at[0]) as usize);
+    let (s0, s1) = sums.split_at((sphere_at[mid] - sphere_at[0]) as usize, mid);
     let (w0, w1) = work.split_at_mut(mid);
     rayon::join(
         || {
@@ -419,42 +420,73 @@ fn in_blocks<F, S>(
     );
 }
 
+/// A contribution to a boundary sphere (see [`Blocks`]), kept by the block whose kernel made it
+/// so that it is added to the sphere's sum later, in list order (see [`Sums::add`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Spilled {
+    pub sphere: u32,
+    pub force: Vec3,
+    pub torque: Vec3,
+}
+
 /// The force and torque sums of the block of spheres `lo..lo + force.len()`, which one
-/// thread's run of pairs adds to (see [`Blocks`]).
+/// thread's run of pairs adds to (see [`Blocks`]), and the contributions its run makes to
+/// boundary spheres, kept in `spills[0]` (one entry of `spills` per block this holds).
 pub(super) struct Sums<'a> {
     pub lo: usize,
     pub force: &'a mut [Vec3],
     pub torque: &'a mut [Vec3],
     /// [`Blocks::boundary`] of all spheres.
     pub boundary: &'a [bool],
+    pub spills: &'a mut [Vec<Spilled>],
 }
 
 impl<'a> Sums<'a> {
-    fn split_at(self, k: usize) -> (Sums<'a>, Sums<'a>) {
+    /// The first `k` spheres and `b` blocks, and the rest.
+    fn split_at(self, k: usize, b: usize) -> (Sums<'a>, Sums<'a>) {
         let (f0, f1) = self.force.split_at_mut(k);
         let (t0, t1) = self.torque.split_at_mut(k);
+        let (s0, s1) = self.spills.split_at_mut(b);
         (
             Sums {
                 lo: self.lo,
                 force: f0,
                 torque: t0,
                 boundary: self.boundary,
+                spills: s0,
             },
             Sums {
                 lo: self.lo + k,
                 force: f1,
                 torque: t1,
                 boundary: self.boundary,
+                spills: s1,
             },
         )
     }
 
     /// Adds `f` and `t` to sphere `s` if this block sums it (it lies in the block and is not
-    /// a boundary sphere).
+    /// a boundary sphere); keeps them in this block's spills if `s` is a boundary sphere.
+    ///
+    /// A boundary sphere gets contributions from several blocks' runs: its sum must add them
+    /// in list order, which is block order and, within a block, the order its kernel makes
+    /// them (sphere pairs first, then walls, which are in the sphere's own block). Applying
+    /// the blocks' spills one block after the other ([`Blocks`]) adds them in that order, as
+    /// the gather from the output slots did, bit for bit, without reading the slots back.
     #[inline(always)]
     pub fn add(&mut self, s: usize, f: Vec3, t: &Vec3) {
+        if self.boundary[s] {
+            if let Some(v) = self.spills.first_mut() {
+                v.push(Spilled {
+                    sphere: s as u32,
+                    force: f,
+                    torque: *t,
+                });
+            }
+            return;
+        }
         if let Some(k) = s.checked_sub(self.lo) {
-            if k < self.force.len() && !self.boundary[s] {
+            if k < self.force.len() {
                 self.force[k] += f;
                 self.torque[k] += t;
             }
@@ -470,8 +502,10 @@ impl<'a> Sums<'a> {
 /// from its own block's run and from earlier ones (the first sphere of a pair is the smaller
 /// index). A sphere none of whose candidate pairs starts in an earlier block gets all of them
 /// from its own run, in list order: that block's thread adds them as they are made. The others,
-/// the *boundary* spheres, are gathered from the output slots afterwards. With one thread there
-/// is one block and no boundary sphere.
+/// the *boundary* spheres, get theirs from several runs: each block keeps the contributions its
+/// run makes to them, in the order made ([`Spilled`], [`Sums::add`]), and the blocks' spills are
+/// added after the kernels, block after block, which is list order. With one thread there is
+/// one block and no boundary sphere.
 #[derive(Debug, Clone, Default)]
 pub struct Blocks {
     /// The thread count planned for; 0 when not planned for the current lists.
@@ -486,6 +520,10 @@ pub struct Blocks {
     pub boundary: Vec<bool>,
     /// The boundary spheres, ascending.
     pub boundary_list: Vec<u32>,
+    /// Per block: the most contributions its runs can make to boundary spheres (one per
+    /// candidate pair and boundary sphere in it), the room its spills are given so that no
+    /// step allocates.
+    pub spill_room: Vec<usize>,
     /// Block `b`'s kernel work ([`Self::work`]) when planned: the work of its pairs as the
     /// gates stood then (0 for a single block, never planned again for drift).
     pub planned: Vec<u64>,
@@ -568,6 +606,19 @@ impl Blocks {
                 .filter(|(_, &x)| x)
                 .map(|(s, _)| s as u32),
         );
+        self.spill_room.clear();
+        for b in 0..p {
+            let by = &self.boundary;
+            let ss_room = ss.pairs[self.ss_at[b]..self.ss_at[b + 1]]
+                .iter()
+                .map(|&(i, j)| usize::from(by[i as usize]) + usize::from(by[j as usize]))
+                .sum::<usize>();
+            let sw_room = sw.pairs[self.sw_at[b]..self.sw_at[b + 1]]
+                .iter()
+                .filter(|&&(i, _)| by[i as usize])
+                .count();
+            self.spill_room.push(ss_room + sw_room);
+        }
     }
 
     /// The first spheres of blocks 1..p of `n` spheres, pushed onto `sphere_at` (which holds

@@ -1,6 +1,6 @@
 //! The simulated world and its time step.
 
-use super::contacts::{Blocks, Contribution, Gate, PairList, SphereIndex, Sums};
+use super::contacts::{Blocks, Contribution, Gate, PairList, SphereIndex, Spilled, Sums};
 use super::integrate::{self, KineticEnergy};
 use super::state::State;
 use super::wall::Wall;
@@ -117,9 +117,10 @@ pub struct World {
     /// The kernel work each block did this step (see [`Blocks::drifted`]; workspace).
     #[serde(skip)]
     block_work: Vec<u64>,
-    /// The boundary spheres' sums, gathered (workspace of [`Self::sum_forces`]).
+    /// Per block: the contributions its kernels made this step to boundary spheres, in the
+    /// order made (see [`Blocks`]; workspace of [`Self::sum_forces`]).
     #[serde(skip)]
-    gathered: Vec<(Vec3, Vec3)>,
+    spills: Vec<Vec<Spilled>>,
     /// Width of the near lists as a fraction of the skin (see [`World::update_lists`]); 1 or
     /// more visits every pair of the Verlet lists. A numerical setting: no result depends on it.
     #[serde(skip, default = "default_near_fraction")]
@@ -294,7 +295,7 @@ impl World {
             scattered: Scattered::None,
             blocks: Blocks::default(),
             block_work: Vec::new(),
-            gathered: Vec::new(),
+            spills: Vec::new(),
             sphere_orientation: true,
             near_fraction: NEAR_FRACTION,
             near_payback: NEAR_PAYBACK,
@@ -588,10 +589,11 @@ impl World {
     /// Each sphere's sum adds its contributions in list order, from zero, empty slots skipped,
     /// which makes it the same on any number of threads. The list is cut into one run per
     /// thread ([`Blocks`]); each thread evaluates its run in order and adds every contribution
-    /// to the spheres of its own block at once, while it is still in registers; the spheres
-    /// with a candidate in an earlier block's run (none on one thread) are gathered from the
-    /// output slots by [`Self::sum_forces`]. The same additions in the same order as the gather
-    /// of every sphere: bit-identical sums, without reading most output slots back. That read
+    /// to the spheres of its own block at once, while it is still in registers; for the spheres
+    /// with a candidate in an earlier block's run (none on one thread) it keeps them in its
+    /// block's spills, which [`Self::sum_forces`] adds block after block. The same additions in
+    /// the same order as the gather of every sphere: bit-identical sums, without reading the
+    /// output slots back. That read
     /// was the gather's cost: on bench scenario A a sphere has 16.5 index entries, of which 2.8
     /// are live, each a 112 B slot (88 B since) at a scattered place in an 18 MB array, and the
     /// sums were 39 % of the 1-thread step.
@@ -605,11 +607,24 @@ impl World {
         let (kin, force, torque) = Kin::with_sums(&mut self.state);
         force.fill(Vec3::zeros());
         torque.fill(Vec3::zeros());
+        // Room for the most each block can spill, and half as much again: the blocks are cut
+        // anew at every near build, and the room they need moves with the cut (on scenario P,
+        // room for just the most each plan needed reallocated once in 600 steps). A world's
+        // clone has its spills without room.
+        let room = &blocks.spill_room;
+        self.spills.resize_with(room.len(), Vec::new);
+        for (v, &r) in self.spills.iter_mut().zip(room) {
+            v.clear();
+            if v.capacity() < r {
+                v.reserve(r + r / 2);
+            }
+        }
         let sums = Sums {
             lo: 0,
             force,
             torque,
             boundary: &blocks.boundary,
+            spills: &mut self.spills,
         };
         let work = &mut self.block_work;
         work.clear();
@@ -648,6 +663,7 @@ impl World {
                 force,
                 torque,
                 boundary: &blocks.boundary,
+                spills: &mut self.spills,
             };
             self.wall_contacts.evaluate_blocks(
                 live,
@@ -713,7 +729,7 @@ impl World {
             &self.index,
             &self.contacts.out,
             &self.wall_contacts.out,
-            Some(&self.bonds.out),
+            &self.bonds.out,
         );
         let bits = |v: &[Vec3]| -> Vec<[u64; 3]> {
             v.iter()
@@ -724,9 +740,9 @@ impl World {
             && bits(&sp.torque) == bits(&self.state.spheres.torque)
     }
 
-    /// Spheres whose sums are gathered rather than made in the kernels (see [`Blocks`]), of
-    /// all, as planned for the last step's thread count.
-    pub fn gathered_spheres(&self) -> (usize, usize) {
+    /// Spheres whose sums are added from the blocks' spills rather than in the kernels (the
+    /// boundary spheres of [`Blocks`]), of all, as planned for the last step's thread count.
+    pub fn boundary_spheres(&self) -> (usize, usize) {
         (self.blocks.boundary_list.len(), self.state.spheres.len())
     }
 
@@ -850,22 +866,14 @@ impl World {
         let (cout, wout, bout) = (&self.contacts.out, &self.wall_contacts.out, &self.bonds.out);
         if std::mem::take(&mut self.scattered) == Scattered::SpheresAndWalls {
             // The kernels have added the sphere and wall contributions of all but the boundary
-            // spheres; those are gathered, and the bonds come last for all, in list order, as
-            // the gather adds them.
-            if !self.blocks.boundary_list.is_empty() {
-                // In parallel over the boundary spheres into a workspace, then stored: the
-                // boundary spheres lie together (next to a cut between blocks), and a gather
-                // over all spheres that skips the others leaves them to one thread.
-                let list = &self.blocks.boundary_list;
-                let out = &mut self.gathered;
-                out.resize(list.len(), (Vec3::zeros(), Vec3::zeros()));
-                out.par_iter_mut()
-                    .zip(list.par_iter())
-                    .with_min_len(grain::PAIRS)
-                    .for_each(|(o, &s)| *o = gathered_sum(ix, cout, wout, None, s as usize));
-                for (&(f, t), &s) in out.iter().zip(list) {
-                    sp.force[s as usize] = f;
-                    sp.torque[s as usize] = t;
+            // spheres, and kept those in their blocks' spills, in the order made: added here
+            // block after block, which is list order (see `Blocks`). The bonds come last for
+            // all, in list order, as the gather adds them.
+            for v in &mut self.spills {
+                for e in v.drain(..) {
+                    let s = e.sphere as usize;
+                    sp.force[s] += e.force;
+                    sp.torque[s] += e.torque;
                 }
             }
             for (&(i, j), o) in self.bonds.pairs.iter().zip(bout) {
@@ -874,7 +882,7 @@ impl World {
                 add_entry(&mut sp.force[j], &mut sp.torque[j], o, 1);
             }
         } else {
-            Self::gather(sp, ix, cout, wout, Some(bout));
+            Self::gather(sp, ix, cout, wout, bout);
         }
         for w in &mut self.walls {
             w.force = Vec3::zeros();
@@ -924,14 +932,13 @@ impl World {
         }
     }
 
-    /// The per-sphere sums gathered from the output slots, in parallel over spheres, without
-    /// the bonds if `bout` is `None`.
+    /// The per-sphere sums gathered from the output slots, in parallel over spheres.
     fn gather(
         sp: &mut crate::engine::state::Spheres,
         ix: &SphereIndex,
         cout: &[Contribution],
         wout: &[Contribution],
-        bout: Option<&[Contribution]>,
+        bout: &[Contribution],
     ) {
         sp.force
             .par_iter_mut()
@@ -1146,15 +1153,14 @@ fn sphere_sphere(
 }
 
 /// Sphere `s`'s force and torque gathered from the output slots, in list order: sphere pairs,
-/// then walls, then bonds (without them if `bout` is `None`; a serial pass over the three lists
-/// adds in this order too). A slot is skipped when empty (its live flag says so without
+/// then walls, then bonds (a serial pass over the three lists adds in this order too). A slot is skipped when empty (its live flag says so without
 /// reading it).
 #[inline]
 fn gathered_sum(
     ix: &SphereIndex,
     cout: &[Contribution],
     wout: &[Contribution],
-    bout: Option<&[Contribution]>,
+    bout: &[Contribution],
     s: usize,
 ) -> (Vec3, Vec3) {
     let mut fs = Vec3::zeros();
@@ -1173,10 +1179,8 @@ fn gathered_sum(
         fs += o.force;
         ts += o.torque1;
     }
-    if let Some(bout) = bout {
-        for &e in &ix.bd[ix.bd_start[s] as usize..ix.bd_start[s + 1] as usize] {
-            add_entry(&mut fs, &mut ts, &bout[(e >> 1) as usize], e);
-        }
+    for &e in &ix.bd[ix.bd_start[s] as usize..ix.bd_start[s + 1] as usize] {
+        add_entry(&mut fs, &mut ts, &bout[(e >> 1) as usize], e);
     }
     (fs, ts)
 }
