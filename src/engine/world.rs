@@ -593,10 +593,9 @@ impl World {
     /// with a candidate in an earlier block's run (none on one thread) it keeps them in its
     /// block's spills, which [`Self::sum_forces`] adds block after block. The same additions in
     /// the same order as the gather of every sphere: bit-identical sums, without reading the
-    /// output slots back. That read
-    /// was the gather's cost: on bench scenario A a sphere has 16.5 index entries, of which 2.8
-    /// are live, each a 112 B slot (88 B since) at a scattered place in an 18 MB array, and the
-    /// sums were 39 % of the 1-thread step.
+    /// output slots back. That read was the gather's cost: on bench scenario A a sphere has 16.5
+    /// index entries, of which 2.8 are live, each a 112 B slot (88 B since) at a scattered place
+    /// in an 18 MB array, and the sums were 39 % of the 1-thread step.
     pub fn sphere_forces(&mut self) {
         self.check_near();
         self.check_index();
