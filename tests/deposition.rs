@@ -253,6 +253,10 @@ fn assert_identical(a: &World, b: &World) {
     for (p, q) in a.state.bodies.omega.iter().zip(&b.state.bodies.omega) {
         assert_eq!(p.map(f64::to_bits), q.map(f64::to_bits));
     }
+    assert_eq!(a.bonds.state.len(), b.bonds.state.len());
+    for (p, q) in a.bonds.state.iter().zip(&b.bonds.state) {
+        assert_eq!(p.f_n.to_bits(), q.f_n.to_bits(), "bond forces differ");
+    }
 }
 
 #[test]
@@ -337,18 +341,12 @@ fn one_two_and_three_threads_give_bit_identical_fibres() {
     );
     assert_near_lists_used(&a);
     assert_identical(&a, &b);
-    for (p, q) in a.bonds.state.iter().zip(&b.bonds.state) {
-        assert_eq!(p.f_n.to_bits(), q.f_n.to_bits(), "bond forces differ");
-    }
     assert_identical(&a, &run_on(3, Near::Default, &text));
     // Fibre spheres are spherical bodies: without their orientation's turn, the bonds, the
     // contacts and every motion are the same bit for bit, and the orientations stay at the
     // start's (the identity). The first run's fibres spun, or this would prove nothing.
     let c = run_on(2, Near::NoSphereTurn, &text);
     assert_identical(&a, &c);
-    for (p, q) in a.bonds.state.iter().zip(&c.bonds.state) {
-        assert_eq!(p.f_n.to_bits(), q.f_n.to_bits(), "bond forces differ");
-    }
     let identity = UnitQuaternion::identity();
     let turned = a
         .state

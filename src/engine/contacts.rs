@@ -476,13 +476,13 @@ impl<'a> Sums<'a> {
     #[inline(always)]
     pub fn add(&mut self, s: usize, f: Vec3, t: &Vec3) {
         if self.boundary[s] {
-            if let Some(v) = self.spills.first_mut() {
-                v.push(Spilled {
-                    sphere: s as u32,
-                    force: f,
-                    torque: *t,
-                });
-            }
+            // One buffer per block: `PairList::evaluate_blocks` checks there are as many as
+            // blocks, and a leaf of `in_blocks` holds one block.
+            self.spills[0].push(Spilled {
+                sphere: s as u32,
+                force: f,
+                torque: *t,
+            });
             return;
         }
         if let Some(k) = s.checked_sub(self.lo) {
