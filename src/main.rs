@@ -676,6 +676,11 @@ fn try_main(cli: Cli) -> Result<()> {
                     e.consolidation_steps, e.shear_steps, e.sphere_steps_per_second,
                     shear::ESTIMATE_STEPS, e.timed_rebuilds, e.hours, e.bytes_per_sphere
                 );
+                if cfg.run.dt_rule == shear::config::DtRule::Contacts {
+                    println!(
+                        "  run.dt_rule = \"contacts\": consolidation and shear will run at the step of the prepared specimen's contacts, known once it is prepared, and counted here at the bound's (on the paper grains at a tenth of the paper volume it was 2.57 × the bound's: `sandrubber bench --scenario P` measures it)"
+                    );
+                }
                 if estimate {
                     return Ok(());
                 }

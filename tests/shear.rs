@@ -351,6 +351,68 @@ fn mass_scaling_lengthens_the_step_by_its_square_root_and_says_so() {
     );
 }
 
+/// `run.dt_rule = "contacts"`: the preparation is the bound's, step for step; from consolidation
+/// on the step is `dt_safety` × the contacts' critical step, longer than the bound's; the shear
+/// checks it against the contacts of the moment and the summary says so.
+#[test]
+fn the_contacts_rule_lengthens_the_step_from_consolidation_on_and_checks_it() {
+    let small = |rule: config::DtRule| {
+        let mut cfg = test_config(0.2, "clumps", 3);
+        cfg.box_.diameter = sandrubber::units::Length(6e-3);
+        cfg.box_.height = sandrubber::units::Length(3e-3);
+        cfg.loading.max_shear_strain = 0.002;
+        cfg.run.record_every_strain = 0.001;
+        cfg.run.dt_rule = rule;
+        let dir = std::env::temp_dir().join(format!(
+            "sandrubber-shear-dt-rule-{}-{rule:?}",
+            std::process::id()
+        ));
+        sandrubber::io::output::prepare_dir(&dir, true).unwrap();
+        let mut cb = |_: &str, _: f64| {};
+        let (text, outcome) =
+            shear::execute(&cfg, Path::new("."), &dir, &mut cb).unwrap_or_else(|e| panic!("{e}"));
+        let _ = std::fs::remove_dir_all(&dir);
+        (
+            text,
+            shear::report::summary(&cfg, &outcome),
+            cfg.run.dt_safety,
+        )
+    };
+    let (t_bound, a, _) = small(config::DtRule::Bound);
+    let (t_contacts, b, safety) = small(config::DtRule::Contacts);
+    let layers = |s: &shear::report::Summary| {
+        s.preparation
+            .layers
+            .iter()
+            .map(|l| (l.steps, l.reached_height_m.to_bits()))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(layers(&a), layers(&b), "the preparation must not change");
+    let (pa, pb) = (&a.preparation, &b.preparation);
+    assert!(pb.dt_critical_s > pa.dt_critical_s, "{pb:?}");
+    // dt = safety × critical, one rounding apart.
+    assert!((pb.dt_s / pb.dt_critical_s / safety - 1.0).abs() < 1e-12);
+    assert!(pb
+        .dt_set_by
+        .contains("the contacts at the start of consolidation"));
+    // Checked at the shear's first and last steps at least; the contacts of a specimen at rest
+    // under σn do not stiffen by 1/safety² within 0.2 % strain.
+    let r = b.dt_check.expect("checked under the contacts rule");
+    assert!(r > 0.0 && r < 1.0, "dt / critical of the contacts {r}");
+    assert_eq!(a.dt_check, None);
+    assert!(
+        t_contacts.contains("time step rule \"contacts\""),
+        "{t_contacts}"
+    );
+    assert!(!t_bound.contains("time step rule"));
+    eprintln!(
+        "dt {:.3e} → {:.3e} s ({:.2} ×); largest dt / critical of the contacts in the shear {r:.3}",
+        pa.dt_s,
+        pb.dt_s,
+        pb.dt_s / pa.dt_s
+    );
+}
+
 /// A specimen whose porosity target leaves too little solid is flagged, not passed off as the
 /// requested one: with bubble-packing distance 140 (~30 overlapping spheres per grain) the pebble
 /// count of 0.19 inserts a third of the grains needed, and the specimen settles to about half the

@@ -483,6 +483,7 @@ fn build(key: char, opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Resu
                 ),
                 world,
                 servo: None,
+                dt_bound: None,
             }
         }
         'B' => Scenario {
@@ -491,6 +492,7 @@ fn build(key: char, opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Resu
                 .into(),
             world: scenarios::clumps(1000),
             servo: None,
+            dt_bound: None,
         },
         'C' => Scenario {
             key,
@@ -499,6 +501,7 @@ fn build(key: char, opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Resu
                     .into(),
             world: scenarios::fibres(1000),
             servo: None,
+            dt_bound: None,
         },
         'D' | 'P' => {
             let (text, what) = match key {
@@ -550,7 +553,7 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
         load_average()
     )
     .ok();
-    let mut paper_rates = None;
+    let mut paper_rates: Option<PaperRates> = None;
     for &key in &opts.scenarios {
         let mut sc = build(key, opts, log)?;
         sc.world.sphere_orientation = opts.sphere_orientation;
@@ -752,12 +755,31 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
         writeln!(rep, "memory held by the world: {mem:.0} B per sphere").ok();
         // The paper-scale estimate takes P's speed and memory (paper grains, dense) when P ran,
         // else D's (the mini specimen's coarser grains: fewer spheres per grain).
-        if key == 'P' || (key == 'D' && !matches!(paper_rates, Some(('P', _, _)))) {
-            paper_rates = Some((
+        if key == 'P' || (key == 'D' && !matches!(paper_rates, Some(PaperRates { key: 'P', .. }))) {
+            // How much longer a step `run.dt_rule = "contacts"` would take on this dense
+            // specimen than the bound's (mass scaling changes both alike).
+            let contacts = sc
+                .dt_bound
+                .zip(crate::engine::timestep::of_contacts(&probe));
+            if let Some((bound, c)) = contacts {
+                writeln!(
+                    rep,
+                    "critical time step: {:.3e} s from the contacts touching now (body {}, {} contacts on {} member spheres, its {}), {:.2} × the bound's {bound:.3e} s",
+                    c.dt,
+                    c.body,
+                    c.contacts,
+                    c.members,
+                    if c.rotation { "rotation" } else { "translation" },
+                    c.dt / bound
+                )
+                .ok();
+            }
+            paper_rates = Some(PaperRates {
                 key,
-                ours.iter().map(|o| (o.threads, o.rate)).collect::<Vec<_>>(),
-                mem,
-            ));
+                rates: ours.iter().map(|o| (o.threads, o.rate)).collect(),
+                bytes_per_sphere: mem,
+                contact_ratio: contacts.map(|(bound, c)| (c.dt / bound).max(1.0)),
+            });
         }
         let (bytes, text) = traffic(&probe);
         writeln!(rep, "{text}").ok();
@@ -814,9 +836,9 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
             .ok();
         }
     }
-    if let Some((key, rates, bytes)) = paper_rates {
+    if let Some(p) = paper_rates {
         log("paper preset: building its first layer for the step counts".into());
-        match paper_at(&opts.base, key, &rates, bytes) {
+        match paper_at(&opts.base, &p) {
             Ok(t) => writeln!(rep, "\n{t}").ok(),
             Err(e) => writeln!(rep, "\npaper preset: not estimated: {e}").ok(),
         };
@@ -862,18 +884,29 @@ pub fn memory_bytes(w: &World) -> usize {
     spheres + bodies + lists(&w.contacts) + lists(&w.wall_contacts) + index + bonds
 }
 
+/// What the paper-scale estimate takes from a dense shear scenario (P, else D).
+struct PaperRates {
+    key: char,
+    /// Sphere-steps per second per thread count.
+    rates: Vec<(usize, f64)>,
+    bytes_per_sphere: f64,
+    /// The contacts' critical step over the bound's on its specimen (at least 1).
+    contact_ratio: Option<f64>,
+}
+
 /// The paper preset's run time at a measured speed: sphere count and step counts from
 /// [`crate::scenario::shear::estimate`], speed `rate` (sphere-steps/s) and memory per sphere from
 /// scenario `key`: P, the paper specimen at a tenth of its volume (its grains, dense, under the
 /// servo), or D, the dense consolidated mini specimen (same materials and laws, coarser grains);
 /// either has the contacts per sphere of a dense specimen, unlike the loose first layer the
 /// estimate times.
-fn paper_at(
-    base: &std::path::Path,
-    key: char,
-    rates: &[(usize, f64)],
-    bytes_per_sphere: f64,
-) -> anyhow::Result<String> {
+fn paper_at(base: &std::path::Path, p: &PaperRates) -> anyhow::Result<String> {
+    let PaperRates {
+        key,
+        ref rates,
+        bytes_per_sphere,
+        contact_ratio,
+    } = *p;
     use crate::scenario::shear::{self, config as sc};
     let mut out = String::new();
     let mut cfg = sc::from_str("preset = \"paper\"\n", "(preset paper)")?;
@@ -901,6 +934,29 @@ fn paper_at(
                 "  at scenario {key}'s {:.3e} sphere-steps/s on {t} thread(s): {:.1} h in all, of which the shear {:.1} h (target < 24 h on 2 cores: {})",
                 r, h, hs, if h < 24.0 { "met" } else { "not met" }
             );
+        }
+        // `run.dt_rule = "contacts"`: the preparation at the bound's step, consolidation and
+        // shear at `ratio` × it, the ratio of scenario `key`'s dense specimen.
+        if let Some(ratio) = contact_ratio {
+            let later = (e.consolidation_steps + e.shear_steps) as f64;
+            let sphere_steps = e.sphere_steps - later * e.spheres as f64 * (1.0 - 1.0 / ratio);
+            let _ = writeln!(
+                out,
+                "  with run.dt_rule = \"contacts\" (consolidation and shear at {ratio:.2} × the step, the ratio on scenario {key}'s specimen): consolidation ≤ {:.0}, shear {:.0} steps",
+                e.consolidation_steps as f64 / ratio,
+                e.shear_steps as f64 / ratio
+            );
+            for &(t, r) in rates {
+                let h = sphere_steps / r / 3600.0;
+                let _ = writeln!(
+                    out,
+                    "    at {:.3e} sphere-steps/s on {t} thread(s): {:.1} h in all, of which the shear {:.1} h (target < 24 h on 2 cores: {})",
+                    r,
+                    h,
+                    e.spheres as f64 * e.shear_steps as f64 / ratio / r / 3600.0,
+                    if h < 24.0 { "met" } else { "not met" }
+                );
+            }
         }
         let _ = writeln!(
             out,

@@ -42,6 +42,8 @@ pub struct Scenario {
     pub world: World,
     /// The top plate of the shear box, servo-controlled between the two halves of each step.
     pub servo: Option<(usize, f64)>,
+    /// The shear scenarios' critical step by the a-priori bound (`Specimen::dt_critical`).
+    pub dt_bound: Option<f64>,
 }
 
 impl Scenario {
@@ -536,6 +538,7 @@ pub fn shear_step(
             sp.world.params.dt
         ),
         servo: Some((sp.walls.top, target)),
+        dt_bound: Some(sp.dt_critical),
         world: sp.world,
     })
 }

@@ -11,6 +11,7 @@ pub mod grid;
 pub mod health;
 pub mod integrate;
 pub mod state;
+pub mod timestep;
 pub mod wall;
 pub mod world;
 

@@ -177,7 +177,39 @@ pub struct RunDef {
     /// (median of 3 runs 55 s against 45 s; README §Benchmark).
     #[serde(default = "default_skin")]
     pub compaction_skin: f64,
+    /// How the time step is set from consolidation on: `"bound"` (the default) or `"contacts"`
+    /// (see [`DtRule`]). A numerical setting that changes the results by the time-step error
+    /// only (README §Direct shear, **Time-step rule**). Not written into a stored
+    /// configuration when it is the default, so checkpoints and caches of earlier runs still match.
+    #[serde(default, skip_serializing_if = "DtRule::is_bound")]
+    pub dt_rule: DtRule,
 }
+
+/// How a shear run sets its time step (`run.dt_rule`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DtRule {
+    /// `run.dt_safety` × the a-priori bound of `specimen::critical_dt` (every member sphere of
+    /// the smallest grain touching at once with its stiffest possible contact), for the whole run.
+    #[default]
+    Bound,
+    /// The preparation as `Bound`; from consolidation on, `run.dt_safety` × the critical step of
+    /// the contacts touching when consolidation starts (`engine::timestep`, the rule of PFC's
+    /// automatic step and YADE's `GlobalStiffnessTimeStepper`), never below the bound's step;
+    /// during the shear the step is checked against the contacts of the moment every
+    /// [`DT_CHECK_STEPS`] steps and the largest ratio is reported.
+    Contacts,
+}
+
+impl DtRule {
+    fn is_bound(&self) -> bool {
+        *self == DtRule::Bound
+    }
+}
+
+/// Shear steps between two checks of the time step against the contacts of the moment
+/// (`run.dt_rule = "contacts"`): a check costs about one step's pass over the pair lists.
+pub const DT_CHECK_STEPS: u64 = 10_000;
 
 fn unit() -> f64 {
     1.0

@@ -415,6 +415,10 @@ pub fn consolidate(
     let f = cfg.run.mass_scaling;
     w.params.gravity = Vec3::new(0.0, 0.0, -9.81 / f);
     w.set_materials(sp.final_materials.clone());
+    if cfg.run.dt_rule == config::DtRule::Contacts {
+        contact_step(cfg, sp, progress);
+    }
+    let w = &mut sp.world;
     let mut servo = servo::Servo::new(target, 1.0);
     let dt = w.params.dt;
     let max_steps = consolidation_cap(f, dt);
@@ -458,6 +462,48 @@ pub fn consolidate(
     Ok(steps)
 }
 
+/// `run.dt_rule = "contacts"`: the time step from the contacts touching now (the prepared
+/// specimen, friction on), never below the bound's; the critical step and what sets it are those
+/// of the run from here on.
+fn contact_step(cfg: &ShearConfig, sp: &mut Specimen, progress: Progress) {
+    let bound = sp.dt_critical;
+    let Some(c) = crate::engine::timestep::of_contacts(&sp.world) else {
+        progress(
+            "dt rule \"contacts\": no body touches anything; the bound's time step is kept",
+            0.0,
+        );
+        return;
+    };
+    if c.dt <= bound {
+        progress(
+            &format!(
+                "dt rule \"contacts\": the contacts' critical step {:.3e} s is not above the bound's {bound:.3e} s; the bound's is kept",
+                c.dt
+            ),
+            0.0,
+        );
+        return;
+    }
+    sp.dt_what = format!(
+        "the contacts at the start of consolidation: body {} ({} touching contacts and bonds on {} member spheres, its {}), {:.2} × the bound {bound:.3e} s set by {}",
+        c.body,
+        c.contacts,
+        c.members,
+        if c.rotation { "rotation" } else { "translation" },
+        c.dt / bound,
+        sp.dt_what
+    );
+    sp.dt_critical = c.dt;
+    sp.world.params.dt = cfg.run.dt_safety * c.dt;
+    progress(
+        &format!(
+            "dt rule \"contacts\": time step {:.3e} s from here on, set by {}",
+            sp.world.params.dt, sp.dt_what
+        ),
+        0.0,
+    );
+}
+
 /// The inertial number `I = γ̇·d̄·√(ρ_s/σn)` with `γ̇ = v/h` (the whole specimen height: a lower
 /// bound on the strain rate in the band, so the band's own I is a few times larger).
 pub fn inertial_number(cfg: &ShearConfig, h: f64, rho: f64) -> f64 {
@@ -479,6 +525,10 @@ pub struct Outcome {
     pub sphere_steps_per_second: f64,
     /// Fibre bonds intact at the end.
     pub bonds_intact_end: usize,
+    /// `run.dt_rule = "contacts"`: the largest ratio of the time step to the critical step of the
+    /// contacts of the moment over the shear's checks (every [`config::DT_CHECK_STEPS`] steps
+    /// and at the end); `None` under the bound.
+    pub dt_check: Option<f64>,
 }
 
 /// The shear stage at the top of step `k` (before that step's forces): what a checkpoint keeps of
@@ -496,6 +546,10 @@ pub struct Shearing {
     /// Wall-clock seconds of the whole run and of the shear stage before this state was saved.
     pub wall_seconds: f64,
     pub shear_seconds: f64,
+    /// `run.dt_rule = "contacts"`: the largest ratio of the time step to the critical step of
+    /// the contacts of the moment seen so far in the shear (0 before the first check).
+    #[serde(default)]
+    pub dt_check: f64,
 }
 
 /// A run between two of its steps, from which it can continue: during the preparation (between
@@ -644,6 +698,7 @@ pub fn run_resumable(
             tally,
             servo,
             rose_start,
+            dt_check,
             ..
         } = &mut st;
         let w = &mut sp.world;
@@ -673,6 +728,13 @@ pub fn run_resumable(
                 });
             }
         }
+        if cfg.run.dt_rule == config::DtRule::Contacts
+            && (k.is_multiple_of(config::DT_CHECK_STEPS) || k == total)
+        {
+            if let Some(c) = crate::engine::timestep::of_contacts(w) {
+                *dt_check = dt_check.max(dt / c.dt);
+            }
+        }
         if k % 1000 == 0 {
             progress("shear", k as f64 / total as f64);
         }
@@ -685,6 +747,7 @@ pub fn run_resumable(
         rows,
         tally,
         rose_start,
+        dt_check,
         ..
     } = st;
     let w = &sp.world;
@@ -704,6 +767,7 @@ pub fn run_resumable(
         wall_seconds: wall_before + t0.elapsed().as_secs_f64(),
         sphere_steps_per_second: spheres * total as f64 / shear_seconds.max(1e-9),
         bonds_intact_end: w.bonds_intact().0,
+        dt_check: (cfg.run.dt_rule == config::DtRule::Contacts).then_some(dt_check),
         specimen: sp,
     })
 }
@@ -788,6 +852,7 @@ fn start_shear(
         rose_start: Vec::new(),
         wall_seconds: 0.0,
         shear_seconds: 0.0,
+        dt_check: 0.0,
     })
 }
 

@@ -100,6 +100,10 @@ pub struct Summary {
     pub preparation: Preparation,
     pub wall_seconds: f64,
     pub shear_sphere_steps_per_second: f64,
+    /// `run.dt_rule = "contacts"`: the largest time step / critical step of the contacts of the
+    /// moment over the shear's checks (absent under the default rule).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt_check: Option<f64>,
 }
 
 fn err(path: &Path, e: impl std::fmt::Display) -> String {
@@ -147,6 +151,7 @@ pub fn summary(cfg: &ShearConfig, o: &Outcome) -> Summary {
         preparation: o.prep.clone(),
         wall_seconds: o.wall_seconds,
         shear_sphere_steps_per_second: o.sphere_steps_per_second,
+        dt_check: o.dt_check,
     }
 }
 
@@ -235,6 +240,22 @@ pub fn summary_text(s: &Summary) -> String {
         p.dt_set_by,
         p.inertial_number
     );
+    if let Some(r) = s.dt_check {
+        // The leapfrog is stable up to √2 × the per-body critical step (module text of
+        // engine::timestep): above 1 the margin the safety factor left is used up.
+        let _ = writeln!(
+            t,
+            "{}time step rule \"contacts\": the step was at most {r:.2} × the critical step of the contacts of the moment during the shear (checked every {} steps; stable up to {:.2} ×){}",
+            if r > 1.0 { "WARNING: " } else { "" },
+            super::config::DT_CHECK_STEPS,
+            std::f64::consts::SQRT_2,
+            if r > 1.0 {
+                "; the contacts stiffened past the safety margin: lower run.dt_safety or use run.dt_rule = \"bound\""
+            } else {
+                ""
+            }
+        );
+    }
     if p.mass_scaling != 1.0 {
         let _ = writeln!(
             t,
