@@ -313,6 +313,28 @@ fn same_seed_gives_bit_identical_shear_rows_on_one_and_two_threads_and_any_skin(
     assert_eq!(a, rows(2, &skins), "other skins change the rows");
 }
 
+/// A small box (6 × 3 mm, ~40 grains, 20 % rubber, seed 3) sheared to 0.2 %: quick, for settings
+/// whose effect shows at once.
+fn small_box() -> config::ShearConfig {
+    let mut cfg = test_config(0.2, "clumps", 3);
+    cfg.box_.diameter = sandrubber::units::Length(6e-3);
+    cfg.box_.height = sandrubber::units::Length(3e-3);
+    cfg.loading.max_shear_strain = 0.002;
+    cfg.run.record_every_strain = 0.001;
+    cfg
+}
+
+/// Runs `cfg` in a temporary folder (removed after) and returns the summary text and summary.
+fn run_in_temp(cfg: &config::ShearConfig, tag: &str) -> (String, shear::report::Summary) {
+    let dir = std::env::temp_dir().join(format!("sandrubber-shear-{tag}-{}", std::process::id()));
+    sandrubber::io::output::prepare_dir(&dir, true).unwrap();
+    let mut cb = |_: &str, _: f64| {};
+    let (text, outcome) =
+        shear::execute(cfg, Path::new("."), &dir, &mut cb).unwrap_or_else(|e| panic!("{e}"));
+    let _ = std::fs::remove_dir_all(&dir);
+    (text, shear::report::summary(cfg, &outcome))
+}
+
 #[test]
 fn mass_scaling_lengthens_the_step_by_its_square_root_and_says_so() {
     // Densities × 4: the critical step (√(m/k)) and the time step × 2, the inertial number
@@ -320,20 +342,10 @@ fn mass_scaling_lengthens_the_step_by_its_square_root_and_says_so() {
     // fraction unchanged (every density scales alike, the same grains are placed); the summary
     // names it.
     let small = |f: f64| {
-        let mut cfg = test_config(0.2, "clumps", 3);
-        cfg.box_.diameter = sandrubber::units::Length(6e-3);
-        cfg.box_.height = sandrubber::units::Length(3e-3);
-        cfg.loading.max_shear_strain = 0.002;
-        cfg.run.record_every_strain = 0.001;
+        let mut cfg = small_box();
         cfg.run.mass_scaling = f;
-        let dir =
-            std::env::temp_dir().join(format!("sandrubber-shear-mass-{}-{f}", std::process::id()));
-        sandrubber::io::output::prepare_dir(&dir, true).unwrap();
-        let mut cb = |_: &str, _: f64| {};
-        let (text, outcome) =
-            shear::execute(&cfg, Path::new("."), &dir, &mut cb).unwrap_or_else(|e| panic!("{e}"));
-        let _ = std::fs::remove_dir_all(&dir);
-        (text, shear::report::summary(&cfg, &outcome).preparation)
+        let (text, summary) = run_in_temp(&cfg, &format!("mass-{f}"));
+        (text, summary.preparation)
     };
     let (t1, a) = small(1.0);
     let (t4, b) = small(4.0);
@@ -357,26 +369,10 @@ fn mass_scaling_lengthens_the_step_by_its_square_root_and_says_so() {
 #[test]
 fn the_contacts_rule_lengthens_the_step_from_consolidation_on_and_checks_it() {
     let small = |rule: config::DtRule| {
-        let mut cfg = test_config(0.2, "clumps", 3);
-        cfg.box_.diameter = sandrubber::units::Length(6e-3);
-        cfg.box_.height = sandrubber::units::Length(3e-3);
-        cfg.loading.max_shear_strain = 0.002;
-        cfg.run.record_every_strain = 0.001;
+        let mut cfg = small_box();
         cfg.run.dt_rule = rule;
-        let dir = std::env::temp_dir().join(format!(
-            "sandrubber-shear-dt-rule-{}-{rule:?}",
-            std::process::id()
-        ));
-        sandrubber::io::output::prepare_dir(&dir, true).unwrap();
-        let mut cb = |_: &str, _: f64| {};
-        let (text, outcome) =
-            shear::execute(&cfg, Path::new("."), &dir, &mut cb).unwrap_or_else(|e| panic!("{e}"));
-        let _ = std::fs::remove_dir_all(&dir);
-        (
-            text,
-            shear::report::summary(&cfg, &outcome),
-            cfg.run.dt_safety,
-        )
+        let (text, summary) = run_in_temp(&cfg, &format!("dt-rule-{rule:?}"));
+        (text, summary, cfg.run.dt_safety)
     };
     let (t_bound, a, _) = small(config::DtRule::Bound);
     let (t_contacts, b, safety) = small(config::DtRule::Contacts);
