@@ -276,7 +276,8 @@ fn bad_run_files_are_refused_with_file_and_field() {
 }
 
 /// Also for other Verlet skins (a numerical setting): the compaction's and the shear's wider
-/// than the defaults give the same rows, bit for bit.
+/// than the defaults give the same rows, bit for bit; and under `run.dt_rule = "contacts"`
+/// (other rows, as its step is longer) on 1 and 2 threads alike.
 #[test]
 fn same_seed_gives_bit_identical_shear_rows_on_one_and_two_threads_and_any_skin() {
     // A small box (6 × 3 mm, ~40 grains) keeps this quick; determinism does not need a big one.
@@ -311,6 +312,16 @@ fn same_seed_gives_bit_identical_shear_rows_on_one_and_two_threads_and_any_skin(
     skins.run.compaction_skin = 0.5;
     skins.run.skin = 0.6;
     assert_eq!(a, rows(2, &skins), "other skins change the rows");
+    // The contacts' time step is summed in list order, which no thread count changes.
+    let mut contacts = cfg.clone();
+    contacts.run.dt_rule = config::DtRule::Contacts;
+    let c1 = rows(1, &contacts);
+    assert_ne!(a, c1, "the contacts rule must change the step");
+    assert_eq!(
+        c1,
+        rows(2, &contacts),
+        "1 and 2 threads differ under the contacts rule"
+    );
 }
 
 /// A small box (6 × 3 mm, ~40 grains, 20 % rubber, seed 3) sheared to 0.2 %: quick, for settings
