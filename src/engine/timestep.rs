@@ -8,9 +8,10 @@
 //! contact's largest spring (`max(kn, ks)`, or the law's time-step stiffness if larger: the
 //! viscous dashpot's reduction, Hertz at its reference overlap) and `a = |x_s − x_b| + r_s` the
 //! lever of member sphere `s` (as the bound takes it); a bond adds its section's stiffnesses
-//! `max(kn̄, ks̄)·A` and, to `R_b`, its bending `max(kn̄·I, ks̄·J)`, and a rolling-resistance spring its `kr` to `R_b`. So that a body about to touch
-//! is not counted as free, `K_b` and `R_b` are at least those of the stiffest single contact its
-//! candidate pairs (the Verlet lists) could make. With the leapfrog stable for `dt` up to
+//! `max(kn̄, ks̄)·A` and, to `R_b`, its bending `max(kn̄·I, ks̄·J)`; a rolling-resistance spring
+//! adds its `kr` to `R_b`. So that a body about to touch is not counted as free, `K_b` and `R_b`
+//! are at least those of the stiffest single contact its candidate pairs (the Verlet lists)
+//! could make. With the leapfrog stable for `dt` up to
 //! `√2 ×` this step (the Gershgorin bound of [`crate::scenario::shear::specimen::critical_dt`]
 //! holds for any `K_b`), a safety factor below 1 leaves room for the contacts to stiffen by
 //! `2/safety²` before the step is unstable.
