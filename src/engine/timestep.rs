@@ -228,6 +228,7 @@ mod tests {
         );
         let f = (1.0 + beta * beta).sqrt() - beta;
         let expected = (0.4 * sphere_mass() / (KN / (f * f))).sqrt();
+        // As above: a few roundings apart (the same formula evaluated in another order).
         approx::assert_relative_eq!(of_contacts(&w).unwrap().dt, expected, max_relative = 1e-12);
     }
 
@@ -244,6 +245,7 @@ mod tests {
             None,
         );
         let c = of_contacts(&near).expect("candidates bound the step");
+        // A few roundings apart, as for the touching pair.
         approx::assert_relative_eq!(
             c.dt,
             (0.4 * sphere_mass() / KN).sqrt(),
@@ -284,6 +286,7 @@ mod tests {
         let expected = (b.mass[0] / KN)
             .sqrt()
             .min((b.inertia[0].min() / (KN * lever * lever)).sqrt());
+        // The same lever, mass and inertia as the function reads: roundings apart only.
         approx::assert_relative_eq!(c.dt, expected, max_relative = 1e-12);
         assert_eq!((c.contacts, c.members), (1, 9));
         // The bound's: every member touching with kn, each at its own lever.

@@ -102,7 +102,7 @@ pub struct Summary {
     pub shear_sphere_steps_per_second: f64,
     /// `run.dt_rule = "contacts"`: the largest time step / critical step of the contacts of the
     /// moment over the shear's checks (absent under the default rule).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub dt_check: Option<f64>,
 }
 
