@@ -676,9 +676,15 @@ fn try_main(cli: Cli) -> Result<()> {
                     e.consolidation_steps, e.shear_steps, e.sphere_steps_per_second,
                     shear::ESTIMATE_STEPS, e.timed_rebuilds, e.hours, e.bytes_per_sphere
                 );
-                if cfg.run.dt_rule == shear::config::DtRule::Contacts {
+                if cfg.run.dt_rule.from_contacts() {
                     println!(
-                        "  run.dt_rule = \"contacts\": consolidation and shear will run at the step of the prepared specimen's contacts, known once it is prepared, and counted here at the bound's (on the paper grains at a tenth of the paper volume it was 2.57 × the bound's: `sandrubber bench --scenario P` measures it)"
+                        "  run.dt_rule = \"{}\": consolidation and shear will run at the step of the prepared specimen's contacts, known once it is prepared, and counted here at the bound's (on the paper grains at a tenth of the paper volume it was 2.57 × the bound's: `sandrubber bench --scenario P` measures it)",
+                        cfg.run.dt_rule.key()
+                    );
+                }
+                if cfg.run.dt_rule == shear::config::DtRule::Adaptive {
+                    println!(
+                        "  run.dt_rule = \"adaptive\": the compaction's step is set at every build of the near lists from their pairs, never below the bound's; its steps are counted here at the bound's (the summary reports the steps each layer took)"
                     );
                 }
                 if estimate {

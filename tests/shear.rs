@@ -276,8 +276,8 @@ fn bad_run_files_are_refused_with_file_and_field() {
 }
 
 /// Also for other Verlet skins (a numerical setting): the compaction's and the shear's wider
-/// than the defaults give the same rows, bit for bit; and under `run.dt_rule = "contacts"`
-/// (other rows, as its step is longer) on 1 and 2 threads alike.
+/// than the defaults give the same rows, bit for bit; and under `run.dt_rule = "contacts"` and
+/// `"adaptive"` (other rows, as their steps are longer) on 1 and 2 threads alike.
 #[test]
 fn same_seed_gives_bit_identical_shear_rows_on_one_and_two_threads_and_any_skin() {
     // A small box (6 × 3 mm, ~40 grains) keeps this quick; determinism does not need a big one.
@@ -321,6 +321,20 @@ fn same_seed_gives_bit_identical_shear_rows_on_one_and_two_threads_and_any_skin(
         c1,
         rows(2, &contacts),
         "1 and 2 threads differ under the contacts rule"
+    );
+    // The adaptive rule's steps are set at the rebuilds of the lists, which the displacements
+    // decide, not the threads (it depends on the skins instead: README, Time-step rule).
+    let mut adaptive = cfg.clone();
+    adaptive.run.dt_rule = config::DtRule::Adaptive;
+    let d1 = rows(1, &adaptive);
+    assert_ne!(
+        c1, d1,
+        "the adaptive rule must change the compaction's step"
+    );
+    assert_eq!(
+        d1,
+        rows(2, &adaptive),
+        "1 and 2 threads differ under the adaptive rule"
     );
 }
 
@@ -417,6 +431,51 @@ fn the_contacts_rule_lengthens_the_step_from_consolidation_on_and_checks_it() {
         pa.dt_s,
         pb.dt_s,
         pb.dt_s / pa.dt_s
+    );
+}
+
+/// `run.dt_rule = "adaptive"`: each layer's compaction takes steps of at least the bound's (and
+/// longer ones where the candidate pairs allow), so the preparation needs fewer steps; from
+/// consolidation on it is the contacts' rule; the summary reports each layer's steps.
+#[test]
+fn the_adaptive_rule_lengthens_the_compactions_steps_never_below_the_bound() {
+    let run = |rule: config::DtRule| {
+        let mut cfg = small_box();
+        cfg.run.dt_rule = rule;
+        run_in_temp(&cfg, &format!("dt-adaptive-{rule:?}"))
+    };
+    let (_, a) = run(config::DtRule::Bound);
+    let (text, b) = run(config::DtRule::Adaptive);
+    let bound = a.preparation.dt_s;
+    for (la, lb) in a.preparation.layers.iter().zip(&b.preparation.layers) {
+        assert_eq!(la.adaptive_steps, None);
+        let s = lb.adaptive_steps.expect("each layer reports its steps");
+        // The bound's step is dt_safety × the bound's critical step in both runs: the same two
+        // numbers multiplied, so equal to the last bit when it is taken; the mean is the layer's
+        // summed steps over their number, each ≥ the bound's, the sum rounded once per step
+        // (≤ 1.1e-16 relative each, ≤ 1e-10 over the < 1e6 steps of a layer).
+        assert!(s.dt_min >= bound, "{s:?} against the bound's {bound:e}");
+        assert!(s.dt_max >= s.dt_min);
+        assert!(s.dt_mean >= bound * (1.0 - 1e-9), "{s:?}");
+        assert!(s.dt_mean <= s.dt_max * (1.0 + 1e-9), "{s:?}");
+    }
+    // The first layer falls loose onto the floor, its grains near few others: its steps must be
+    // longer than the bound's on the whole. (How many steps a layer takes is not compared: the
+    // two runs' packings part at once, and whether a layer jams, which decides its steps, is a
+    // matter of the packing.)
+    let first = b.preparation.layers[0].adaptive_steps.unwrap();
+    assert!(first.dt_mean > 1.2 * bound, "{first:?} against {bound:e}");
+    assert!(b
+        .preparation
+        .dt_set_by
+        .contains("the contacts at the start of consolidation"));
+    let r = b.dt_check.expect("checked as under the contacts rule");
+    assert!(r > 0.0 && r < 1.0, "dt / critical of the contacts {r}");
+    assert!(text.contains("time step rule \"adaptive\""), "{text}");
+    assert!(text.contains("list builds"), "{text}");
+    eprintln!(
+        "layer 1 dt {:.3e}–{:.3e} s, mean {:.3e} s, against the bound's {bound:.3e} s",
+        first.dt_min, first.dt_max, first.dt_mean
     );
 }
 

@@ -192,6 +192,11 @@ impl PairList {
                 .is_none_or(|&k| (k as usize) < self.pairs.len())
     }
 
+    /// The near list: indices of the pairs that may touch before it is built again, ascending.
+    pub fn near_pairs(&self) -> &[u32] {
+        &self.near
+    }
+
     /// Pairs in the near list.
     pub fn near_len(&self) -> usize {
         self.near.len()

@@ -15,6 +15,11 @@
 //! `√2 ×` this step (the Gershgorin bound of [`crate::scenario::shear::specimen::critical_dt`]
 //! holds for any `K_b`), a safety factor below 1 leaves room for the contacts to stiffen by
 //! `2/safety²` before the step is unstable.
+//!
+//! [`of_candidates`] and [`of_near`] count instead every pair of the Verlet lists or of the near
+//! lists, touching or not, at its stiffest: no other pair can touch before those lists are built
+//! again, so a step taken from them when they are built is stable by construction until then
+//! (`run.dt_rule = "adaptive"` during the compaction).
 
 use super::world::World;
 use crate::physics::contact::{rolling_rrlinear, PairLaw};
@@ -35,6 +40,37 @@ pub struct ContactStep {
 /// The critical step of the contacts touching now (see the module text); `None` when no body
 /// touches or may touch anything (a free cloud, whose step no contact limits).
 pub fn of_contacts(w: &World) -> Option<ContactStep> {
+    critical(w, Count::Touching)
+}
+
+/// The critical step of every candidate pair of the Verlet lists, touching or not, each at its
+/// stiffest (`max(kn, ks)`, the law's time-step stiffness if larger), and the intact bonds.
+/// Every pair that can touch before the next rebuild of the lists is a candidate, so until that
+/// rebuild no set of touching contacts is stiffer. `ContactStep::contacts` counts the pairs.
+pub fn of_candidates(w: &World) -> Option<ContactStep> {
+    critical(w, Count::Candidates)
+}
+
+/// As [`of_candidates`] over the pairs of the near lists (as they were last built: call it after
+/// [`World::compute_forces`]), which hold every pair that can touch before their next build, so
+/// that a step taken from it when they are built is stable by construction until the next build.
+/// `None` when no pair is near (none can touch before then).
+pub fn of_near(w: &World) -> Option<ContactStep> {
+    critical(w, Count::Near)
+}
+
+/// Which pairs the step counts.
+#[derive(Clone, Copy, PartialEq)]
+enum Count {
+    /// The touching ones, at their own springs; a body is at least as stiff as its stiffest
+    /// candidate.
+    Touching,
+    /// Every candidate, or every pair of the near lists, at its stiffest.
+    Candidates,
+    Near,
+}
+
+fn critical(w: &World, count_as: Count) -> Option<ContactStep> {
     let sp = &w.state.spheres;
     let bd = &w.state.bodies;
     let nb = bd.mass.len();
@@ -44,6 +80,10 @@ pub fn of_contacts(w: &World) -> Option<ContactStep> {
     let mut ft = vec![0.0f64; nb];
     let mut fr = vec![0.0f64; nb];
     let mut count = vec![0u32; nb];
+    let every = count_as != Count::Touching;
+    // The shear spring a contact's rolling spring is taken from: its own, or, counting pairs not
+    // touching, the stiffest the contact can have (`k`, not below its `ks`).
+    let ks_of = |ks: f64, k: f64| if every { k } else { ks };
     let lever = |s: usize| (sp.pos[s] - bd.pos[sp.body[s] as usize]).norm() + sp.radius[s];
     let step_k = |law: Option<&PairLaw>, r1: f64, r2: Option<f64>| {
         law.map_or(0.0, |l: &PairLaw| l.dt_stiffness(r1, r2))
@@ -52,7 +92,7 @@ pub fn of_contacts(w: &World) -> Option<ContactStep> {
     let mut add = |s: usize, k: f64, candidate: f64, touching: bool, turn: f64| {
         let b = sp.body[s] as usize;
         let a2 = lever(s).powi(2);
-        if touching {
+        if touching || every {
             kt[b] += k;
             kr[b] += k * a2 + turn;
             count[b] += 1;
@@ -60,8 +100,16 @@ pub fn of_contacts(w: &World) -> Option<ContactStep> {
         ft[b] = ft[b].max(candidate);
         fr[b] = fr[b].max(candidate * a2);
     };
+    // The pairs visited: all of a list, or its near pairs.
+    let visit = |l: &super::contacts::PairList| -> Vec<usize> {
+        match count_as {
+            Count::Near => l.near_pairs().iter().map(|&q| q as usize).collect(),
+            _ => (0..l.len()).collect(),
+        }
+    };
     let m = &w.materials;
-    for (q, &(i, j)) in w.contacts.pairs.iter().enumerate() {
+    for q in visit(&w.contacts) {
+        let (i, j) = w.contacts.pairs[q];
         let (i, j) = (i as usize, j as usize);
         let law = m.law(sp.material[i], sp.material[j]);
         let candidate = step_k(law, sp.radius[i], Some(sp.radius[j]));
@@ -69,17 +117,18 @@ pub fn of_contacts(w: &World) -> Option<ContactStep> {
         let h = &w.contacts.hist[q];
         let k = h.kn.max(h.ks).max(candidate);
         // The rolling spring turns the two bodies against each other.
-        let turn = rolling(law, h.ks, sp.radius[i], Some(sp.radius[j]));
+        let turn = rolling(law, ks_of(h.ks, k), sp.radius[i], Some(sp.radius[j]));
         add(i, k, candidate, touching, turn);
         add(j, k, candidate, touching, turn);
     }
-    for (q, &(s, wl)) in w.wall_contacts.pairs.iter().enumerate() {
+    for q in visit(&w.wall_contacts) {
+        let (s, wl) = w.wall_contacts.pairs[q];
         let s = s as usize;
         let law = m.law(sp.material[s], w.walls[wl as usize].material);
         let candidate = step_k(law, sp.radius[s], None);
         let h = &w.wall_contacts.hist[q];
         let k = h.kn.max(h.ks).max(candidate);
-        let turn = rolling(law, h.ks, sp.radius[s], None);
+        let turn = rolling(law, ks_of(h.ks, k), sp.radius[s], None);
         add(s, k, candidate, w.wall_contacts.touching(q), turn);
     }
     let p = &w.bonds.params;
@@ -258,6 +307,56 @@ mod tests {
             None,
         );
         assert_eq!(of_contacts(&far), None);
+    }
+
+    #[test]
+    fn candidates_count_every_near_pair_as_touching_and_the_contacts_only_one() {
+        // A sphere between two others, each apart by half the skin: no contact touches. The
+        // contacts' rule counts the middle sphere's stiffest single candidate (kn), the
+        // candidates' rule both (2·kn), so its rotation step is √(0.4·m/(2·kn)), 1/√2 of the
+        // other's; a far sphere adds nothing to either.
+        let gap = 2.0 * R + 0.1 * R;
+        let w = world(
+            &[
+                vec![Vec3::new(-gap, 0.0, 0.0)],
+                vec![Vec3::zeros()],
+                vec![Vec3::new(gap, 0.0, 0.0)],
+                vec![Vec3::new(10.0 * R, 10.0 * R, 0.0)],
+            ],
+            vec![],
+            None,
+        );
+        let c = of_candidates(&w).expect("the candidates bound the step");
+        // A few roundings apart, as for the touching pair.
+        approx::assert_relative_eq!(
+            c.dt,
+            (0.4 * sphere_mass() / (2.0 * KN)).sqrt(),
+            max_relative = 1e-12
+        );
+        assert_eq!((c.body, c.contacts, c.rotation), (1, 2, true));
+        let touching = of_contacts(&w).unwrap();
+        approx::assert_relative_eq!(
+            touching.dt,
+            (0.4 * sphere_mass() / KN).sqrt(),
+            max_relative = 1e-12
+        );
+        assert_eq!(touching.contacts, 0);
+        // The near lists hold the pairs within 0.2 × the skin (0.04·R) of touching: at gaps of
+        // 0.1·R neither pair, so none can touch before they are built again; at 0.02·R both,
+        // the same sums as the candidates' (the pairs in the same order).
+        assert_eq!(of_near(&w), None);
+        let gap = 2.0 * R + 0.02 * R;
+        let close = world(
+            &[
+                vec![Vec3::new(-gap, 0.0, 0.0)],
+                vec![Vec3::zeros()],
+                vec![Vec3::new(gap, 0.0, 0.0)],
+            ],
+            vec![],
+            None,
+        );
+        assert_eq!(of_near(&close), of_candidates(&close));
+        assert_eq!(of_near(&close).map(|c| c.dt), Some(c.dt));
     }
 
     #[test]

@@ -166,7 +166,8 @@ pub struct RunDef {
     /// (pairs closer than `r1 + r2 + skin` are candidates; the lists are rebuilt when a sphere
     /// has moved half of it). A numerical setting: no result depends on it, bit for bit (a pair
     /// left out cannot touch before the next rebuild, and the sums run in partner order, not
-    /// list order); only the wall time does. Default 0.2.
+    /// list order); only the wall time does (except under `run.dt_rule = "adaptive"`, whose
+    /// compaction steps are set from the lists' pairs at their rebuilds). Default 0.2.
     #[serde(default = "default_skin")]
     pub skin: f64,
     /// The same while the layers are compacted, where the plate drives grains at up to the
@@ -177,8 +178,8 @@ pub struct RunDef {
     /// (median of 3 runs 55 s against 45 s; README §Benchmark).
     #[serde(default = "default_skin")]
     pub compaction_skin: f64,
-    /// How the time step is set from consolidation on: `"bound"` (the default) or `"contacts"`
-    /// (see [`DtRule`]). A numerical setting that changes the results by the time-step error
+    /// How the time step is set: `"bound"` (the default), `"contacts"` (from consolidation on)
+    /// or `"adaptive"` (also during the compaction; see [`DtRule`]). A numerical setting that changes the results by the time-step error
     /// only (README §Direct shear, **Time-step rule**). Not written into a stored
     /// configuration when it is the default, so checkpoints and caches of earlier runs still match.
     #[serde(default, skip_serializing_if = "DtRule::is_bound")]
@@ -199,11 +200,32 @@ pub enum DtRule {
     /// during the shear the step is checked against the contacts of the moment every
     /// [`DT_CHECK_STEPS`] steps and the largest ratio is reported.
     Contacts,
+    /// As `Contacts` from consolidation on; while the layers are compacted the step is set
+    /// again at every build of the near lists, to `run.dt_safety` × the critical step of every
+    /// pair they hold (`engine::timestep::of_near`: no pair outside them can touch
+    /// before their next build, so each step is stable by construction until then), never below
+    /// the bound's step. The compaction's step caps become caps on simulated time, and its steps
+    /// depend on the skins and the near lists' width (numerical settings otherwise without effect).
+    Adaptive,
 }
 
 impl DtRule {
-    fn is_bound(&self) -> bool {
+    /// True when the step from consolidation on comes from the contacts.
+    pub fn from_contacts(&self) -> bool {
+        *self != DtRule::Bound
+    }
+
+    pub fn is_bound(&self) -> bool {
         *self == DtRule::Bound
+    }
+
+    /// The rule as it is written in a configuration.
+    pub fn key(&self) -> &'static str {
+        match self {
+            DtRule::Bound => "bound",
+            DtRule::Contacts => "contacts",
+            DtRule::Adaptive => "adaptive",
+        }
     }
 }
 

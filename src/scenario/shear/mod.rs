@@ -26,7 +26,7 @@ use crate::engine::wall::{WallMotion, WallShape};
 use crate::engine::world::World;
 use crate::engine::Vec3;
 use config::{ShearConfig, Variant};
-use specimen::{BodyInfo, BoxWalls, GrainShape, LayerReport, Specimen};
+use specimen::{AdaptiveSteps, BodyInfo, BoxWalls, GrainShape, LayerReport, Specimen};
 use std::f64::consts::PI;
 
 /// Progress callback: `(stage, fraction done)`.
@@ -204,6 +204,7 @@ pub fn prepare_resumable(
         &bond,
     );
     let dt = cfg.run.dt_safety * dt_c;
+    let adaptive = cfg.run.dt_rule == config::DtRule::Adaptive;
     let (walls_v, walls, r_min) = run_box(cfg, shapes, wall);
     // The compaction's skin (`run.compaction_skin`), set again on a resumed state (whose
     // checkpoint may have been written with another); the run's own from consolidation on.
@@ -246,14 +247,17 @@ pub fn prepare_resumable(
             k as f64 / s.layers as f64,
         );
         let (ng, nf, z_hi) = builder.add_layer(world, info, k, *z_lo, sand, rubber)?;
+        let dt_is = if adaptive {
+            format!("dt set at every build of the near lists from their pairs, at least the bound's {dt:.2e} s set by {what}")
+        } else {
+            format!("dt {dt:.2e} s, set by {what}")
+        };
         progress(
             &format!(
-                "layer {}/{}: {ng} grains, {nf} fibres placed up to {:.2} mm; compacting (dt {:.2e} s, set by {})",
+                "layer {}/{}: {ng} grains, {nf} fibres placed up to {:.2} mm; compacting ({dt_is})",
                 k + 1,
                 s.layers,
                 z_hi * 1e3,
-                dt,
-                what
             ),
             (k as f64 + 0.1) / s.layers as f64,
         );
@@ -271,8 +275,17 @@ pub fn prepare_resumable(
         let (mut steps, mut jammed, mut moving) = (0u64, false, true);
         let mut still = 0u64;
         let mut window = Vec::new();
-        while steps < max_steps {
+        // `run.dt_rule = "adaptive"`: the step is set at every rebuild of the lists, and the cap
+        // is on the simulated time the bound's step would have taken.
+        let mut adapt = adaptive.then(|| Adapt::new(dt, dt_c, max_steps));
+        while match &adapt {
+            None => steps < max_steps,
+            Some(a) => a.within_cap(),
+        } {
             world.compute_forces();
+            if let Some(a) = &mut adapt {
+                a.after_forces(world, cfg.run.dt_safety);
+            }
             if moving {
                 servo.apply(world, walls.top);
                 let z = plate_z(world, &walls);
@@ -320,6 +333,16 @@ pub fn prepare_resumable(
             jammed = plate_z(world, &walls) > target;
         }
         let reached = plate_z(world, &walls);
+        // The next layer's first step, consolidation and the estimate start from the bound's.
+        let adaptive_steps = adapt.map(|a| {
+            world.params.dt = dt;
+            AdaptiveSteps {
+                dt_min: a.dt_min,
+                dt_max: a.dt_max,
+                dt_mean: a.elapsed / steps.max(1) as f64,
+                floored_rebuilds: a.floored,
+            }
+        });
         layers.push(LayerReport {
             layer: k + 1,
             grains: ng,
@@ -329,7 +352,24 @@ pub fn prepare_resumable(
             jammed,
             insertion_top_m: z_hi,
             steps,
+            adaptive_steps,
         });
+        let l = layers.last().expect("pushed above");
+        progress(
+            &format!(
+                "layer {}/{}: {} steps, plate at {:.3} mm (target {:.3} mm){}",
+                k + 1,
+                s.layers,
+                l.steps,
+                reached * 1e3,
+                target * 1e3,
+                l.adaptive_steps.map_or(String::new(), |a| format!(
+                    ", dt {:.3e}–{:.3e} s, mean {:.3e} s (the bound's at {} list builds)",
+                    a.dt_min, a.dt_max, a.dt_mean, a.floored_rebuilds
+                ))
+            ),
+            (k + 1) as f64 / s.layers as f64,
+        );
         *z_lo = reached;
         st.rng = builder.rng.clone();
         st.wall_seconds = wall_before + t_start.elapsed().as_secs_f64();
@@ -363,6 +403,66 @@ pub fn prepare_resumable(
         dt_what: what,
         fibre_density: builder.fibre_density,
     })
+}
+
+/// `run.dt_rule = "adaptive"` during one layer's compaction: the step is set again whenever
+/// the near lists have been built (with the Verlet lists or on their own), from every pair they
+/// hold ([`crate::engine::timestep::of_near`]), and never below the bound's. No pair outside them can touch before their next
+/// build (the engine's own guarantee, on which its kernels rely), so each step is stable by
+/// construction until the next is set.
+struct Adapt {
+    /// The bound's critical step.
+    bound_critical: f64,
+    /// The simulated time of the layer's steps so far, and the most it may take: its step cap
+    /// at the bound's step.
+    elapsed: f64,
+    cap: f64,
+    /// The list builds counted when the step was last set.
+    builds: (u64, u64),
+    /// The smallest and largest step taken, and the builds at which the near pairs' step was
+    /// below the bound's (then the bound's is taken, as under `"bound"`).
+    dt_min: f64,
+    dt_max: f64,
+    floored: u64,
+}
+
+impl Adapt {
+    fn new(bound: f64, bound_critical: f64, max_steps: u64) -> Self {
+        Adapt {
+            bound_critical,
+            elapsed: 0.0,
+            cap: max_steps as f64 * bound,
+            // Never a count: the layer's first step sets the step whatever happens.
+            builds: (u64::MAX, u64::MAX),
+            dt_min: f64::INFINITY,
+            dt_max: 0.0,
+            floored: 0,
+        }
+    }
+
+    fn within_cap(&self) -> bool {
+        self.elapsed < self.cap
+    }
+
+    /// After the step's forces, whose lists the next steps use until they are built again: a
+    /// new step if they were built at this one (or it is the layer's first).
+    fn after_forces(&mut self, w: &mut World, safety: f64) {
+        let builds = (w.stats.rebuilds, w.stats.near_builds);
+        if builds == self.builds {
+            self.elapsed += w.params.dt;
+            return;
+        }
+        self.builds = builds;
+        let critical = crate::engine::timestep::of_near(w).map(|c| c.dt);
+        if critical.is_some_and(|c| c < self.bound_critical) {
+            self.floored += 1;
+        }
+        let dt = safety * critical.map_or(self.bound_critical, |c| c.max(self.bound_critical));
+        w.params.dt = dt;
+        self.dt_min = self.dt_min.min(dt);
+        self.dt_max = self.dt_max.max(dt);
+        self.elapsed += dt;
+    }
 }
 
 /// Solid volume, rubber mass fraction, porosity (true solid volume), height, and the porosity
@@ -415,7 +515,7 @@ pub fn consolidate(
     let f = cfg.run.mass_scaling;
     w.params.gravity = Vec3::new(0.0, 0.0, -9.81 / f);
     w.set_materials(sp.final_materials.clone());
-    if cfg.run.dt_rule == config::DtRule::Contacts {
+    if cfg.run.dt_rule.from_contacts() {
         contact_step(cfg, sp, progress);
     }
     let w = &mut sp.world;
@@ -728,7 +828,7 @@ pub fn run_resumable(
                 });
             }
         }
-        if cfg.run.dt_rule == config::DtRule::Contacts
+        if cfg.run.dt_rule.from_contacts()
             && (k.is_multiple_of(config::DT_CHECK_STEPS) || k == total)
         {
             if let Some(c) = crate::engine::timestep::of_contacts(w) {
@@ -767,7 +867,7 @@ pub fn run_resumable(
         wall_seconds: wall_before + t0.elapsed().as_secs_f64(),
         sphere_steps_per_second: spheres * total as f64 / shear_seconds.max(1e-9),
         bonds_intact_end: w.bonds_intact().0,
-        dt_check: (cfg.run.dt_rule == config::DtRule::Contacts).then_some(dt_check),
+        dt_check: cfg.run.dt_rule.from_contacts().then_some(dt_check),
         specimen: sp,
     })
 }

@@ -100,8 +100,11 @@ pub struct Summary {
     pub preparation: Preparation,
     pub wall_seconds: f64,
     pub shear_sphere_steps_per_second: f64,
-    /// `run.dt_rule = "contacts"`: the largest time step / critical step of the contacts of the
-    /// moment over the shear's checks (absent under the default rule).
+    /// `run.dt_rule` (absent when it is the default, `"bound"`).
+    #[serde(skip_serializing_if = "super::config::DtRule::is_bound")]
+    pub dt_rule: super::config::DtRule,
+    /// `run.dt_rule = "contacts"` or `"adaptive"`: the largest time step / critical step of the
+    /// contacts of the moment over the shear's checks (absent under the default rule).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub dt_check: Option<f64>,
 }
@@ -151,6 +154,7 @@ pub fn summary(cfg: &ShearConfig, o: &Outcome) -> Summary {
         preparation: o.prep.clone(),
         wall_seconds: o.wall_seconds,
         shear_sphere_steps_per_second: o.sphere_steps_per_second,
+        dt_rule: cfg.run.dt_rule,
         dt_check: o.dt_check,
     }
 }
@@ -191,7 +195,7 @@ pub fn summary_text(s: &Summary) -> String {
     for l in &p.layers {
         let _ = writeln!(
             t,
-            "  layer {}: {} grains, {} fibres, plate at {:.3} mm (target {:.3} mm){}",
+            "  layer {}: {} grains, {} fibres, plate at {:.3} mm (target {:.3} mm){}{}",
             l.layer,
             l.grains,
             l.fibres,
@@ -201,7 +205,11 @@ pub fn summary_text(s: &Summary) -> String {
                 ", stopped at the stress cap"
             } else {
                 ""
-            }
+            },
+            l.adaptive_steps.map_or(String::new(), |a| format!(
+                "; {} steps of {:.3e}–{:.3e} s, mean {:.3e} s (the bound's taken at {} list builds)",
+                l.steps, a.dt_min, a.dt_max, a.dt_mean, a.floored_rebuilds
+            ))
         );
     }
     let _ = writeln!(
@@ -245,8 +253,9 @@ pub fn summary_text(s: &Summary) -> String {
         // engine::timestep): above 1 the margin the safety factor left is used up.
         let _ = writeln!(
             t,
-            "{}time step rule \"contacts\": the step was at most {r:.2} × the critical step of the contacts of the moment during the shear (checked every {} steps; stable up to {:.2} ×){}",
+            "{}time step rule \"{}\": the step was at most {r:.2} × the critical step of the contacts of the moment during the shear (checked every {} steps; stable up to {:.2} ×){}",
             if r > 1.0 { "WARNING: " } else { "" },
+            s.dt_rule.key(),
             super::config::DT_CHECK_STEPS,
             std::f64::consts::SQRT_2,
             if r > 1.0 {

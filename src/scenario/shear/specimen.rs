@@ -95,6 +95,21 @@ pub struct LayerReport {
     pub jammed: bool,
     pub insertion_top_m: f64,
     pub steps: u64,
+    /// `run.dt_rule = "adaptive"`: the steps the layer took.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub adaptive_steps: Option<AdaptiveSteps>,
+}
+
+/// The time steps of one layer's compaction under `run.dt_rule = "adaptive"`.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct AdaptiveSteps {
+    /// Seconds: the smallest, the largest and the mean (the layer's simulated time over its steps).
+    pub dt_min: f64,
+    pub dt_max: f64,
+    pub dt_mean: f64,
+    /// Builds of the near lists (with the Verlet lists or on their own) at which the critical
+    /// step of their pairs was below the bound's, so that the bound's step was taken.
+    pub floored_rebuilds: u64,
 }
 
 /// Per-body bookkeeping the analysis needs.
