@@ -167,7 +167,7 @@ pub struct RunDef {
     /// has moved half of it). A numerical setting: no result depends on it, bit for bit (a pair
     /// left out cannot touch before the next rebuild, and the sums run in partner order, not
     /// list order); only the wall time does (except under `run.dt_rule = "adaptive"`, whose
-    /// compaction steps are set from the lists' pairs at their rebuilds). Default 0.2.
+    /// compaction steps are set from the near lists' pairs at their builds). Default 0.2.
     #[serde(default = "default_skin")]
     pub skin: f64,
     /// The same while the layers are compacted, where the plate drives grains at up to the
@@ -179,9 +179,10 @@ pub struct RunDef {
     #[serde(default = "default_skin")]
     pub compaction_skin: f64,
     /// How the time step is set: `"bound"` (the default), `"contacts"` (from consolidation on)
-    /// or `"adaptive"` (also during the compaction; see [`DtRule`]). A numerical setting that changes the results by the time-step error
-    /// only (README §Direct shear, **Time-step rule**). Not written into a stored
-    /// configuration when it is the default, so checkpoints and caches of earlier runs still match.
+    /// or `"adaptive"` (also during the compaction; see [`DtRule`]). A numerical setting that
+    /// changes the results by the time-step error only (README §Direct shear, **Time-step
+    /// rule**). Not written into a stored configuration when it is the default, so checkpoints
+    /// and caches of earlier runs still match.
     #[serde(default, skip_serializing_if = "DtRule::is_bound")]
     pub dt_rule: DtRule,
 }
@@ -202,10 +203,10 @@ pub enum DtRule {
     Contacts,
     /// As `Contacts` from consolidation on; while the layers are compacted the step is set
     /// again at every build of the near lists, to `run.dt_safety` × the critical step of every
-    /// pair they hold (`engine::timestep::of_near`: no pair outside them can touch
-    /// before their next build, so each step is stable by construction until then), never below
-    /// the bound's step. The compaction's step caps become caps on simulated time, and its steps
-    /// depend on the skins and the near lists' width (numerical settings otherwise without effect).
+    /// pair they hold (`engine::timestep::of_near`: no pair outside them can touch before their
+    /// next build, so each step is stable by construction until then), never below the bound's
+    /// step. The compaction's step caps become caps on simulated time, and its steps depend on
+    /// the skins and the near lists' width (numerical settings otherwise without effect).
     Adaptive,
 }
 

@@ -275,8 +275,8 @@ pub fn prepare_resumable(
         let (mut steps, mut jammed, mut moving) = (0u64, false, true);
         let mut still = 0u64;
         let mut window = Vec::new();
-        // `run.dt_rule = "adaptive"`: the step is set at every rebuild of the lists, and the cap
-        // is on the simulated time the bound's step would have taken.
+        // `run.dt_rule = "adaptive"`: the step is set at every build of the near lists, and the
+        // cap is on the simulated time the bound's step would have taken.
         let mut adapt = adaptive.then(|| Adapt::new(dt, dt_c, max_steps));
         while match &adapt {
             None => steps < max_steps,
@@ -340,7 +340,7 @@ pub fn prepare_resumable(
                 dt_min: a.dt_min,
                 dt_max: a.dt_max,
                 dt_mean: a.elapsed / steps.max(1) as f64,
-                floored_rebuilds: a.floored,
+                floored_builds: a.floored,
             }
         });
         layers.push(LayerReport {
@@ -365,7 +365,7 @@ pub fn prepare_resumable(
                 target * 1e3,
                 l.adaptive_steps.map_or(String::new(), |a| format!(
                     ", dt {:.3e}–{:.3e} s, mean {:.3e} s (the bound's at {} list builds)",
-                    a.dt_min, a.dt_max, a.dt_mean, a.floored_rebuilds
+                    a.dt_min, a.dt_max, a.dt_mean, a.floored_builds
                 ))
             ),
             (k + 1) as f64 / s.layers as f64,
@@ -407,9 +407,9 @@ pub fn prepare_resumable(
 
 /// `run.dt_rule = "adaptive"` during one layer's compaction: the step is set again whenever
 /// the near lists have been built (with the Verlet lists or on their own), from every pair they
-/// hold ([`crate::engine::timestep::of_near`]), and never below the bound's. No pair outside them can touch before their next
-/// build (the engine's own guarantee, on which its kernels rely), so each step is stable by
-/// construction until the next is set.
+/// hold ([`crate::engine::timestep::of_near`]), and never below the bound's. No pair outside
+/// them can touch before their next build (the engine's own guarantee, on which its kernels
+/// rely), so each step is stable by construction until the next is set.
 struct Adapt {
     /// The bound's critical step.
     bound_critical: f64,

@@ -208,7 +208,7 @@ pub fn summary_text(s: &Summary) -> String {
             },
             l.adaptive_steps.map_or(String::new(), |a| format!(
                 "; {} steps of {:.3e}–{:.3e} s, mean {:.3e} s (the bound's taken at {} list builds)",
-                l.steps, a.dt_min, a.dt_max, a.dt_mean, a.floored_rebuilds
+                l.steps, a.dt_min, a.dt_max, a.dt_mean, a.floored_builds
             ))
         );
     }

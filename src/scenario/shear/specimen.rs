@@ -109,7 +109,7 @@ pub struct AdaptiveSteps {
     pub dt_mean: f64,
     /// Builds of the near lists (with the Verlet lists or on their own) at which the critical
     /// step of their pairs was below the bound's, so that the bound's step was taken.
-    pub floored_rebuilds: u64,
+    pub floored_builds: u64,
 }
 
 /// Per-body bookkeeping the analysis needs.
