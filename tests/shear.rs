@@ -322,8 +322,9 @@ fn same_seed_gives_bit_identical_shear_rows_on_one_and_two_threads_and_any_skin(
         rows(2, &contacts),
         "1 and 2 threads differ under the contacts rule"
     );
-    // The adaptive rule's steps are set at the rebuilds of the lists, which the displacements
-    // decide, not the threads (it depends on the skins instead: README, Time-step rule).
+    // The adaptive rule's steps are set at the builds of the near lists, which the
+    // displacements decide, not the threads (it depends on the skins instead: README,
+    // Time-step rule).
     let mut adaptive = cfg.clone();
     adaptive.run.dt_rule = config::DtRule::Adaptive;
     let d1 = rows(1, &adaptive);
@@ -435,8 +436,8 @@ fn the_contacts_rule_lengthens_the_step_from_consolidation_on_and_checks_it() {
 }
 
 /// `run.dt_rule = "adaptive"`: each layer's compaction takes steps of at least the bound's (and
-/// longer ones where the candidate pairs allow), so the preparation needs fewer steps; from
-/// consolidation on it is the contacts' rule; the summary reports each layer's steps.
+/// longer ones where the near pairs allow); from consolidation on it is the contacts' rule; the
+/// summary reports each layer's steps.
 #[test]
 fn the_adaptive_rule_lengthens_the_compactions_steps_never_below_the_bound() {
     let run = |rule: config::DtRule| {

@@ -16,11 +16,12 @@
 //! holds for any `K_b`), a safety factor below 1 leaves room for the contacts to stiffen by
 //! `2/safety²` before the step is unstable.
 //!
-//! [`of_candidates`] and [`of_near`] count instead every pair of the Verlet lists or of the near
-//! lists, touching or not, at its stiffest: no other pair can touch before those lists are built
-//! again, so a step taken from them when they are built is stable by construction until then
-//! (`run.dt_rule = "adaptive"` during the compaction).
+//! [`of_near`] counts instead every pair of the near lists, touching or not, at its stiffest: no
+//! other pair can touch before those lists are built again, so a step taken from them when they
+//! are built is stable by construction until then (`run.dt_rule = "adaptive"` during the
+//! compaction).
 
+use super::contacts::PairList;
 use super::world::World;
 use crate::physics::contact::{rolling_rrlinear, PairLaw};
 
@@ -43,18 +44,12 @@ pub fn of_contacts(w: &World) -> Option<ContactStep> {
     critical(w, Count::Touching)
 }
 
-/// The critical step of every candidate pair of the Verlet lists, touching or not, each at its
-/// stiffest (`max(kn, ks)`, the law's time-step stiffness if larger), and the intact bonds.
-/// Every pair that can touch before the next rebuild of the lists is a candidate, so until that
-/// rebuild no set of touching contacts is stiffer. `ContactStep::contacts` counts the pairs.
-pub fn of_candidates(w: &World) -> Option<ContactStep> {
-    critical(w, Count::Candidates)
-}
-
-/// As [`of_candidates`] over the pairs of the near lists (as they were last built: call it after
-/// [`World::compute_forces`]), which hold every pair that can touch before their next build, so
-/// that a step taken from it when they are built is stable by construction until the next build.
-/// `None` when no pair is near (none can touch before then).
+/// The critical step of every pair of the near lists (as they were last built: call it after
+/// [`World::compute_forces`]), touching or not, each at its stiffest (`max(kn, ks)`, the law's
+/// time-step stiffness if larger), and the intact bonds. The near lists hold every pair that can
+/// touch before their next build, so a step taken from this when they are built is stable by
+/// construction until the next build. `ContactStep::contacts` counts the pairs; `None` when no
+/// pair is near (none can touch before then).
 pub fn of_near(w: &World) -> Option<ContactStep> {
     critical(w, Count::Near)
 }
@@ -65,8 +60,7 @@ enum Count {
     /// The touching ones, at their own springs; a body is at least as stiff as its stiffest
     /// candidate.
     Touching,
-    /// Every candidate, or every pair of the near lists, at its stiffest.
-    Candidates,
+    /// Every pair of the near lists, at its stiffest.
     Near,
 }
 
@@ -80,7 +74,7 @@ fn critical(w: &World, count_as: Count) -> Option<ContactStep> {
     let mut ft = vec![0.0f64; nb];
     let mut fr = vec![0.0f64; nb];
     let mut count = vec![0u32; nb];
-    let every = count_as != Count::Touching;
+    let every = count_as == Count::Near;
     // The shear spring a contact's rolling spring is taken from: its own, or, counting pairs not
     // touching, the stiffest the contact can have (`k`, not below its `ks`).
     let ks_of = |ks: f64, k: f64| if every { k } else { ks };
@@ -100,15 +94,8 @@ fn critical(w: &World, count_as: Count) -> Option<ContactStep> {
         ft[b] = ft[b].max(candidate);
         fr[b] = fr[b].max(candidate * a2);
     };
-    // The pairs visited: all of a list, or its near pairs.
-    let visit = |l: &super::contacts::PairList| -> Vec<usize> {
-        match count_as {
-            Count::Near => l.near_pairs().iter().map(|&q| q as usize).collect(),
-            _ => (0..l.len()).collect(),
-        }
-    };
     let m = &w.materials;
-    for q in visit(&w.contacts) {
+    for q in visit(&w.contacts, every) {
         let (i, j) = w.contacts.pairs[q];
         let (i, j) = (i as usize, j as usize);
         let law = m.law(sp.material[i], sp.material[j]);
@@ -121,7 +108,7 @@ fn critical(w: &World, count_as: Count) -> Option<ContactStep> {
         add(i, k, candidate, touching, turn);
         add(j, k, candidate, touching, turn);
     }
-    for q in visit(&w.wall_contacts) {
+    for q in visit(&w.wall_contacts, every) {
         let (s, wl) = w.wall_contacts.pairs[q];
         let s = s as usize;
         let law = m.law(sp.material[s], w.walls[wl as usize].material);
@@ -168,6 +155,16 @@ fn critical(w: &World, count_as: Count) -> Option<ContactStep> {
         }
     }
     best
+}
+
+/// The pairs of `l` visited: its near pairs, or all of it.
+fn visit(l: &PairList, near_only: bool) -> impl Iterator<Item = usize> + '_ {
+    let (near, all): (&[u32], usize) = if near_only {
+        (l.near_pairs(), 0)
+    } else {
+        (&[], l.len())
+    };
+    near.iter().map(|&q| q as usize).chain(0..all)
 }
 
 /// The rolling-resistance spring of a contact under `law` (0 without rolling resistance).
@@ -310,23 +307,26 @@ mod tests {
     }
 
     #[test]
-    fn candidates_count_every_near_pair_as_touching_and_the_contacts_only_one() {
-        // A sphere between two others, each apart by half the skin: no contact touches. The
-        // contacts' rule counts the middle sphere's stiffest single candidate (kn), the
-        // candidates' rule both (2·kn), so its rotation step is √(0.4·m/(2·kn)), 1/√2 of the
-        // other's; a far sphere adds nothing to either.
-        let gap = 2.0 * R + 0.1 * R;
-        let w = world(
-            &[
-                vec![Vec3::new(-gap, 0.0, 0.0)],
-                vec![Vec3::zeros()],
-                vec![Vec3::new(gap, 0.0, 0.0)],
-                vec![Vec3::new(10.0 * R, 10.0 * R, 0.0)],
-            ],
-            vec![],
-            None,
-        );
-        let c = of_candidates(&w).expect("the candidates bound the step");
+    fn near_pairs_count_as_touching_and_the_contacts_only_the_stiffest_one() {
+        // A sphere between two others, none touching. The near lists hold the pairs within
+        // 0.2 × the skin (0.04·R) of touching. At gaps of 0.02·R both pairs are near: the middle
+        // sphere counts both (2·kn), so its rotation step is √(0.4·m/(2·kn)); the contacts' rule
+        // counts its stiffest single candidate (kn), √(0.4·m/kn). A far sphere adds nothing.
+        let spheres = |gap: f64| {
+            let d = 2.0 * R + gap;
+            world(
+                &[
+                    vec![Vec3::new(-d, 0.0, 0.0)],
+                    vec![Vec3::zeros()],
+                    vec![Vec3::new(d, 0.0, 0.0)],
+                    vec![Vec3::new(10.0 * R, 10.0 * R, 0.0)],
+                ],
+                vec![],
+                None,
+            )
+        };
+        let close = spheres(0.02 * R);
+        let c = of_near(&close).expect("the near pairs bound the step");
         // A few roundings apart, as for the touching pair.
         approx::assert_relative_eq!(
             c.dt,
@@ -334,29 +334,18 @@ mod tests {
             max_relative = 1e-12
         );
         assert_eq!((c.body, c.contacts, c.rotation), (1, 2, true));
-        let touching = of_contacts(&w).unwrap();
+        let touching = of_contacts(&close).unwrap();
         approx::assert_relative_eq!(
             touching.dt,
             (0.4 * sphere_mass() / KN).sqrt(),
             max_relative = 1e-12
         );
         assert_eq!(touching.contacts, 0);
-        // The near lists hold the pairs within 0.2 × the skin (0.04·R) of touching: at gaps of
-        // 0.1·R neither pair, so none can touch before they are built again; at 0.02·R both,
-        // the same sums as the candidates' (the pairs in the same order).
-        assert_eq!(of_near(&w), None);
-        let gap = 2.0 * R + 0.02 * R;
-        let close = world(
-            &[
-                vec![Vec3::new(-gap, 0.0, 0.0)],
-                vec![Vec3::zeros()],
-                vec![Vec3::new(gap, 0.0, 0.0)],
-            ],
-            vec![],
-            None,
-        );
-        assert_eq!(of_near(&close), of_candidates(&close));
-        assert_eq!(of_near(&close).map(|c| c.dt), Some(c.dt));
+        // At gaps of 0.1·R neither pair is near, so none can touch before the near lists are
+        // built again; the contacts' rule still counts the stiffest candidate.
+        let apart = spheres(0.1 * R);
+        assert_eq!(of_near(&apart), None);
+        assert_eq!(of_contacts(&apart), Some(touching));
     }
 
     #[test]

@@ -213,7 +213,7 @@ pub enum DtRule {
 impl DtRule {
     /// True when the step from consolidation on comes from the contacts.
     pub fn from_contacts(&self) -> bool {
-        *self != DtRule::Bound
+        !self.is_bound()
     }
 
     pub fn is_bound(&self) -> bool {

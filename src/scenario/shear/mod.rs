@@ -363,10 +363,7 @@ pub fn prepare_resumable(
                 l.steps,
                 reached * 1e3,
                 target * 1e3,
-                l.adaptive_steps.map_or(String::new(), |a| format!(
-                    ", dt {:.3e}–{:.3e} s, mean {:.3e} s (the bound's at {} list builds)",
-                    a.dt_min, a.dt_max, a.dt_mean, a.floored_builds
-                ))
+                l.adaptive_steps.map_or(String::new(), |a| format!(", {a}"))
             ),
             (k + 1) as f64 / s.layers as f64,
         );

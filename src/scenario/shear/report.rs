@@ -206,10 +206,8 @@ pub fn summary_text(s: &Summary) -> String {
             } else {
                 ""
             },
-            l.adaptive_steps.map_or(String::new(), |a| format!(
-                "; {} steps of {:.3e}–{:.3e} s, mean {:.3e} s (the bound's taken at {} list builds)",
-                l.steps, a.dt_min, a.dt_max, a.dt_mean, a.floored_builds
-            ))
+            l.adaptive_steps
+                .map_or(String::new(), |a| format!("; {} steps, {a}", l.steps))
         );
     }
     let _ = writeln!(

@@ -112,6 +112,16 @@ pub struct AdaptiveSteps {
     pub floored_builds: u64,
 }
 
+impl std::fmt::Display for AdaptiveSteps {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        write!(
+            f,
+            "dt {:.3e}–{:.3e} s, mean {:.3e} s (the bound's taken at {} list builds)",
+            self.dt_min, self.dt_max, self.dt_mean, self.floored_builds
+        )
+    }
+}
+
 /// Per-body bookkeeping the analysis needs.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct BodyInfo {
