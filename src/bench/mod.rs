@@ -178,6 +178,8 @@ struct OurTiming {
     boundary: (usize, usize),
     /// Near-list builds in the timed steps, and the near list at the end.
     near_builds: u64,
+    /// Steps of the timed loop whose list test took the exact pass (see `engine::reach`).
+    exact_tests: u64,
     /// Plans of the threads' blocks in the timed steps, and each block's kernel work in the
     /// last step.
     block_plans: u64,
@@ -206,6 +208,7 @@ fn time_ours(
                 sc.step(&mut w, &mut servo);
             }
             let (r0, n0, b0) = (w.stats.rebuilds, w.stats.near_builds, w.stats.block_plans);
+            let e0 = w.stats.exact_tests;
             let counter = count.then(alloc::Counter::start);
             let t0 = Instant::now();
             for _ in 0..steps {
@@ -216,6 +219,7 @@ fn time_ours(
             let rebuilds = w.stats.rebuilds - r0;
             let near_builds = w.stats.near_builds - n0;
             let block_plans = w.stats.block_plans - b0;
+            let exact_tests = w.stats.exact_tests - e0;
             // The same stages as World::step, each timed (a clock read costs ~25 ns, a step ms).
             let stage_steps = (steps / 4).max(10);
             let mut st = Stages::default();
@@ -258,6 +262,7 @@ fn time_ours(
                 rebuilds,
                 boundary: w.boundary_spheres(),
                 near_builds,
+                exact_tests,
                 block_plans,
                 block_work: w.block_work().to_vec(),
                 near: w.near_lists(),
@@ -789,7 +794,7 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
             let pct = |x: f64| 100.0 * x / tot;
             writeln!(
                 rep,
-                "{}, full step / kernel = {:.2}; traffic floor at the copy bandwidth {:.3e}; stages over {} steps: lists {:.1} %, sphere contacts {:.1} %, walls {:.1} %, bonds {:.1} %, sums{} {:.1} %, integration {:.1} % (timed loop {:.3e} sphere-steps/s); sums made in the kernels for all but {} of {} spheres (at the edges of the threads' blocks, added from the blocks' spills); {} list rebuilds in the {} timed steps; near lists: {:.2} sphere pairs per sphere visited by the kernel ({}), {} near builds; {} plans of the threads' blocks, kernel work per block {} (visited pairs + {} × touching ones); allocations: {}",
+                "{}, full step / kernel = {:.2}; traffic floor at the copy bandwidth {:.3e}; stages over {} steps: lists {:.1} %, sphere contacts {:.1} %, walls {:.1} %, bonds {:.1} %, sums{} {:.1} %, integration {:.1} % (timed loop {:.3e} sphere-steps/s); sums made in the kernels for all but {} of {} spheres (at the edges of the threads' blocks, added from the blocks' spills); {} list rebuilds in the {} timed steps, {} list tests by the exact pass over the spheres (the others by the bodies' bound); near lists: {:.2} sphere pairs per sphere visited by the kernel ({}), {} near builds; {} plans of the threads' blocks, kernel work per block {} (visited pairs + {} × touching ones); allocations: {}",
                 kernel_lead(o.threads, o.kernel_rate),
                 o.kernel_rate / o.rate,
                 bw / bytes,
@@ -806,6 +811,7 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
                 o.boundary.1,
                 o.rebuilds,
                 opts.steps,
+                o.exact_tests,
                 o.near.pairs as f64 / n as f64,
                 if o.near.all_until_rebuild {
                     "every pair: the last near lists did not last long enough to pay".into()
@@ -881,7 +887,13 @@ pub fn memory_bytes(w: &World) -> usize {
     let bonds = size_of_val(&w.bonds.pairs[..])
         + size_of_val(&w.bonds.state[..])
         + size_of_val(&w.bonds.out[..]);
-    spheres + bodies + lists(&w.contacts) + lists(&w.wall_contacts) + index + bonds
+    spheres
+        + bodies
+        + lists(&w.contacts)
+        + lists(&w.wall_contacts)
+        + index
+        + bonds
+        + w.workspace_bytes()
 }
 
 /// What the paper-scale estimate takes from a dense shear scenario (P, else D).

@@ -10,8 +10,10 @@ pub mod contacts;
 pub mod grid;
 pub mod health;
 pub mod integrate;
+pub mod reach;
 pub mod state;
 pub mod timestep;
+pub mod touched;
 pub mod wall;
 pub mod world;
 

@@ -4,7 +4,7 @@ use super::contacts::{Blocks, Contribution, Gate, PairList, SphereIndex, Spilled
 use super::integrate::{self, KineticEnergy};
 use super::state::State;
 use super::wall::Wall;
-use super::{grain, grid, Vec3};
+use super::{grain, grid, reach, touched, Vec3};
 use crate::physics::bond::parallel_bond::{self as pbond, BondParams, BondState};
 use crate::physics::contact::{self, Geometry, PairLaw, Springs};
 use rayon::prelude::*;
@@ -79,6 +79,10 @@ pub struct Stats {
     /// differs between thread counts: not saved.
     #[serde(skip)]
     pub block_plans: u64,
+    /// Steps whose list test took the exact pass over the spheres, the bodies' bound
+    /// ([`super::reach`]) not sufficing (bookkeeping of the speed: not saved).
+    #[serde(skip)]
+    pub exact_tests: u64,
     pub kinetic: Vec<KineticEnergy>,
 }
 
@@ -155,6 +159,23 @@ pub struct World {
     /// it, not by the current setting, which may have been changed by hand since.
     #[serde(skip)]
     near_built: f64,
+    /// The bodies' poses at the last Verlet and near builds, and the bound on the spheres'
+    /// moves since then taken after the last placing of the members, tagged with the step and
+    /// the build counts it is for ([`super::reach`]; workspace).
+    #[serde(skip)]
+    reach_verlet: reach::Snapshot,
+    #[serde(skip)]
+    reach_near: reach::Snapshot,
+    #[serde(skip)]
+    reach_bound: Option<BoundFor>,
+    /// The spheres the current near lists and bonds can give a contribution
+    /// ([`touched`]; workspace).
+    #[serde(skip)]
+    touched: touched::Touched,
+    /// The sums were last zeroed (all, or the touched ones) for this state of the lists: every
+    /// sphere the lists cannot touch holds +0 until they change.
+    #[serde(skip)]
+    zeroed_for: Option<touched::Tag>,
 }
 
 /// The default width of the near lists, a fraction of the skin: on bench scenario A (skin
@@ -193,6 +214,10 @@ pub struct NearLists {
     /// last long enough to pay for their build.
     pub all_until_rebuild: bool,
 }
+
+/// The bodies' bound on the spheres' moves since the Verlet and near builds, and the step,
+/// Verlet builds and near builds it was taken for ([`reach`]).
+type BoundFor = ((u64, u64, u64), (f64, f64));
 
 /// How far the spheres and walls have moved since the Verlet and the near lists were built.
 struct Moved {
@@ -304,6 +329,11 @@ impl World {
             near_all: false,
             near_step: 0,
             near_built: f64::INFINITY,
+            reach_verlet: reach::Snapshot::default(),
+            reach_near: reach::Snapshot::default(),
+            reach_bound: None,
+            touched: touched::Touched::default(),
+            zeroed_for: None,
         }
     }
 
@@ -372,6 +402,15 @@ impl World {
                 )
             })
             .reduce(|| (0.0, 0.0), |a, b| (a.0.max(b.0), a.1.max(b.1)));
+        self.with_walls(
+            if built { sq.sqrt() } else { f64::INFINITY },
+            if near { sq_near.sqrt() } else { f64::INFINITY },
+        )
+    }
+
+    /// The spheres' moves `sphere` and `sphere_near` since the Verlet and near builds, with the
+    /// walls' since then.
+    fn with_walls(&self, sphere: f64, sphere_near: f64) -> Moved {
         let wall = |from: &[Vec3]| {
             if from.len() != self.walls.len() {
                 return f64::INFINITY;
@@ -383,10 +422,22 @@ impl World {
                 .fold(0.0, f64::max)
         };
         Moved {
-            sphere: if built { sq.sqrt() } else { f64::INFINITY },
+            sphere,
             wall: wall(&self.build_wall_disp),
-            sphere_near: if near { sq_near.sqrt() } else { f64::INFINITY },
+            sphere_near,
             wall_near: wall(&self.near_wall_disp),
+        }
+    }
+
+    /// The moves since the builds from the bodies' bound ([`reach`]), if it was taken for this
+    /// step's positions and the current lists: at least what [`Self::moved`] gives.
+    fn moved_bound(&self) -> Option<Moved> {
+        let n = self.state.spheres.len();
+        let lists = (self.built && self.build_pos.len() == n) && self.near_pos.len() == n;
+        let tag = (self.step, self.stats.rebuilds, self.stats.near_builds);
+        match self.reach_bound {
+            Some((at, (sphere, near))) if lists && at == tag => Some(self.with_walls(sphere, near)),
+            _ => None,
         }
     }
 
@@ -455,6 +506,7 @@ impl World {
             });
         }
         self.near_pos.clone_from(&sp.pos);
+        self.reach_near.take(&self.state.bodies, &sp.pos, &sp.local);
         self.near_wall_disp.clear();
         self.near_wall_disp
             .extend(self.walls.iter().map(|w| w.displacement));
@@ -513,6 +565,8 @@ impl World {
         // Near lists are tried again with every Verlet list.
         self.near_all = false;
         self.build_pos.clone_from(&sp.pos);
+        self.reach_verlet
+            .take(&self.state.bodies, &sp.pos, &sp.local);
         self.build_wall_disp = self.walls.iter().map(|w| w.displacement).collect();
         self.built = true;
         self.stats.rebuilds += 1;
@@ -549,7 +603,15 @@ impl World {
         if self.blocks.drifted(&self.block_work) {
             self.blocks.threads = 0;
         }
-        let m = self.moved();
+        // The bodies' bound decides only when it asks for no build, which the exact test would
+        // then not ask for either (it is never larger): the builds are the exact test's.
+        let m = match self.moved_bound() {
+            Some(m) if !self.needs_rebuild(&m) && self.near_fits(&m) => m,
+            _ => {
+                self.stats.exact_tests += 1;
+                self.moved()
+            }
+        };
         if self.needs_rebuild(&m) {
             self.rebuild_lists();
         }
@@ -599,13 +661,37 @@ impl World {
     pub fn sphere_forces(&mut self) {
         self.check_near();
         self.check_index();
+        let tag = self.touch_tag();
+        if !self.touched.is_for(tag) {
+            let (ss, sw) = (&self.contacts, &self.wall_contacts);
+            self.touched.find(
+                tag,
+                self.state.spheres.len(),
+                &self.state.bodies,
+                (&ss.pairs, ss.near_pairs()),
+                (&sw.pairs, sw.near_pairs()),
+                &self.bonds.pairs,
+            );
+        }
+        // Only the touched sums are zeroed when the others still hold the +0 of a zeroing for
+        // the same lists: nothing but the kernels over these lists, the bonds (touched) and
+        // the gather (+0 for them) has written a sum since.
+        let sparse = self.touched.sparse && self.zeroed_for == Some(tag);
+        self.zeroed_for = Some(tag);
         let dt = self.params.dt;
         let materials = &self.materials;
         let live = &mut self.index.ss_live;
         let blocks = &self.blocks;
         let (kin, force, torque) = Kin::with_sums(&mut self.state);
-        force.fill(Vec3::zeros());
-        torque.fill(Vec3::zeros());
+        if sparse {
+            for &s in &self.touched.spheres {
+                force[s as usize] = Vec3::zeros();
+                torque[s as usize] = Vec3::zeros();
+            }
+        } else {
+            force.fill(Vec3::zeros());
+            torque.fill(Vec3::zeros());
+        }
         // Room for the most each block can spill, and half as much again: the blocks are cut
         // anew at every near build, and the room they need moves with the cut (on scenario P,
         // room for just the most each plan needed reallocated once in 600 steps). A world's
@@ -720,7 +806,9 @@ impl World {
 
     /// True when the per-sphere sums are, bit for bit, what a gather of every sphere's
     /// contributions in list order gives (the check of the sums the kernels make, see
-    /// [`Self::sphere_forces`]). Valid between [`Self::compute_forces`] and [`Self::integrate`].
+    /// [`Self::sphere_forces`]), and the bodies' sums what every member added in order gives
+    /// (the check of the clumps' sums over their touched members only). Valid between
+    /// [`Self::compute_forces`] and [`Self::integrate`].
     pub fn sums_agree(&self) -> bool {
         let mut sp = self.state.spheres.clone();
         Self::gather(
@@ -735,8 +823,19 @@ impl World {
                 .map(|x| [x.x.to_bits(), x.y.to_bits(), x.z.to_bits()])
                 .collect()
         };
+        let mut bd = self.state.bodies.clone();
+        Self::body_sums(&mut bd, &sp, None, &self.external);
+        let b = &self.state.bodies;
         bits(&sp.force) == bits(&self.state.spheres.force)
             && bits(&sp.torque) == bits(&self.state.spheres.torque)
+            && bits(&bd.force) == bits(&b.force)
+            && bits(&bd.torque) == bits(&b.torque)
+    }
+
+    /// Heap bytes of the bodies' snapshots at the builds and of the touched spheres
+    /// ([`reach`], [`touched`]).
+    pub fn workspace_bytes(&self) -> usize {
+        self.reach_verlet.bytes() + self.reach_near.bytes() + self.touched.bytes()
     }
 
     /// Spheres whose sums are added from the blocks' spills rather than in the kernels (the
@@ -810,6 +909,15 @@ impl World {
         self.place_members();
         self.time += dt;
         self.step += 1;
+        // Right after the placing, so the bound covers the positions the next test would read.
+        let b = &self.state.bodies;
+        self.reach_bound = reach::bound(
+            b,
+            self.state.spheres.len(),
+            &self.reach_verlet,
+            &self.reach_near,
+        )
+        .map(|m| ((self.step, self.stats.rebuilds, self.stats.near_builds), m));
     }
 
     /// The bare sphere–sphere contact kernel over the current list (no rebuild, no sums, no
@@ -857,9 +965,22 @@ impl World {
         }
     }
 
+    /// The state of the lists a [`touched::Touched`] describes.
+    fn touch_tag(&self) -> touched::Tag {
+        (
+            self.stats.rebuilds,
+            self.stats.near_builds,
+            self.state.spheres.len(),
+            self.state.bodies.len(),
+            self.bonds.pairs.len(),
+        )
+    }
+
     /// Sums contact contributions per sphere, then per body, in a fixed order.
     fn accumulate(&mut self) {
         self.check_index();
+        let tag = self.touch_tag();
+        let touched = self.zeroed_for == Some(tag) && self.touched.is_for(tag);
         let sp = &mut self.state.spheres;
         let ix = &self.index;
         let (cout, wout, bout) = (&self.contacts.out, &self.wall_contacts.out, &self.bonds.out);
@@ -902,15 +1023,30 @@ impl World {
             wall.force -= o.force;
             wall.moment += o.torque2;
         }
-        let bd = &mut self.state.bodies;
+        // A clump adds only its touched members when the others hold +0 (see `touched`): the
+        // lists are those the sums were zeroed for, and the touched spheres were found for them.
+        let touched = touched.then_some(&self.touched);
+        Self::body_sums(&mut self.state.bodies, sp, touched, &self.external);
+    }
+
+    /// Each body's force and moment about its centre from its members' sums, in member order,
+    /// then the external loads; of a clump only the `touched` members when given (the others
+    /// must hold +0: see [`touched`]).
+    fn body_sums(
+        bd: &mut crate::engine::state::Bodies,
+        sp: &crate::engine::state::Spheres,
+        touched: Option<&touched::Touched>,
+        external: &[(u32, Vec3, Vec3)],
+    ) {
         let (spos, sforce, storque) = (&sp.pos, &sp.force, &sp.torque);
         bd.force
             .par_iter_mut()
             .zip(bd.torque.par_iter_mut())
             .zip(bd.members.par_iter())
             .zip(bd.pos.par_iter())
+            .enumerate()
             .with_min_len(grain::BODIES)
-            .for_each(|(((f, t), &(first, n)), x)| {
+            .for_each(|(b, (((f, t), &(first, n)), x))| {
                 if n == 1 {
                     *f = sforce[first as usize];
                     *t = storque[first as usize];
@@ -918,14 +1054,18 @@ impl World {
                 }
                 let mut fs = Vec3::zeros();
                 let mut ts = Vec3::zeros();
-                for s in first as usize..(first + n) as usize {
+                let mut add = |s: usize| {
                     fs += sforce[s];
                     ts += (spos[s] - x).cross(&sforce[s]) + storque[s];
+                };
+                match touched {
+                    Some(t) => t.of(b).iter().for_each(|&s| add(s as usize)),
+                    None => (first as usize..(first + n) as usize).for_each(add),
                 }
                 *f = fs;
                 *t = ts;
             });
-        for &(b, f, m) in &self.external {
+        for &(b, f, m) in external {
             bd.force[b as usize] += f;
             bd.torque[b as usize] += m;
         }

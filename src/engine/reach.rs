@@ -1,0 +1,223 @@
+//! How far the spheres have moved since the lists were built, bounded body by body.
+//!
+//! The Verlet and near lists stay valid while no sphere has moved more than part of their
+//! margin since their build. The exact test takes one distance per sphere
+//! ([`super::world::World::update_lists`]), a pass over every sphere's three positions (now, at
+//! the Verlet build, at the near build) each step. A rigid body's members move with it: a
+//! member at arm `l` from the centre of mass has moved by `ΔX + (R(q) − R(q₀))·l`, at most
+//! `|ΔX| + 2|sin(θ/2)|·|l|` for a rotation θ since the build, and `|sin(θ/2)|` is the norm of
+//! the imaginary part of `q·q₀⁻¹`. One bound per body covers all its members: on the paper
+//! grains (~25 spheres each, 4,264 bodies for 56,246 spheres on bench scenario P) one
+//! evaluation per 13 spheres.
+//!
+//! The bound only ever says "nothing needs building"; whenever it does not, the exact test
+//! decides. Every build therefore happens at the step the exact test alone would make it, and
+//! the run (lists, builds, the adaptive time step fed by them, every result) is bit for bit the
+//! run without the bound. That needs the bound to be at least every distance the exact test
+//! computes, rounding included:
+//! - it is taken right after the members were placed from their bodies' poses
+//!   ([`super::world::World::integrate`]), so the spheres are where the poses put them;
+//! - at a build, each body records how far its members' build positions lie from where its
+//!   recorded pose places them (`off`; 0 unless a pose was changed by hand without placing its
+//!   members, in which case the bound grows by it);
+//! - positions are `X + q·l` in floating point, rounded by a few units of the last place of
+//!   `|X| + |l|` at either time; the bound adds 10⁻¹³ of that and 10⁻¹² of itself, more than a
+//!   thousand times those roundings, and ~10⁻¹⁰ of the margins they are compared with on the
+//!   presets (skins of micrometres to millimetres in boxes of centimetres).
+
+use super::state::Bodies;
+use super::{grain, Quat, Vec3};
+use rayon::prelude::*;
+
+/// Relative and absolute (per metre of `|X| + |l|`) allowance for the rounding of the
+/// positions and of the bound itself; see the module documentation for their size.
+const RELATIVE: f64 = 1e-12;
+const ABSOLUTE: f64 = 1e-13;
+
+/// The bodies' poses at a build of the lists (workspace of the world, not saved).
+#[derive(Debug, Clone, Default)]
+pub struct Snapshot {
+    pos: Vec<Vec3>,
+    ori: Vec<Quat>,
+    /// Largest arm `|l|` of the body's members.
+    arm: Vec<f64>,
+    /// Largest distance of a member's position at the build from where the recorded pose
+    /// places it (0 when the members were placed from the poses).
+    off: Vec<f64>,
+    /// Spheres at the build.
+    spheres: usize,
+}
+
+impl Snapshot {
+    /// Records the bodies' poses beside the sphere positions `pos` of a build.
+    pub fn take(&mut self, b: &Bodies, pos: &[Vec3], local: &[Vec3]) {
+        self.pos.clone_from(&b.pos);
+        self.ori.clone_from(&b.ori);
+        self.spheres = pos.len();
+        let n = b.len();
+        self.arm.resize(n, 0.0);
+        self.off.resize(n, 0.0);
+        self.arm
+            .par_iter_mut()
+            .zip(self.off.par_iter_mut())
+            .enumerate()
+            .with_min_len(grain::BODIES)
+            .for_each(|(k, (arm, off))| {
+                let (first, m) = b.members[k];
+                let (x, q) = (b.pos[k], b.ori[k]);
+                let (mut a, mut o) = (0.0f64, 0.0f64);
+                for s in first as usize..(first + m) as usize {
+                    // Where World::place_members puts the member.
+                    let placed = if m == 1 {
+                        x
+                    } else {
+                        x + q.transform_vector(&local[s])
+                    };
+                    a = a.max(local[s].norm());
+                    o = o.max((pos[s] - placed).norm());
+                }
+                (*arm, *off) = (if m == 1 { 0.0 } else { a }, o);
+            });
+    }
+
+    /// Heap bytes of its arrays.
+    pub fn bytes(&self) -> usize {
+        use std::mem::size_of_val;
+        size_of_val(&self.pos[..])
+            + size_of_val(&self.ori[..])
+            + size_of_val(&self.arm[..])
+            + size_of_val(&self.off[..])
+    }
+
+    /// True when the snapshot describes these bodies and spheres.
+    fn fits(&self, b: &Bodies, spheres: usize) -> bool {
+        self.spheres == spheres && self.pos.len() == b.len() && self.arm.len() == b.len()
+    }
+}
+
+/// The largest move of any member since each of two snapshots, bounded from the bodies' poses
+/// (`None` if either snapshot does not describe the current bodies).
+pub fn bound(b: &Bodies, spheres: usize, verlet: &Snapshot, near: &Snapshot) -> Option<(f64, f64)> {
+    if !verlet.fits(b, spheres) || !near.fits(b, spheres) {
+        return None;
+    }
+    let one = |s: &Snapshot, k: usize| {
+        let x = b.pos[k];
+        let arm = s.arm[k];
+        let turn = if arm > 0.0 {
+            2.0 * (b.ori[k] * s.ori[k].inverse()).imag().norm() * arm
+        } else {
+            0.0
+        };
+        ((x - s.pos[k]).norm() + turn + s.off[k]) * (1.0 + RELATIVE) + ABSOLUTE * (x.norm() + arm)
+    };
+    let (v, n) = (0..b.len())
+        .into_par_iter()
+        .with_min_len(grain::BODIES)
+        .map(|k| (one(verlet, k), one(near, k)))
+        .reduce(|| (0.0, 0.0), |a, c| (a.0.max(c.0), a.1.max(c.1)));
+    Some((v, n))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::clump::{self, InertiaRule};
+    use crate::engine::state::{BodySpec, State};
+    use rand::{Rng, SeedableRng};
+
+    /// A clump of 9 spheres far from the origin (so the positions' rounding is that of a box
+    /// of centimetres), a single sphere, and a clump of 2.
+    fn state() -> State {
+        let mut st = State::default();
+        let at = Vec3::new(0.031, -0.017, 0.012);
+        let mut add = |members: Vec<Vec3>| {
+            let spec = BodySpec {
+                spheres: members.iter().map(|&c| (at + c, 2e-4)).collect(),
+                material: 0,
+                velocity: Vec3::zeros(),
+                omega: Vec3::zeros(),
+                blocked: 0,
+            };
+            let p = clump::mass_properties(&spec.spheres, 2650.0, InertiaRule::SumOfMembers);
+            st.add_body(&spec, &p);
+        };
+        add((0..9)
+            .map(|k| Vec3::new(1e-4 * k as f64, 3e-5 * (k * k) as f64, -2e-5 * k as f64))
+            .collect());
+        add(vec![Vec3::new(1e-3, 1e-3, 0.0)]);
+        add(vec![Vec3::new(0.0, 2e-3, 0.0), Vec3::new(3e-4, 2e-3, 1e-4)]);
+        st
+    }
+
+    fn largest_move(a: &[Vec3], b: &[Vec3]) -> f64 {
+        a.iter()
+            .zip(b)
+            .map(|(p, q)| (p - q).norm())
+            .fold(0.0, f64::max)
+    }
+
+    /// After random moves and turns, large and down to a few units of the last place, the
+    /// bound is never below the largest move the exact test computes from the placed spheres,
+    /// and for moves without turns it is that move to within its allowance. Fails if the turn
+    /// term is left out (or halved), or the rounding allowance dropped: the 10⁻¹⁸ m moves then
+    /// come out below the exact test's.
+    #[test]
+    fn the_bound_covers_every_members_move_rounding_included() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+        for trial in 0..2000 {
+            let mut st = state();
+            let (n, at_build) = (st.spheres.len(), st.spheres.pos.clone());
+            let mut snap = Snapshot::default();
+            snap.take(&st.bodies, &at_build, &st.spheres.local);
+            snap.off.iter().for_each(|&o| assert_eq!(o, 0.0));
+            let scale = 10f64.powf(rng.gen_range(-18.0..-4.0));
+            let turns = trial % 2 == 0;
+            for b in 0..st.bodies.len() {
+                let d = Vec3::new(rng.gen(), rng.gen(), rng.gen()) - Vec3::repeat(0.5);
+                st.bodies.pos[b] += d * scale;
+                if turns {
+                    let axis = Vec3::new(rng.gen(), rng.gen(), rng.gen()) - Vec3::repeat(0.5);
+                    let q = Quat::from_scaled_axis(axis * scale * 1e3);
+                    st.bodies.ori[b] = q * st.bodies.ori[b];
+                }
+            }
+            st.update_all_members();
+            let exact = largest_move(&st.spheres.pos, &at_build);
+            let (v, near) = bound(&st.bodies, n, &snap, &snap).expect("snapshots fit");
+            assert_eq!(v, near);
+            assert!(
+                v >= exact,
+                "trial {trial}: bound {v:e} below the move {exact:e}"
+            );
+            if !turns {
+                let slack = ABSOLUTE * 0.05 + RELATIVE * exact;
+                assert!(
+                    v <= exact * (1.0 + 1e-6) + 2.0 * slack,
+                    "{v:e} against {exact:e}"
+                );
+            }
+        }
+    }
+
+    /// A pose changed without placing the members at a build is counted (`off`), and a
+    /// snapshot of other bodies or spheres gives no bound.
+    #[test]
+    fn members_away_from_their_pose_at_the_build_are_counted() {
+        let mut st = state();
+        st.bodies.pos[0] += Vec3::new(2e-5, 0.0, 0.0); // members not placed
+        let (n, at_build) = (st.spheres.len(), st.spheres.pos.clone());
+        let mut snap = Snapshot::default();
+        snap.take(&st.bodies, &at_build, &st.spheres.local);
+        assert!((snap.off[0] - 2e-5).abs() < 1e-15, "{:e}", snap.off[0]);
+        st.update_all_members(); // the members follow: each has moved by 2e-5
+        let exact = largest_move(&st.spheres.pos, &at_build);
+        assert!((exact - 2e-5).abs() < 1e-15);
+        let (v, _) = bound(&st.bodies, n, &snap, &snap).unwrap();
+        assert!(v >= exact && v < exact + 1e-12, "{v:e}");
+        assert!(bound(&st.bodies, n + 1, &snap, &snap).is_none());
+        let mut more = st.clone();
+        more.bodies.pos.push(Vec3::zeros());
+        assert!(bound(&more.bodies, n, &snap, &snap).is_none());
+    }
+}
