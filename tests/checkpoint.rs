@@ -80,9 +80,26 @@ fn run_to_end(args: &[&str], threads: &str) -> std::process::Output {
 
 #[test]
 fn killed_runs_resume_bit_identical_to_an_uninterrupted_run() {
-    let root = scratch("kill");
+    killed_runs_resume(CONFIG, "kill");
+}
+
+/// The same under `run.dt_rule = "adaptive"`: each layer's compaction sets its step at every
+/// near-list build and goes back to the bound's after the layer, where the preparation's
+/// checkpoints are taken; from consolidation on the step is the contacts' of the consolidation's
+/// start, carried in the checkpoint. The resumed run must take the uninterrupted run's steps
+/// and give its outputs bit for bit.
+#[test]
+fn killed_runs_resume_bit_identical_under_the_adaptive_step() {
+    killed_runs_resume(
+        &format!("{CONFIG}dt_rule = \"adaptive\"\n"),
+        "kill-adaptive",
+    );
+}
+
+fn killed_runs_resume(config: &str, name: &str) {
+    let root = scratch(name);
     let cfg = root.join("micro.toml");
-    std::fs::write(&cfg, CONFIG).unwrap();
+    std::fs::write(&cfg, config).unwrap();
     let cfg_s = cfg.to_str().unwrap();
 
     // The uninterrupted run, without checkpoints: saving must not disturb the run either.
