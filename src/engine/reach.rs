@@ -46,6 +46,8 @@ pub struct Snapshot {
     off: Vec<f64>,
     /// Spheres at the build.
     spheres: usize,
+    /// The largest `|X| + |l|` of a body at the build (the scale of the positions' rounding).
+    reach: f64,
 }
 
 impl Snapshot {
@@ -78,6 +80,9 @@ impl Snapshot {
                 }
                 (*arm, *off) = (if m == 1 { 0.0 } else { a }, o);
             });
+        self.reach = (self.pos.iter().zip(&self.arm))
+            .map(|(x, a)| x.norm() + a)
+            .fold(0.0, f64::max);
     }
 
     /// Heap bytes of its arrays.
@@ -101,22 +106,35 @@ pub fn bound(b: &Bodies, spheres: usize, verlet: &Snapshot, near: &Snapshot) -> 
     if !verlet.fits(b, spheres) || !near.fits(b, spheres) {
         return None;
     }
+    // Per body: the square of its move if it has one sphere at its centre (a square root for
+    // the largest only), else its members' largest move. The turn's `|sin(θ/2)|`, the norm of
+    // the imaginary part of `Δq = q·q₀⁻¹`, is at most `|Δq − 1| = |q − q₀|`, and at most
+    // `|q + q₀|` (the same rotation through −q₀): four differences instead of a product.
     let one = |s: &Snapshot, k: usize| {
-        let x = b.pos[k];
-        let arm = s.arm[k];
-        let turn = if arm > 0.0 {
-            2.0 * (b.ori[k] * s.ori[k].inverse()).imag().norm() * arm
-        } else {
-            0.0
-        };
-        ((x - s.pos[k]).norm() + turn + s.off[k]) * (1.0 + RELATIVE) + ABSOLUTE * (x.norm() + arm)
+        let d2 = (b.pos[k] - s.pos[k]).norm_squared();
+        let (arm, off) = (s.arm[k], s.off[k]);
+        if arm == 0.0 && off == 0.0 {
+            return (d2, 0.0);
+        }
+        let (q, q0) = (b.ori[k].coords, s.ori[k].coords);
+        let turn = (q - q0).norm_squared().min((q + q0).norm_squared()).sqrt();
+        (0.0, d2.sqrt() + 2.0 * turn * arm + off)
     };
+    let most = |a: (f64, f64), c: (f64, f64)| (a.0.max(c.0), a.1.max(c.1));
     let (v, n) = (0..b.len())
         .into_par_iter()
         .with_min_len(grain::BODIES)
         .map(|k| (one(verlet, k), one(near, k)))
-        .reduce(|| (0.0, 0.0), |a, c| (a.0.max(c.0), a.1.max(c.1)));
-    Some((v, n))
+        .reduce(
+            || ((0.0, 0.0), (0.0, 0.0)),
+            |a, c| (most(a.0, c.0), most(a.1, c.1)),
+        );
+    // The rounding allowance of every body at once: at most `|X| + |l| ≤ reach + move`.
+    let total = |s: &Snapshot, (d2, m): (f64, f64)| {
+        let m = d2.sqrt().max(m);
+        m * (1.0 + RELATIVE + ABSOLUTE) + ABSOLUTE * s.reach
+    };
+    Some((total(verlet, v), total(near, n)))
 }
 
 #[cfg(test)]

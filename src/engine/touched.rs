@@ -1,17 +1,10 @@
 //! The spheres that can receive a contribution between two near builds.
 //!
 //! A sphere gets a contribution only from a pair the kernels visit (the sphere and wall near
-//! lists) or from a bond. The others keep the zero their sums start from: on bench scenario P
-//! (the paper grains) 30,739 of 56,246 spheres, most of them inside their grains. Zeroing the
-//! sums and adding a clump's members into its body's force and moment need then only the
-//! touched spheres ([`super::world::World::sphere_forces`], `accumulate`).
-//!
-//! Bit for bit: a sum that starts from +0 and adds floating-point numbers is never −0 (`x + y`
-//! rounds an exact zero to +0, and only `−0 + −0` is −0), and adding +0 to a number that is not
-//! −0 leaves it unchanged. An untouched member adds `(x_s − X) × 0 + 0` to its body's moment,
-//! each component `±0 + 0 = +0`, and `0` to its force: leaving it out changes no bit.
-
-use super::state::Bodies;
+//! lists) or from a bond. The others keep the +0 their sums were last zeroed to: on bench
+//! scenario P (the paper grains) 30,739 of 56,246 spheres, most of them inside their grains.
+//! While the lists stay the same, zeroing the sums at the start of a step needs only the touched
+//! spheres ([`super::world::World::sphere_forces`]); the first step of new lists zeroes all.
 
 /// The touched spheres of the current near lists and bonds (workspace of the world).
 #[derive(Debug, Clone, Default)]
@@ -20,10 +13,6 @@ pub struct Touched {
     tag: Option<Tag>,
     /// Touched spheres, ascending.
     pub spheres: Vec<u32>,
-    /// The touched members of body `b`: `members[start[b]..start[b + 1]]`, ascending (none
-    /// listed for a body of one sphere, whose sum is its sphere's).
-    pub members: Vec<u32>,
-    pub start: Vec<u32>,
     /// Fewer than half the spheres are touched: zeroing only them pays.
     pub sparse: bool,
     mark: Vec<bool>,
@@ -44,7 +33,6 @@ impl Touched {
         &mut self,
         tag: Tag,
         n: usize,
-        bodies: &Bodies,
         (ss, ss_near): (&[(u32, u32)], &[u32]),
         (sw, sw_near): (&[(u32, u32)], &[u32]),
         bonds: &[(u32, u32)],
@@ -66,16 +54,6 @@ impl Touched {
         self.spheres.clear();
         self.spheres
             .extend((0..n as u32).filter(|&s| self.mark[s as usize]));
-        self.members.clear();
-        self.start.clear();
-        self.start.push(0);
-        for &(first, m) in &bodies.members {
-            if m > 1 {
-                self.members
-                    .extend((first..first + m).filter(|&s| self.mark[s as usize]));
-            }
-            self.start.push(self.members.len() as u32);
-        }
         self.sparse = 2 * self.spheres.len() < n;
         self.tag = Some(tag);
     }
@@ -83,15 +61,6 @@ impl Touched {
     /// Heap bytes of its arrays.
     pub fn bytes(&self) -> usize {
         use std::mem::size_of_val;
-        size_of_val(&self.spheres[..])
-            + size_of_val(&self.members[..])
-            + size_of_val(&self.start[..])
-            + size_of_val(&self.mark[..])
-    }
-
-    /// The touched members of body `b`.
-    #[inline]
-    pub fn of(&self, b: usize) -> &[u32] {
-        &self.members[self.start[b] as usize..self.start[b + 1] as usize]
+        size_of_val(&self.spheres[..]) + size_of_val(&self.mark[..])
     }
 }

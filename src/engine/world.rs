@@ -667,7 +667,6 @@ impl World {
             self.touched.find(
                 tag,
                 self.state.spheres.len(),
-                &self.state.bodies,
                 (&ss.pairs, ss.near_pairs()),
                 (&sw.pairs, sw.near_pairs()),
                 &self.bonds.pairs,
@@ -806,8 +805,8 @@ impl World {
 
     /// True when the per-sphere sums are, bit for bit, what a gather of every sphere's
     /// contributions in list order gives (the check of the sums the kernels make, see
-    /// [`Self::sphere_forces`]), and the bodies' sums what every member added in order gives
-    /// (the check of the clumps' sums over their touched members only). Valid between
+    /// [`Self::sphere_forces`], which zero only the touched spheres' sums while the others hold
+    /// +0: a stale sum fails it), and the bodies' sums what their members' give. Valid between
     /// [`Self::compute_forces`] and [`Self::integrate`].
     pub fn sums_agree(&self) -> bool {
         let mut sp = self.state.spheres.clone();
@@ -824,7 +823,7 @@ impl World {
                 .collect()
         };
         let mut bd = self.state.bodies.clone();
-        Self::body_sums(&mut bd, &sp, None, &self.external);
+        Self::body_sums(&mut bd, &sp, &self.external);
         let b = &self.state.bodies;
         bits(&sp.force) == bits(&self.state.spheres.force)
             && bits(&sp.torque) == bits(&self.state.spheres.torque)
@@ -979,8 +978,6 @@ impl World {
     /// Sums contact contributions per sphere, then per body, in a fixed order.
     fn accumulate(&mut self) {
         self.check_index();
-        let tag = self.touch_tag();
-        let touched = self.zeroed_for == Some(tag) && self.touched.is_for(tag);
         let sp = &mut self.state.spheres;
         let ix = &self.index;
         let (cout, wout, bout) = (&self.contacts.out, &self.wall_contacts.out, &self.bonds.out);
@@ -1023,19 +1020,16 @@ impl World {
             wall.force -= o.force;
             wall.moment += o.torque2;
         }
-        // A clump adds only its touched members when the others hold +0 (see `touched`): the
-        // lists are those the sums were zeroed for, and the touched spheres were found for them.
-        let touched = touched.then_some(&self.touched);
-        Self::body_sums(&mut self.state.bodies, sp, touched, &self.external);
+        Self::body_sums(&mut self.state.bodies, sp, &self.external);
     }
 
     /// Each body's force and moment about its centre from its members' sums, in member order,
-    /// then the external loads; of a clump only the `touched` members when given (the others
-    /// must hold +0: see [`touched`]).
+    /// then the external loads. (Adding only the touched members of a clump, the others holding
+    /// +0, gives the same bits but measured no faster on bench scenario P: 258–291 µs a step
+    /// against 228–271 µs, 1 thread.)
     fn body_sums(
         bd: &mut crate::engine::state::Bodies,
         sp: &crate::engine::state::Spheres,
-        touched: Option<&touched::Touched>,
         external: &[(u32, Vec3, Vec3)],
     ) {
         let (spos, sforce, storque) = (&sp.pos, &sp.force, &sp.torque);
@@ -1044,9 +1038,8 @@ impl World {
             .zip(bd.torque.par_iter_mut())
             .zip(bd.members.par_iter())
             .zip(bd.pos.par_iter())
-            .enumerate()
             .with_min_len(grain::BODIES)
-            .for_each(|(b, (((f, t), &(first, n)), x))| {
+            .for_each(|(((f, t), &(first, n)), x)| {
                 if n == 1 {
                     *f = sforce[first as usize];
                     *t = storque[first as usize];
@@ -1054,13 +1047,9 @@ impl World {
                 }
                 let mut fs = Vec3::zeros();
                 let mut ts = Vec3::zeros();
-                let mut add = |s: usize| {
+                for s in first as usize..(first + n) as usize {
                     fs += sforce[s];
                     ts += (spos[s] - x).cross(&sforce[s]) + storque[s];
-                };
-                match touched {
-                    Some(t) => t.of(b).iter().for_each(|&s| add(s as usize)),
-                    None => (first as usize..(first + n) as usize).for_each(add),
                 }
                 *f = fs;
                 *t = ts;
