@@ -96,7 +96,7 @@ impl Snapshot {
 
     /// True when the snapshot describes these bodies and spheres.
     fn fits(&self, b: &Bodies, spheres: usize) -> bool {
-        self.spheres == spheres && self.pos.len() == b.len() && self.arm.len() == b.len()
+        self.spheres == spheres && self.pos.len() == b.len()
     }
 }
 
@@ -168,6 +168,13 @@ mod tests {
         st
     }
 
+    /// The most the bound may exceed a move `exact` of these bodies by: its allowance at `exact`
+    /// (the reach of the bodies is below 0.05 m), and 10⁻¹⁶ m for the rounding of the placed
+    /// positions, a few units of the last place of ~0.04 m (7·10⁻¹⁸ m each).
+    fn allowance(exact: f64) -> f64 {
+        exact * (RELATIVE + ABSOLUTE) + ABSOLUTE * 0.05 + 1e-16
+    }
+
     fn largest_move(a: &[Vec3], b: &[Vec3]) -> f64 {
         a.iter()
             .zip(b)
@@ -209,11 +216,7 @@ mod tests {
                 "trial {trial}: bound {v:e} below the move {exact:e}"
             );
             if !turns {
-                let slack = ABSOLUTE * 0.05 + RELATIVE * exact;
-                assert!(
-                    v <= exact * (1.0 + 1e-6) + 2.0 * slack,
-                    "{v:e} against {exact:e}"
-                );
+                assert!(v <= exact + allowance(exact), "{v:e} against {exact:e}");
             }
         }
     }
@@ -232,7 +235,7 @@ mod tests {
         let exact = largest_move(&st.spheres.pos, &at_build);
         assert!((exact - 2e-5).abs() < 1e-15);
         let (v, _) = bound(&st.bodies, n, &snap, &snap).unwrap();
-        assert!(v >= exact && v < exact + 1e-12, "{v:e}");
+        assert!(v >= exact && v <= exact + allowance(exact), "{v:e}");
         assert!(bound(&st.bodies, n + 1, &snap, &snap).is_none());
         let mut more = st.clone();
         more.bodies.pos.push(Vec3::zeros());

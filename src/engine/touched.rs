@@ -9,7 +9,7 @@
 /// The touched spheres of the current near lists and bonds (workspace of the world).
 #[derive(Debug, Clone, Default)]
 pub struct Touched {
-    /// What they were found for: Verlet and near builds, spheres, bodies, bonds.
+    /// What they were found for: Verlet and near builds, spheres, bonds.
     tag: Option<Tag>,
     /// Touched spheres, ascending.
     pub spheres: Vec<u32>,
@@ -19,7 +19,7 @@ pub struct Touched {
 }
 
 /// The state a [`Touched`] describes.
-pub type Tag = (u64, u64, usize, usize, usize);
+pub type Tag = (u64, u64, usize, usize);
 
 impl Touched {
     /// True when found for `tag`.

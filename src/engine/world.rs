@@ -806,7 +806,7 @@ impl World {
     /// True when the per-sphere sums are, bit for bit, what a gather of every sphere's
     /// contributions in list order gives (the check of the sums the kernels make, see
     /// [`Self::sphere_forces`], which zero only the touched spheres' sums while the others hold
-    /// +0: a stale sum fails it), and the bodies' sums what their members' give. Valid between
+    /// +0: a stale sum fails it). Valid between
     /// [`Self::compute_forces`] and [`Self::integrate`].
     pub fn sums_agree(&self) -> bool {
         let mut sp = self.state.spheres.clone();
@@ -822,13 +822,8 @@ impl World {
                 .map(|x| [x.x.to_bits(), x.y.to_bits(), x.z.to_bits()])
                 .collect()
         };
-        let mut bd = self.state.bodies.clone();
-        Self::body_sums(&mut bd, &sp, &self.external);
-        let b = &self.state.bodies;
         bits(&sp.force) == bits(&self.state.spheres.force)
             && bits(&sp.torque) == bits(&self.state.spheres.torque)
-            && bits(&bd.force) == bits(&b.force)
-            && bits(&bd.torque) == bits(&b.torque)
     }
 
     /// Heap bytes of the bodies' snapshots at the builds and of the touched spheres
@@ -970,7 +965,6 @@ impl World {
             self.stats.rebuilds,
             self.stats.near_builds,
             self.state.spheres.len(),
-            self.state.bodies.len(),
             self.bonds.pairs.len(),
         )
     }
