@@ -4,7 +4,7 @@ use super::contacts::{Blocks, Contribution, Gate, PairList, SphereIndex, Spilled
 use super::integrate::{self, KineticEnergy};
 use super::state::State;
 use super::wall::Wall;
-use super::{grain, grid, reach, touched, Vec3};
+use super::{grain, grid, place, reach, touched, Vec3};
 use crate::physics::bond::parallel_bond::{self as pbond, BondParams, BondState};
 use crate::physics::contact::{self, Geometry, PairLaw, Springs};
 use rayon::prelude::*;
@@ -31,6 +31,10 @@ impl MaterialTable {
     }
     pub fn index(&self, name: &str) -> Option<u16> {
         self.names.iter().position(|n| n == name).map(|i| i as u16)
+    }
+    /// Every law of the table is [`PairLaw::is_plain`].
+    pub fn is_plain(&self) -> bool {
+        self.laws.iter().flatten().all(PairLaw::is_plain)
     }
 }
 
@@ -293,9 +297,15 @@ fn sphere_contacts(
     live: &mut [bool],
     dt: f64,
 ) {
-    list.evaluate(live, |(i, j), g, s| {
-        sphere_sphere(kin, materials, i as usize, j as usize, g, s, dt)
-    });
+    if materials.is_plain() {
+        list.evaluate(live, |(i, j), g, s| {
+            sphere_sphere::<true>(kin, materials, i as usize, j as usize, g, s, dt)
+        });
+    } else {
+        list.evaluate(live, |(i, j), g, s| {
+            sphere_sphere::<false>(kin, materials, i as usize, j as usize, g, s, dt)
+        });
+    }
 }
 
 impl World {
@@ -713,17 +723,31 @@ impl World {
         let work = &mut self.block_work;
         work.clear();
         work.resize(blocks.planned.len(), 0);
-        self.contacts.evaluate_blocks(
-            live,
-            blocks.ss_runs(),
-            sums,
-            work,
-            |(i, j), g, s| sphere_sphere(&kin, materials, i as usize, j as usize, g, s, dt),
-            |sums, (i, j), c| {
-                sums.add(i as usize, c.force, &c.torque1);
-                sums.add(j as usize, -c.force, &c.torque2);
-            },
-        );
+        // One kernel for plain laws and one for any law (`contact::update_for`), each with its
+        // closures written out so that both are inlined into their loops: a closure shared by
+        // the two calls was left out of line (perf: 4.8 % of a mini shear run in it).
+        macro_rules! evaluate {
+            ($plain:literal) => {
+                self.contacts.evaluate_blocks(
+                    live,
+                    blocks.ss_runs(),
+                    sums,
+                    work,
+                    |(i, j), g, s| {
+                        sphere_sphere::<$plain>(&kin, materials, i as usize, j as usize, g, s, dt)
+                    },
+                    |sums, (i, j), c| {
+                        sums.add(i as usize, c.force, &c.torque1);
+                        sums.add(j as usize, -c.force, &c.torque2);
+                    },
+                )
+            };
+        }
+        if materials.is_plain() {
+            evaluate!(true);
+        } else {
+            evaluate!(false);
+        }
         self.scattered = Scattered::Spheres;
     }
 
@@ -736,9 +760,6 @@ impl World {
         let materials = &self.materials;
         let walls = &self.walls;
         let live = &mut self.index.sw_live;
-        let kernel = |(s, w): (u32, u32), g: &mut Gate, sp: Springs, kin: &Kin| {
-            sphere_wall(kin, materials, &walls[w as usize], s as usize, g, sp, dt)
-        };
         if self.scattered == Scattered::Spheres {
             let blocks = &self.blocks;
             let (kin, force, torque) = Kin::with_sums(&mut self.state);
@@ -749,19 +770,33 @@ impl World {
                 boundary: &blocks.boundary,
                 spills: &mut self.spills,
             };
-            self.wall_contacts.evaluate_blocks(
-                live,
-                blocks.sw_runs(),
-                sums,
-                &mut self.block_work,
-                |p, g, s| kernel(p, g, s, &kin),
-                |sums, (s, _), c| sums.add(s as usize, c.force, &c.torque1),
-            );
+            // One kernel for each case, each inlined into its loop (see `sphere_forces`).
+            macro_rules! evaluate {
+                ($plain:literal) => {
+                    self.wall_contacts.evaluate_blocks(
+                        live,
+                        blocks.sw_runs(),
+                        sums,
+                        &mut self.block_work,
+                        |(s, w), g, sp| {
+                            let wall = &walls[w as usize];
+                            sphere_wall::<$plain>(&kin, materials, wall, s as usize, g, sp, dt)
+                        },
+                        |sums, (s, _), c| sums.add(s as usize, c.force, &c.torque1),
+                    )
+                };
+            }
+            if materials.is_plain() {
+                evaluate!(true);
+            } else {
+                evaluate!(false);
+            }
             self.scattered = Scattered::SpheresAndWalls;
         } else {
             let kin = Kin::of(&self.state);
-            self.wall_contacts
-                .evaluate(live, |p, g, s| kernel(p, g, s, &kin));
+            self.wall_contacts.evaluate(live, |(s, w), g, sp| {
+                sphere_wall::<false>(&kin, materials, &walls[w as usize], s as usize, g, sp, dt)
+            });
             self.scattered = Scattered::None;
         }
     }
@@ -1070,27 +1105,10 @@ impl World {
             .for_each(|(s, (f, t))| (*f, *t) = gathered_sum(ix, cout, wout, bout, s));
     }
 
-    /// Moves every sphere with its body: `x_s = X + q·local`, `v_s = V + ω × (q·local)`.
+    /// Moves every sphere with its body: `x_s = X + q·local`, `v_s = V + ω × (q·local)`
+    /// (see [`place`]).
     fn place_members(&mut self) {
-        let bd = &self.state.bodies;
-        let sp = &mut self.state.spheres;
-        sp.pos
-            .par_iter_mut()
-            .zip(sp.vel.par_iter_mut())
-            .zip(sp.body.par_iter())
-            .zip(sp.local.par_iter())
-            .with_min_len(grain::PLACE)
-            .for_each(|(((p, v), &b), l)| {
-                let b = b as usize;
-                if bd.members[b].1 == 1 {
-                    *p = bd.pos[b];
-                    *v = bd.vel[b];
-                } else {
-                    let arm = bd.ori[b].transform_vector(l);
-                    *p = bd.pos[b] + arm;
-                    *v = bd.vel[b] + bd.omega[b].cross(&arm);
-                }
-            });
+        place::place_all(&self.state.bodies, &mut self.state.spheres);
     }
 
     /// Kinetic energy of the last integrated step, with velocities synchronised with the positions
@@ -1215,7 +1233,7 @@ fn add_entry(fs: &mut Vec3, ts: &mut Vec3, o: &Contribution, e: u32) {
 /// One sphere pair: the gate `gate` (whether the pair touched, its bond) decides whether the
 /// pair touches; the `springs` are read and written only if it does or did.
 #[inline(always)]
-fn sphere_sphere(
+fn sphere_sphere<const PLAIN: bool>(
     k: &Kin,
     m: &MaterialTable,
     i: usize,
@@ -1256,14 +1274,14 @@ fn sphere_sphere(
         omega_sum: wi + wj,
         rel_omega: wj - wi,
         tension,
-        mass: if law.damping.is_some() {
+        mass: if !PLAIN && law.damping.is_some() {
             let (mi, mj) = (k.mass[bi], k.mass[bj]);
             mi * mj / (mi + mj)
         } else {
             0.0
         },
     };
-    let f = contact::update(law, !gate.active, springs, &g, dt, ri, Some(rj));
+    let f = contact::update_for::<PLAIN>(law, !gate.active, springs, &g, dt, ri, Some(rj));
     gate.active = true;
     Some(Contribution {
         force: f.force,
@@ -1318,7 +1336,7 @@ fn point_of(x: &Vec3, n: &Vec3, r: f64, overlap: f64) -> Vec3 {
 /// One sphere and a wall; as [`sphere_sphere`], the `springs` are read and written only if the
 /// sphere touches the wall or did (`gate.active`).
 #[inline(always)]
-fn sphere_wall(
+fn sphere_wall<const PLAIN: bool>(
     k: &Kin,
     m: &MaterialTable,
     wall: &Wall,
@@ -1350,7 +1368,7 @@ fn sphere_wall(
         tension: false,
         mass: k.mass[b],
     };
-    let f = contact::update(law, !gate.active, springs, &g, dt, r, None);
+    let f = contact::update_for::<PLAIN>(law, !gate.active, springs, &g, dt, r, None);
     gate.active = true;
     Some(Contribution {
         force: f.force,

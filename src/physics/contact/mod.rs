@@ -116,6 +116,16 @@ pub struct Springs<'a> {
 }
 
 impl PairLaw {
+    /// A linear normal spring and Coulomb friction, with no rolling resistance, dashpot or
+    /// cohesion: the paper's law, for which the kernels run [`update_for`] without the others'
+    /// branches.
+    pub fn is_plain(&self) -> bool {
+        !matches!(self.normal, Normal::Hertz { .. })
+            && self.rolling.is_none()
+            && self.damping.is_none()
+            && self.cohesion.is_none()
+    }
+
     /// Parameters for a new contact between radii `r1`, `r2` (`r2 = None` for a wall).
     pub fn birth(&self, r1: f64, r2: Option<f64>) -> ContactParams {
         let kn = match self.normal {
@@ -215,6 +225,27 @@ pub fn update(
     r1: f64,
     r2: Option<f64>,
 ) -> ContactForce {
+    update_for::<false>(law, fresh, springs, g, dt, r1, r2)
+}
+
+/// [`update`]; with `PLAIN`, for plain laws only ([`PairLaw::is_plain`]), without the other
+/// terms' branches. The same operations on the same values, so the same bits (a unit test pins
+/// it). The kernels run it when every law of the material table is plain: the code of the
+/// touching pair is then shorter and keeps more of its values in registers. Measured side by side
+/// (`bench --scenario A,D --ours-only --threads 1,2 --repeat 5 --baseline`): kernel floor 1.084
+/// and 1.057 × on A (1, 2 threads), 1.087 and 1.061 × on D, faster in 18 of the 20 repetitions;
+/// the full steps 0.99–1.07 ×, within the host's noise.
+#[inline(always)]
+pub fn update_for<const PLAIN: bool>(
+    law: &PairLaw,
+    fresh: bool,
+    springs: Springs,
+    g: &Geometry,
+    dt: f64,
+    r1: f64,
+    r2: Option<f64>,
+) -> ContactForce {
+    debug_assert!(!PLAIN || law.is_plain());
     let Springs { hist: h, rolling } = springs;
     let Tangential::Coulomb { mu, .. } = law.tangential;
     if fresh {
@@ -227,14 +258,14 @@ pub fn update(
         let twist = h.normal * (dt * 0.5 * h.normal.dot(&g.omega_sum));
         h.shear -= h.shear.cross(&orth);
         h.shear -= h.shear.cross(&twist);
-        if law.rolling.is_some() {
+        if !PLAIN && law.rolling.is_some() {
             *rolling -= rolling.cross(&orth);
             *rolling -= rolling.cross(&twist);
         }
     }
     h.normal = g.normal;
     let mut fn_signed = match law.normal {
-        Normal::Hertz { e_star, poisson } => {
+        Normal::Hertz { e_star, poisson } if !PLAIN => {
             let rs = normal_hertz::effective_radius(r1, r2);
             h.kn = normal_hertz::stiffness(e_star, rs, g.overlap);
             h.ks = h.kn * normal_hertz::shear_ratio(poisson);
@@ -247,7 +278,7 @@ pub fn update(
     let vt = g.rel_vel - g.normal * g.normal.dot(&g.rel_vel);
     tangential_coulomb::update(&mut h.shear, &vt, h.ks, mu, fn_mag, dt);
     let elastic_normal = match law.normal {
-        Normal::Hertz { .. } => 0.4 * fn_signed * g.overlap,
+        Normal::Hertz { .. } if !PLAIN => 0.4 * fn_signed * g.overlap,
         _ => 0.5 * fn_signed * g.overlap,
     };
     let mut energy = elastic_normal
@@ -258,7 +289,7 @@ pub fn update(
         };
     // Dashpots and cohesion act on the force only; the springs' history is unchanged.
     let mut shear_total = h.shear;
-    if let Some(Damping::Viscous { ratio }) = law.damping {
+    if let (false, Some(Damping::Viscous { ratio })) = (PLAIN, law.damping) {
         let vn = g.normal.dot(&g.rel_vel);
         fn_signed -= damping_viscous::coefficient(ratio, g.mass, h.kn) * vn;
         if h.shear.norm() < mu * fn_mag {
@@ -266,11 +297,11 @@ pub fn update(
             shear_total -= vt * damping_viscous::coefficient(ratio, g.mass, h.ks);
         }
     }
-    if let Some(Cohesion::Constant { stress }) = law.cohesion {
+    if let (false, Some(Cohesion::Constant { stress })) = (PLAIN, law.cohesion) {
         fn_signed -= cohesion_constant::pull_off(stress, r1, r2);
     }
     let mut moment = Vec3::zeros();
-    if let Some(Rolling::Rrlinear { mu_r }) = law.rolling {
+    if let (false, Some(Rolling::Rrlinear { mu_r })) = (PLAIN, law.rolling) {
         let rbar = rolling_rrlinear::effective_radius(r1, r2);
         energy += rolling_rrlinear::update(
             rolling,
@@ -287,5 +318,134 @@ pub fn update(
         fn_mag: fn_signed,
         energy,
         moment,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    fn plain_law() -> PairLaw {
+        PairLaw {
+            normal: Normal::Linear {
+                e_star: 3e8,
+                rule: StiffnessRule::Pfc,
+            },
+            tangential: Tangential::Coulomb {
+                kappa: 1.5,
+                mu: 0.5,
+            },
+            rolling: None,
+            damping: None,
+            cohesion: None,
+        }
+    }
+
+    fn bits(v: &Vec3) -> [u64; 3] {
+        [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()]
+    }
+
+    /// The kernels' path for the paper's law gives the general path's bits: random contacts,
+    /// fresh and carried, sliding and sticking, with and without tension.
+    #[test]
+    fn the_plain_path_is_the_general_one_bit_for_bit() {
+        let law = plain_law();
+        assert!(law.is_plain());
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+        let mut v = |s: f64| {
+            Vec3::new(
+                rng.gen_range(-s..s),
+                rng.gen_range(-s..s),
+                rng.gen_range(-s..s),
+            )
+        };
+        for k in 0..2_000 {
+            let h0 = History {
+                shear: v(1e-2),
+                normal: v(1.0).normalize(),
+                kn: 2e5,
+                ks: 2e5 / 1.5,
+            };
+            let g = Geometry {
+                normal: (h0.normal + v(1e-3)).normalize(),
+                // Negative only where the spring may pull (inside a fibre).
+                overlap: if k % 7 == 0 {
+                    v(1e-6).x
+                } else {
+                    v(1e-6).x.abs()
+                },
+                rel_vel: v(1e-2),
+                omega_sum: v(10.0),
+                rel_omega: v(10.0),
+                tension: k % 7 == 0,
+                mass: 0.0,
+            };
+            let (mut h1, mut h2) = (h0, h0);
+            let r0 = v(1e-9);
+            let (mut r1, mut r2) = (r0, r0);
+            let fresh = k % 5 == 0;
+            let a = update_for::<true>(
+                &law,
+                fresh,
+                Springs {
+                    hist: &mut h1,
+                    rolling: &mut r1,
+                },
+                &g,
+                1e-7,
+                4e-4,
+                Some(5e-4),
+            );
+            let b = update_for::<false>(
+                &law,
+                fresh,
+                Springs {
+                    hist: &mut h2,
+                    rolling: &mut r2,
+                },
+                &g,
+                1e-7,
+                4e-4,
+                Some(5e-4),
+            );
+            assert_eq!(bits(&a.force), bits(&b.force), "force, case {k}");
+            assert_eq!(bits(&a.moment), bits(&b.moment), "moment, case {k}");
+            assert_eq!(
+                a.fn_mag.to_bits(),
+                b.fn_mag.to_bits(),
+                "normal force, case {k}"
+            );
+            assert_eq!(a.energy.to_bits(), b.energy.to_bits(), "energy, case {k}");
+            assert_eq!(bits(&h1.shear), bits(&h2.shear), "shear spring, case {k}");
+            assert_eq!(bits(&h1.normal), bits(&h2.normal), "normal, case {k}");
+            assert_eq!(
+                (h1.kn.to_bits(), h1.ks.to_bits()),
+                (h2.kn.to_bits(), h2.ks.to_bits())
+            );
+            assert_eq!(bits(&r1), bits(&r2), "rolling moment, case {k}");
+        }
+    }
+
+    /// Each of the other laws' terms takes a law off the plain path.
+    #[test]
+    fn any_other_term_is_not_plain() {
+        let mut l = plain_law();
+        l.normal = Normal::LinearFixed { kn: 1e4 };
+        assert!(l.is_plain());
+        l.normal = Normal::Hertz {
+            e_star: 3e8,
+            poisson: 0.3,
+        };
+        assert!(!l.is_plain());
+        let mut l = plain_law();
+        l.rolling = Some(Rolling::Rrlinear { mu_r: 0.05 });
+        assert!(!l.is_plain());
+        let mut l = plain_law();
+        l.damping = Some(Damping::Viscous { ratio: 0.1 });
+        assert!(!l.is_plain());
+        let mut l = plain_law();
+        l.cohesion = Some(Cohesion::Constant { stress: 1e3 });
+        assert!(!l.is_plain());
     }
 }
