@@ -5,13 +5,15 @@
 //! (the rotation of `l` by the quaternion, then the moment arm's velocity), and on the paper
 //! grains, 25 members or so a body, it was most of the integration. The members of one body share
 //! its pose, so their arithmetic is done [`LANES`] members at a time, one lane each: by AVX
-//! instructions where the processor has them (checked once per process; written with the
+//! instructions where the processor has them (detected at run time; written with the
 //! intrinsics, as the compiler split arrays of four into pairs and spilled them to the stack), else
 //! by arrays of four that the compiler turns into pairs of SSE2 lanes. Each lane makes the scalar
 //! formula's IEEE operations in the same order (nalgebra's `q * l`: `t = (u × l)·2`,
 //! `arm = (t·w + u × t) + l`, with `u` and `w` the quaternion's vector and scalar parts; FMA is
 //! never enabled, so no multiplication is fused with an addition), and the spheres are bit for
-//! bit those of the scalar pass: a unit test pins both paths.
+//! bit those of the scalar pass: a unit test pins both paths. On bench scenario P's consolidated
+//! specimen (1 thread) the integration went from 759–772 to 486–535 µs a step, the step to 0.85 ×
+//! (README, §Benchmark); the arrays of four alone had reached 668–827 µs.
 
 use super::state::{Bodies, Spheres};
 use super::{grain, Quat, Vec3};
@@ -191,7 +193,6 @@ fn four(q: &Quat, x: &Vec3, v: &Vec3, w: &Vec3, l: &[Vec3], p: &mut [Vec3], vv: 
 /// The processor must have AVX; `l`, `p` and `vv` must hold four vectors each.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
-#[allow(clippy::too_many_arguments)]
 unsafe fn four_avx(
     q: &Quat,
     x: &Vec3,
