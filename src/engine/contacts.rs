@@ -216,7 +216,7 @@ impl PairList {
     /// history array was streamed no longer does. Without this, the split layout's kernel was
     /// 0.87× the one array's (median of 5 side-by-side repetitions; 0.89× over 3 with the two
     /// builds' order swapped), and perf put 28 % and 10 % of the kernel's samples on the first
-    /// loads of a touching pair's history in `contact::update` (cache misses); with it, 5 % and
+    /// loads of a touching pair's history in `contact::update_for` (cache misses); with it, 5 % and
     /// 3 %. Which pairs touch depends only on the pair, so splitting the list and prefetching
     /// change no result.
     pub(super) fn evaluate<F>(&mut self, live: &mut [bool], kernel: F)

@@ -215,26 +215,14 @@ pub struct ContactForce {
 /// stack and is reloaded (perf's top sample of the kernel sat on those reloads). Inlined, the
 /// kernel on the sphere packing was 1.02–1.59× the out-of-line one (medians of five side-by-side
 /// runs on a noisy host), never slower; the arithmetic is the same.
-#[inline(always)]
-pub fn update(
-    law: &PairLaw,
-    fresh: bool,
-    springs: Springs,
-    g: &Geometry,
-    dt: f64,
-    r1: f64,
-    r2: Option<f64>,
-) -> ContactForce {
-    update_for::<false>(law, fresh, springs, g, dt, r1, r2)
-}
-
-/// [`update`]; with `PLAIN`, for plain laws only ([`PairLaw::is_plain`]), without the other
-/// terms' branches. The same operations on the same values, so the same bits (a unit test pins
-/// it). The kernels run it when every law of the material table is plain: the code of the
-/// touching pair is then shorter and keeps more of its values in registers. Measured side by side
-/// (`bench --scenario A,D --ours-only --threads 1,2 --repeat 5 --baseline`): kernel floor 1.084
-/// and 1.057 × on A (1, 2 threads), 1.087 and 1.061 × on D, faster in 18 of the 20 repetitions;
-/// the full steps 0.99–1.07 ×, within the host's noise.
+///
+/// `PLAIN = false` runs any law. `PLAIN = true` is for plain laws only ([`PairLaw::is_plain`]):
+/// the same operations on the same values without the other terms' branches, so the same bits
+/// (a unit test pins it). The kernels run it when every law of the material table is plain: the
+/// code of the touching pair is then shorter and keeps more of its values in registers. Measured
+/// side by side (`bench --scenario A,D --ours-only --threads 1,2 --repeat 5 --baseline`): kernel
+/// floor 1.084 and 1.057 × on A (1, 2 threads), 1.087 and 1.061 × on D, faster in 18 of the 20
+/// repetitions; the full steps 0.99–1.07 ×, within the host's noise.
 #[inline(always)]
 pub fn update_for<const PLAIN: bool>(
     law: &PairLaw,
