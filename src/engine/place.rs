@@ -97,13 +97,20 @@ fn place_chunk<const WIDE: bool>(
             s += 1;
             continue;
         }
-        // The body's members from this one on, within the chunk (all of them when the members
-        // are where `members` says; a sphere listed elsewhere is placed on its own).
-        let end = if (first..first + count).contains(&(s0 + s)) {
+        // The body's members from this one on, within the chunk: the following spheres of its
+        // `members` range that name it as their body (all of them in a consistent state; each
+        // sphere is placed by the body it names, as sphere by sphere).
+        let limit = if (first..first + count).contains(&(s0 + s)) {
             (first + count - s0).min(n)
         } else {
             s + 1
         };
+        let end = s
+            + 1
+            + body[s + 1..limit]
+                .iter()
+                .take_while(|&&c| c as usize == b)
+                .count();
         let (x, v, w, q) = (&bd.pos[b], &bd.vel[b], &bd.omega[b], &bd.ori[b]);
         place_run::<WIDE>(
             q,
@@ -310,6 +317,17 @@ mod tests {
             }
         }
         let m = sp.body.len();
+        // A state edited by hand: spheres inside clumps' member ranges naming other bodies (a
+        // clump, a single sphere) are placed by the body they name, as sphere by sphere.
+        let clump = |s: usize| bd.members[sp.body[s] as usize].1 > 1;
+        let inside: Vec<usize> = (1..m - 1)
+            .filter(|&s| clump(s) && sp.body[s - 1] == sp.body[s] && sp.body[s + 1] == sp.body[s])
+            .step_by(97)
+            .collect();
+        assert!(inside.len() >= 3);
+        for (k, &s) in inside.iter().enumerate() {
+            sp.body[s] = if k % 2 == 0 { 9 } else { 0 };
+        }
         let mut expect_p = vec![Vec3::zeros(); m];
         let mut expect_v = vec![Vec3::zeros(); m];
         for s in 0..m {
