@@ -194,7 +194,7 @@ fn four(q: &Quat, x: &Vec3, v: &Vec3, w: &Vec3, l: &[Vec3], p: &mut [Vec3], vv: 
 
 /// [`four`] in AVX lanes: the four members' offsets (twelve consecutive f64, as `Vec3` stores its
 /// three coordinates) are loaded and transposed into one register per coordinate, and the
-/// positions and velocities transposed back and stored, by the same shuffles.
+/// positions and velocities transposed back and stored (six shuffles in, seven out).
 ///
 /// # Safety
 /// The processor must have AVX; `l`, `p` and `vv` must hold four vectors each.
