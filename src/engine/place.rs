@@ -4,16 +4,17 @@
 //! Member after member that is a chain of some 45 multiplications and additions on three-vectors
 //! (the rotation of `l` by the quaternion, then the moment arm's velocity), and on the paper
 //! grains, 25 members or so a body, it was most of the integration. The members of one body share
-//! its pose, so their arithmetic is done [`LANES`] members at a time, one lane each: by AVX
-//! instructions where the processor has them (detected at run time; written with the
-//! intrinsics, as the compiler split arrays of four into pairs and spilled them to the stack), else
-//! by arrays of four that the compiler turns into pairs of SSE2 lanes. Each lane makes the scalar
-//! formula's IEEE operations in the same order (nalgebra's `q * l`: `t = (u × l)·2`,
-//! `arm = (t·w + u × t) + l`, with `u` and `w` the quaternion's vector and scalar parts; FMA is
-//! never enabled, so no multiplication is fused with an addition), and the spheres are bit for
-//! bit those of the scalar pass: a unit test pins both paths. On bench scenario P's consolidated
+//! its pose, so where the processor has AVX (detected at run time) their arithmetic is done
+//! [`LANES`] members at a time, one lane each, written with the intrinsics (arrays of four left to
+//! the compiler were split into SSE2 pairs and spilled to the stack: P's integration took 668–827
+//! µs a step with them, against the 486–535 below).
+//! Elsewhere the members are placed one by one. Each lane makes the scalar formula's IEEE
+//! operations in the same order (nalgebra's `q * l`: `t = (u × l)·2`, `arm = (t·w + u × t) + l`,
+//! with `u` and `w` the quaternion's vector and scalar parts; FMA is never enabled, so no
+//! multiplication is fused with an addition), and the spheres are bit for
+//! bit those of the scalar pass: a unit test pins it. On bench scenario P's consolidated
 //! specimen (1 thread) the integration went from 759–772 to 486–535 µs a step, the step to 0.85 ×
-//! (README, §Benchmark); the arrays of four alone had reached 668–827 µs.
+//! (README, §Benchmark).
 
 use super::state::{Bodies, Spheres};
 use super::{grain, Quat, Vec3};
@@ -28,8 +29,7 @@ pub fn place_all(bd: &Bodies, sp: &mut Spheres) {
     place_all_with(bd, sp, wide_lanes());
 }
 
-/// Whether the processor does four lanes of f64 in one instruction (AVX): the lanes are then
-/// compiled for it, else for the baseline's two (SSE2). The same IEEE operations either way.
+/// Whether the processor does four lanes of f64 in one instruction (AVX).
 fn wide_lanes() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
@@ -125,13 +125,16 @@ fn place_chunk<const WIDE: bool>(
     }
 }
 
-/// One value per lane.
+/// Member sphere at offset `l` of a body at `x` with orientation `q`, velocity `v` and angular
+/// velocity `w`: its position and velocity.
 #[inline(always)]
-fn lane(f: impl Fn(usize) -> f64) -> [f64; LANES] {
-    std::array::from_fn(f)
+pub fn member(q: &Quat, x: &Vec3, v: &Vec3, w: &Vec3, l: &Vec3) -> (Vec3, Vec3) {
+    let arm = q.transform_vector(l);
+    (x + arm, v + w.cross(&arm))
 }
 
-/// Members of one body: [`LANES`] at a time (in AVX lanes if `WIDE`), the rest one by one.
+/// Members of one body: with `WIDE`, [`LANES`] at a time in AVX lanes, the rest (all of them
+/// without `WIDE`) one by one.
 #[inline(always)]
 fn place_run<const WIDE: bool>(
     q: &Quat,
@@ -142,58 +145,33 @@ fn place_run<const WIDE: bool>(
     pos: &mut [Vec3],
     vel: &mut [Vec3],
 ) {
-    let lanes = local.len() / LANES * LANES;
-    for ((l, p), vv) in local[..lanes]
-        .chunks_exact(LANES)
-        .zip(pos[..lanes].chunks_exact_mut(LANES))
-        .zip(vel[..lanes].chunks_exact_mut(LANES))
-    {
-        #[cfg(target_arch = "x86_64")]
-        if WIDE {
+    #[cfg(not(target_arch = "x86_64"))]
+    let done = 0;
+    #[cfg(target_arch = "x86_64")]
+    let done = if WIDE { local.len() / LANES * LANES } else { 0 };
+    #[cfg(target_arch = "x86_64")]
+    if WIDE {
+        for ((l, p), vv) in local[..done]
+            .chunks_exact(LANES)
+            .zip(pos[..done].chunks_exact_mut(LANES))
+            .zip(vel[..done].chunks_exact_mut(LANES))
+        {
             // SAFETY: `WIDE` is true only in `place_chunk_avx`, run only where the processor
             // has AVX.
             unsafe { four_avx(q, x, v, w, l, p, vv) };
-            continue;
         }
-        four(q, x, v, w, l, p, vv);
     }
-    for ((l, p), vv) in local[lanes..]
+    for ((l, p), vv) in local[done..]
         .iter()
-        .zip(&mut pos[lanes..])
-        .zip(&mut vel[lanes..])
+        .zip(&mut pos[done..])
+        .zip(&mut vel[done..])
     {
-        let arm = q.transform_vector(l);
-        *p = x + arm;
-        *vv = v + w.cross(&arm);
+        (*p, *vv) = member(q, x, v, w, l);
     }
 }
 
-/// Four members of one body, in arrays of four.
-#[inline(always)]
-fn four(q: &Quat, x: &Vec3, v: &Vec3, w: &Vec3, l: &[Vec3], p: &mut [Vec3], vv: &mut [Vec3]) {
-    let (u, qs) = (q.as_ref().vector(), q.as_ref().scalar());
-    let (ux, uy, uz) = (u.x, u.y, u.z);
-    let (lx, ly, lz) = (lane(|k| l[k].x), lane(|k| l[k].y), lane(|k| l[k].z));
-    // t = (u × l)·2
-    let tx = lane(|k| (uy * lz[k] - uz * ly[k]) * 2.0);
-    let ty = lane(|k| (uz * lx[k] - ux * lz[k]) * 2.0);
-    let tz = lane(|k| (ux * ly[k] - uy * lx[k]) * 2.0);
-    // arm = (t·w + u × t) + l
-    let ax = lane(|k| (tx[k] * qs + (uy * tz[k] - uz * ty[k])) + lx[k]);
-    let ay = lane(|k| (ty[k] * qs + (uz * tx[k] - ux * tz[k])) + ly[k]);
-    let az = lane(|k| (tz[k] * qs + (ux * ty[k] - uy * tx[k])) + lz[k]);
-    for k in 0..LANES {
-        p[k] = Vec3::new(x.x + ax[k], x.y + ay[k], x.z + az[k]);
-        vv[k] = Vec3::new(
-            v.x + (w.y * az[k] - w.z * ay[k]),
-            v.y + (w.z * ax[k] - w.x * az[k]),
-            v.z + (w.x * ay[k] - w.y * ax[k]),
-        );
-    }
-}
-
-/// [`four`] in AVX lanes: the four members' offsets (twelve consecutive f64, as `Vec3` stores its
-/// three coordinates) are loaded and transposed into one register per coordinate, and the
+/// Four members of one body in AVX lanes, each lane [`member`]'s operations: the four members'
+/// offsets (twelve consecutive f64, as `Vec3` stores its three coordinates) are loaded and transposed into one register per coordinate, and the
 /// positions and velocities transposed back and stored (six shuffles in, seven out).
 ///
 /// # Safety
@@ -284,8 +262,9 @@ mod tests {
             .collect()
     }
 
-    /// Bodies of 1 to 30 members with random poses and offsets, placed by [`place_all`] and by
-    /// the scalar formula sphere by sphere: the same bits, on 1 and 2 threads.
+    /// Bodies of 1 to 30 members with random poses and offsets, placed one by one and (where
+    /// the processor has AVX) in lanes, and by the scalar formula sphere by sphere: the same
+    /// bits, on 1 and 2 threads.
     #[test]
     fn lanes_give_the_scalar_placement_bit_for_bit() {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
@@ -347,17 +326,14 @@ mod tests {
                 .num_threads(threads)
                 .build()
                 .unwrap();
-            pool.install(|| place_all(&bd, &mut sp));
-            assert_eq!(
-                bits(&sp.pos),
-                bits(&expect_p),
-                "positions, {threads} thread(s)"
-            );
-            assert_eq!(
-                bits(&sp.vel),
-                bits(&expect_v),
-                "velocities, {threads} thread(s)"
-            );
+            for wide in [false, wide_lanes()] {
+                sp.pos.fill(Vec3::zeros());
+                sp.vel.fill(Vec3::zeros());
+                pool.install(|| place_all_with(&bd, &mut sp, wide));
+                let case = format!("{threads} thread(s), AVX lanes: {wide}");
+                assert_eq!(bits(&sp.pos), bits(&expect_p), "positions, {case}");
+                assert_eq!(bits(&sp.vel), bits(&expect_v), "velocities, {case}");
+            }
         }
     }
 }

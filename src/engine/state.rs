@@ -163,9 +163,8 @@ impl State {
         }
         let q = self.bodies.ori[b];
         for s in first as usize..(first + n) as usize {
-            let arm = q.transform_vector(&self.spheres.local[s]);
-            self.spheres.pos[s] = x + arm;
-            self.spheres.vel[s] = v + w.cross(&arm);
+            (self.spheres.pos[s], self.spheres.vel[s]) =
+                super::place::member(&q, &x, &v, &w, &self.spheres.local[s]);
         }
     }
 
