@@ -138,6 +138,9 @@ enum Near {
     /// Default near lists, and spherical bodies without the turn of their orientation
     /// (`World::sphere_orientation` off): nothing else may change.
     NoSphereTurn,
+    /// Default near lists, the hot loops' copies for any processor instead of the AVX ones
+    /// (`engine::wide`; the same copies as `Default` on a processor without AVX).
+    Baseline,
 }
 
 /// Near lists of the engine's default width, always used.
@@ -160,13 +163,14 @@ fn run_on(threads: usize, near: Near, text: &str) -> World {
         Near::Switching => w.near_payback = 0.0,
         Near::Skins => {}
         Near::NoSphereTurn => w.sphere_orientation = false,
+        Near::Baseline => {}
     }
     let skin = w.params.skin;
     for v in w.state.bodies.vel.iter_mut() {
         *v = Vec3::new(0.0, 0.0, -0.5);
     }
     w.state.update_all_members();
-    pool.install(|| {
+    let mut steps_all = || {
         for k in 0..steps {
             if matches!(near, Near::Switching) && k % 1000 == 0 {
                 w.near_fraction = [0.05, 0.2, 1.0][(k / 1000 % 3) as usize];
@@ -185,6 +189,13 @@ fn run_on(threads: usize, near: Near, text: &str) -> World {
                 );
             }
             w.integrate();
+        }
+    };
+    pool.install(move || {
+        if matches!(near, Near::Baseline) {
+            sandrubber::engine::wide::baseline(steps_all)
+        } else {
+            steps_all()
         }
     });
     if threads > 1 {
@@ -274,6 +285,9 @@ fn one_two_and_three_threads_give_bit_identical_spheres() {
     assert_identical(&a, &b);
     // Three blocks of spheres: a block that is neither first nor last; narrower near lists.
     assert_identical(&a, &run_on(3, Near::Always(0.05), &text));
+    // The kernels, the integration and the placing compiled for any processor give the AVX
+    // copies' bits (on a processor without AVX both runs take the same copies).
+    assert_identical(&a, &run_on(2, Near::Baseline, &text));
 }
 
 #[test]
@@ -306,6 +320,8 @@ region = { min = [0, 0, 0], max = [10e-3, 10e-3, 48e-3] }"#;
         a.stats.rebuilds
     );
     assert_identical(&a, &c);
+    // The loops compiled for any processor, as in the test of spheres.
+    assert_identical(&a, &run_on(1, Near::Baseline, &text));
 }
 
 #[test]
@@ -342,6 +358,8 @@ fn one_two_and_three_threads_give_bit_identical_fibres() {
     assert_near_lists_used(&a);
     assert_identical(&a, &b);
     assert_identical(&a, &run_on(3, Near::Default, &text));
+    // The loops compiled for any processor, as in the test of spheres.
+    assert_identical(&a, &run_on(2, Near::Baseline, &text));
     // Fibre spheres are spherical bodies: without their orientation's turn, the bonds, the
     // contacts and every motion are the same bit for bit, and the orientations stay at the
     // start's (the identity). The first run's fibres spun, or this would prove nothing.

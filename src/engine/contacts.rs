@@ -219,7 +219,7 @@ impl PairList {
     /// loads of a touching pair's history in `contact::update_for` (cache misses); with it, 5 % and
     /// 3 %. Which pairs touch depends only on the pair, so splitting the list and prefetching
     /// change no result.
-    pub(super) fn evaluate<F>(&mut self, live: &mut [bool], kernel: F)
+    pub(super) fn evaluate<const WIDE: bool, F>(&mut self, live: &mut [bool], kernel: F)
     where
         F: Fn((u32, u32), &mut Gate, Springs) -> Option<Contribution> + Sync,
     {
@@ -241,7 +241,7 @@ impl PairList {
                 && live.len() == len,
             "pair list arrays of unequal lengths"
         );
-        in_halves(
+        in_halves::<WIDE, _>(
             Run {
                 pairs,
                 gate,
@@ -263,7 +263,7 @@ impl PairList {
     /// block b's kernel work ([`Blocks::work`]) added. Same kernel, same outputs and live flags
     /// as [`Self::evaluate`]. `runs` is [`Blocks::ss_runs`] or [`Blocks::sw_runs`], whichever
     /// this list is.
-    pub(super) fn evaluate_blocks<F, S>(
+    pub(super) fn evaluate_blocks<const WIDE: bool, F, S>(
         &mut self,
         live: &mut [bool],
         runs: BlockRuns,
@@ -292,7 +292,7 @@ impl PairList {
                 && sums.spills.len() == work.len(),
             "pair list arrays, blocks and sums of unequal lengths"
         );
-        in_blocks(
+        in_blocks::<WIDE, _, _>(
             Run {
                 pairs: &self.pairs,
                 gate: &mut self.gate,
@@ -370,22 +370,25 @@ impl<'a> Run<'a> {
 
 /// [`PairList::evaluate`]: halves the run at the middle of its near pairs until at most
 /// [`grain::PAIRS`] are left, the halves on two threads (`rayon::join`), then runs the kernel.
-fn in_halves<F>(r: Run, kernel: &F)
+fn in_halves<const WIDE: bool, F>(r: Run, kernel: &F)
 where
     F: Fn((u32, u32), &mut Gate, Springs) -> Option<Contribution> + Sync,
 {
     if r.near.len() <= grain::PAIRS {
-        run(r, kernel, |_, _| {});
+        run::<WIDE, _, _>(r, kernel, |_, _| {});
         return;
     }
     let cut = r.near[r.near.len() / 2] as usize - r.base;
     let (r0, r1) = r.split_at(cut);
-    rayon::join(|| in_halves(r0, kernel), || in_halves(r1, kernel));
+    rayon::join(
+        || in_halves::<WIDE, _>(r0, kernel),
+        || in_halves::<WIDE, _>(r1, kernel),
+    );
 }
 
 /// [`PairList::evaluate_blocks`]: halves the blocks until one is left, the halves on two
 /// threads (`rayon::join`, so no allocation), then runs the kernel over the block's pairs.
-fn in_blocks<F, S>(
+fn in_blocks<const WIDE: bool, F, S>(
     run_: Run,
     pair_at: &[usize],
     sphere_at: &[u32],
@@ -401,7 +404,7 @@ fn in_blocks<F, S>(
     if nb <= 1 {
         let mut sums = sums;
         let visited = run_.near.len() as u64;
-        let touching = run(run_, kernel, |p, c| sink(&mut sums, p, c));
+        let touching = run::<WIDE, _, _>(run_, kernel, |p, c| sink(&mut sums, p, c));
         work[0] += Blocks::work(visited, touching);
         return;
     }
@@ -411,7 +414,7 @@ fn in_blocks<F, S>(
     let (w0, w1) = work.split_at_mut(mid);
     rayon::join(
         || {
-            in_blocks(
+            in_blocks::<WIDE, _, _>(
                 r0,
                 &pair_at[..=mid],
                 &sphere_at[..=mid],
@@ -421,7 +424,7 @@ fn in_blocks<F, S>(
                 sink,
             )
         },
-        || in_blocks(r1, &pair_at[mid..], &sphere_at[mid..], s1, w1, kernel, sink),
+        || in_blocks::<WIDE, _, _>(r1, &pair_at[mid..], &sphere_at[mid..], s1, w1, kernel, sink),
     );
 }
 
@@ -709,9 +712,47 @@ impl Blocks {
 
 /// The kernel loop over the near pairs of one run of consecutive pairs (a half of
 /// [`PairList::evaluate`], or one block's run of [`PairList::evaluate_blocks`]), in list order;
-/// `sink` gets each non-empty contribution.
+/// `sink` gets each non-empty contribution. With `WIDE`, the loop compiled for AVX
+/// ([`super::wide`]), which only a processor with AVX may ask for (asserted).
+///
+/// Why `WIDE` is a parameter of the whole chain down from `evaluate`: the kernel and the sink
+/// are closures made by the caller, and each must be inlined into its loop (out of line, the
+/// `Geometry` the kernel builds goes through the stack, see [`crate::physics::contact::update_for`]).
+/// A closure called from both copies of the loop has two call sites, and the compiler left such
+/// a closure out of line before (a sink shared by two kernels: 4.8 % of a mini shear run). With
+/// `WIDE` a constant, the callers make their closures once per copy, each called by one loop.
 #[inline(always)]
-fn run<F, S>(r: Run, kernel: &F, mut sink: S) -> u64
+fn run<const WIDE: bool, F, S>(r: Run, kernel: &F, sink: S) -> u64
+where
+    F: Fn((u32, u32), &mut Gate, Springs) -> Option<Contribution>,
+    S: FnMut((u32, u32), &Contribution),
+{
+    #[cfg(target_arch = "x86_64")]
+    if WIDE {
+        assert!(
+            super::wide::processor_has_avx(),
+            "the AVX kernel loop on a processor without AVX"
+        );
+        // SAFETY: the processor has AVX, asserted just above.
+        return unsafe { run_avx(r, kernel, sink) };
+    }
+    run_any(r, kernel, sink)
+}
+
+/// [`run_any`] compiled for AVX (with the kernel and sink inlined into it).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+fn run_avx<F, S>(r: Run, kernel: &F, sink: S) -> u64
+where
+    F: Fn((u32, u32), &mut Gate, Springs) -> Option<Contribution>,
+    S: FnMut((u32, u32), &Contribution),
+{
+    run_any(r, kernel, sink)
+}
+
+/// The loop of [`run`], for any processor.
+#[inline(always)]
+fn run_any<F, S>(r: Run, kernel: &F, mut sink: S) -> u64
 where
     F: Fn((u32, u32), &mut Gate, Springs) -> Option<Contribution>,
     S: FnMut((u32, u32), &Contribution),

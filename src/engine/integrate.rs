@@ -272,6 +272,12 @@ const GROUP: usize = 16;
 /// Advances all bodies (parallel over bodies; each body's update is independent, so the result
 /// does not depend on the thread count). Returns nothing; kinetic energies go to `ke`.
 pub fn advance_all(s: &Settings, b: &mut Bodies, ke: &mut Vec<KineticEnergy>) {
+    advance_all_with(s, b, ke, super::wide::avx());
+}
+
+/// [`advance_all`], the groups compiled for AVX when `wide` (which only a processor with AVX may
+/// ask for, see [`super::wide`]).
+fn advance_all_with(s: &Settings, b: &mut Bodies, ke: &mut Vec<KineticEnergy>, wide: bool) {
     use rayon::prelude::*;
     let n = b.len();
     ke.resize(n, KineticEnergy::default());
@@ -303,60 +309,121 @@ pub fn advance_all(s: &Settings, b: &mut Bodies, ke: &mut Vec<KineticEnergy>) {
         .for_each(|(c, (p, v, w, l, q, e))| {
             let at = c * GROUP;
             let m = p.len();
-            let (mass, inertia) = (&mass[at..at + m], &inertia[at..at + m]);
-            let (aspherical, blocked) = (&aspherical[at..at + m], &blocked[at..at + m]);
-            let (force, torque) = (&force[at..at + m], &torque[at..at + m]);
-            let mut spins: [Option<Spin>; GROUP] = [None; GROUP];
-            for k in 0..m {
-                let body = Body {
-                    mass: mass[k],
-                    inertia: &inertia[k],
-                    aspherical: aspherical[k],
-                    blocked: blocked[k],
-                    force: &force[k],
-                    torque: &torque[k],
-                };
-                (e[k], spins[k]) =
-                    advance_rates(s, &body, &mut p[k], &mut v[k], &mut w[k], &mut l[k], &q[k]);
-            }
-            if spins.iter().any(Option::is_some) {
-                for k in 0..m {
-                    if let Some(spin) = spins[k].as_mut() {
-                        spin.middle(s, &inertia[k], &l[k], &q[k]);
-                    }
-                }
-                for k in 0..m {
-                    if let Some(spin) = spins[k] {
-                        spin.end(&mut w[k], &mut q[k]);
-                    }
-                }
-            }
-            // The turns of the spherical bodies in three passes over the group.
-            if !s.turn_spheres {
+            let fixed = Fixed {
+                mass: &mass[at..at + m],
+                inertia: &inertia[at..at + m],
+                aspherical: &aspherical[at..at + m],
+                blocked: &blocked[at..at + m],
+                force: &force[at..at + m],
+                torque: &torque[at..at + m],
+            };
+            let group = Group { p, v, w, l, q, e };
+            #[cfg(target_arch = "x86_64")]
+            if wide {
+                assert!(
+                    super::wide::processor_has_avx(),
+                    "AVX integration without AVX"
+                );
+                // SAFETY: the processor has AVX, asserted just above.
+                unsafe { advance_group_avx(s, &fixed, group) };
                 return;
             }
-            let mut turns: [Option<(Vec3, f64)>; GROUP] = [None; GROUP];
-            for k in 0..m {
-                if !aspherical[k] {
-                    turns[k] = turn_axis(s.dt, &w[k]);
-                }
-            }
-            let mut sc = [(0.0, 0.0); GROUP];
-            for k in 0..m {
-                if let Some((_, half)) = turns[k] {
-                    sc[k] = half.sin_cos();
-                }
-            }
-            for k in 0..m {
-                if let Some((axis, _)) = turns[k] {
-                    apply_turn(&axis, sc[k], &mut q[k]);
-                }
-            }
+            let _ = wide;
+            advance_group(s, &fixed, group);
         });
+}
+
+/// What [`advance_group`] reads of a group of bodies and does not change.
+struct Fixed<'a> {
+    mass: &'a [f64],
+    inertia: &'a [Vec3],
+    aspherical: &'a [bool],
+    blocked: &'a [u8],
+    force: &'a [Vec3],
+    torque: &'a [Vec3],
+}
+
+/// What [`advance_group`] updates of a group of bodies, and their kinetic energies.
+struct Group<'a> {
+    p: &'a mut [Vec3],
+    v: &'a mut [Vec3],
+    w: &'a mut [Vec3],
+    l: &'a mut [Vec3],
+    q: &'a mut [Quat],
+    e: &'a mut [KineticEnergy],
+}
+
+/// [`advance_group`] compiled for AVX ([`super::wide`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+fn advance_group_avx(s: &Settings, fixed: &Fixed, group: Group) {
+    advance_group(s, fixed, group);
+}
+
+/// One group of at most [`GROUP`] bodies of [`advance_all`].
+#[inline(always)]
+fn advance_group(s: &Settings, fixed: &Fixed, group: Group) {
+    let Fixed {
+        mass,
+        inertia,
+        aspherical,
+        blocked,
+        force,
+        torque,
+    } = *fixed;
+    let Group { p, v, w, l, q, e } = group;
+    let m = p.len();
+    let mut spins: [Option<Spin>; GROUP] = [None; GROUP];
+    for k in 0..m {
+        let body = Body {
+            mass: mass[k],
+            inertia: &inertia[k],
+            aspherical: aspherical[k],
+            blocked: blocked[k],
+            force: &force[k],
+            torque: &torque[k],
+        };
+        (e[k], spins[k]) =
+            advance_rates(s, &body, &mut p[k], &mut v[k], &mut w[k], &mut l[k], &q[k]);
+    }
+    if spins.iter().any(Option::is_some) {
+        for k in 0..m {
+            if let Some(spin) = spins[k].as_mut() {
+                spin.middle(s, &inertia[k], &l[k], &q[k]);
+            }
+        }
+        for k in 0..m {
+            if let Some(spin) = spins[k] {
+                spin.end(&mut w[k], &mut q[k]);
+            }
+        }
+    }
+    // The turns of the spherical bodies in three passes over the group.
+    if !s.turn_spheres {
+        return;
+    }
+    let mut turns: [Option<(Vec3, f64)>; GROUP] = [None; GROUP];
+    for k in 0..m {
+        if !aspherical[k] {
+            turns[k] = turn_axis(s.dt, &w[k]);
+        }
+    }
+    let mut sc = [(0.0, 0.0); GROUP];
+    for k in 0..m {
+        if let Some((_, half)) = turns[k] {
+            sc[k] = half.sin_cos();
+        }
+    }
+    for k in 0..m {
+        if let Some((axis, _)) = turns[k] {
+            apply_turn(&axis, sc[k], &mut q[k]);
+        }
+    }
 }
 
 #[cfg(test)]
 mod tests {
+    use super::super::wide::avx;
     use super::*;
     use rand::{Rng, SeedableRng};
 
@@ -407,7 +474,8 @@ mod tests {
     /// The grouped update of [`advance_all`] (the rates of a group first, then the aspherical
     /// bodies' later stages and the spherical ones' turns, each over the group) does the
     /// operations of [`advance_body`] body by body: every state variable and kinetic energy
-    /// agrees to the bit, for both rotation schemes, on 1 thread and on 2; and a spherical
+    /// agrees to the bit, for both rotation schemes, on 1 thread and on 2, compiled for any
+    /// processor and for AVX (where the processor has it); and a spherical
     /// body's turn is nalgebra's rotation about ω, as before the turn was cut in parts.
     #[test]
     fn advance_all_is_advance_body_bit_for_bit() {
@@ -460,11 +528,12 @@ mod tests {
                 let q = |q: &Quat| q.coords.map(f64::to_bits);
                 assert_eq!(q(&one.ori[k]), q(&turned), "turn of spherical body {k}");
             }
-            for threads in [1, 2] {
+            // Both copies of the groups' code: for any processor, and for AVX where it has it.
+            for (threads, wide) in [(1, false), (2, false), (1, avx()), (2, avx())] {
                 let pool = pool(threads);
                 let mut all = mixed_bodies(n);
                 let mut ke = Vec::new();
-                pool.install(|| advance_all(&s, &mut all, &mut ke));
+                pool.install(|| advance_all_with(&s, &mut all, &mut ke, wide));
                 for k in 0..n {
                     let bits = |v: &Vec3| v.map(f64::to_bits);
                     assert_eq!(bits(&all.pos[k]), bits(&one.pos[k]), "pos of body {k}");

@@ -16,6 +16,7 @@ pub mod state;
 pub mod timestep;
 pub mod touched;
 pub mod wall;
+pub mod wide;
 pub mod world;
 
 /// Vector in SI units.

@@ -29,16 +29,9 @@ pub fn place_all(bd: &Bodies, sp: &mut Spheres) {
     place_all_with(bd, sp, wide_lanes());
 }
 
-/// Whether the processor does four lanes of f64 in one instruction (AVX).
+/// Whether the processor does four lanes of f64 in one instruction (AVX, [`super::wide`]).
 fn wide_lanes() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
+    super::wide::avx()
 }
 
 fn place_all_with(bd: &Bodies, sp: &mut Spheres, wide: bool) {

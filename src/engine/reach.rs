@@ -106,25 +106,23 @@ pub fn bound(b: &Bodies, spheres: usize, verlet: &Snapshot, near: &Snapshot) -> 
     if !verlet.fits(b, spheres) || !near.fits(b, spheres) {
         return None;
     }
-    // Per body: the square of its move if it has one sphere at its centre (a square root for
-    // the largest only), else its members' largest move. The turn's `|sin(θ/2)|`, the norm of
-    // the imaginary part of `Δq = q·q₀⁻¹`, is at most `|Δq − 1| = |q − q₀|`, and at most
-    // `|q + q₀|` (the same rotation through −q₀): four differences instead of a product.
-    let one = |s: &Snapshot, k: usize| {
-        let d2 = (b.pos[k] - s.pos[k]).norm_squared();
-        let (arm, off) = (s.arm[k], s.off[k]);
-        if arm == 0.0 && off == 0.0 {
-            return (d2, 0.0);
-        }
-        let (q, q0) = (b.ori[k].coords, s.ori[k].coords);
-        let turn = (q - q0).norm_squared().min((q + q0).norm_squared()).sqrt();
-        (0.0, d2.sqrt() + 2.0 * turn * arm + off)
-    };
-    let most = |a: (f64, f64), c: (f64, f64)| (a.0.max(c.0), a.1.max(c.1));
-    let (v, n) = (0..b.len())
+    // Chunks of bodies, each chunk's largest moves in one loop (compiled for AVX where the
+    // processor has it, see `super::wide`). The maximum of non-negative numbers does not depend
+    // on the order it is taken in, so neither does the bound on the chunks or the thread count.
+    let wide = super::wide::avx();
+    let (v, n) = (0..b.len().div_ceil(CHUNK))
         .into_par_iter()
-        .with_min_len(grain::BODIES)
-        .map(|k| (one(verlet, k), one(near, k)))
+        .map(|c| {
+            let range = c * CHUNK..((c + 1) * CHUNK).min(b.len());
+            #[cfg(target_arch = "x86_64")]
+            if wide {
+                assert!(super::wide::processor_has_avx(), "AVX bound without AVX");
+                // SAFETY: the processor has AVX, asserted just above.
+                return unsafe { largest_avx(b, verlet, near, range) };
+            }
+            let _ = wide;
+            largest(b, verlet, near, range)
+        })
         .reduce(
             || ((0.0, 0.0), (0.0, 0.0)),
             |a, c| (most(a.0, c.0), most(a.1, c.1)),
@@ -135,6 +133,61 @@ pub fn bound(b: &Bodies, spheres: usize, verlet: &Snapshot, near: &Snapshot) -> 
         m * (1.0 + RELATIVE + ABSOLUTE) + ABSOLUTE * s.reach
     };
     Some((total(verlet, v), total(near, n)))
+}
+
+/// Bodies a parallel task of [`bound`] takes (the grain of the per-body loops, as before the
+/// chunks: coarser grains for the cheap loops made the mini shear slower on 2 threads, see
+/// [`grain`]).
+const CHUNK: usize = grain::BODIES;
+
+/// The larger of two (squared move of a single sphere, move of a clump's members) pairs.
+#[inline(always)]
+fn most(a: (f64, f64), c: (f64, f64)) -> (f64, f64) {
+    (a.0.max(c.0), a.1.max(c.1))
+}
+
+/// Body `k`'s move since snapshot `s`: the square of its move if it has one sphere at its
+/// centre (a square root for the largest only), else its members' largest move. The turn's
+/// `|sin(θ/2)|`, the norm of the imaginary part of `Δq = q·q₀⁻¹`, is at most `|Δq − 1| = |q −
+/// q₀|`, and at most `|q + q₀|` (the same rotation through −q₀): four differences instead of a
+/// product.
+#[inline(always)]
+fn one(b: &Bodies, s: &Snapshot, k: usize) -> (f64, f64) {
+    let d2 = (b.pos[k] - s.pos[k]).norm_squared();
+    let (arm, off) = (s.arm[k], s.off[k]);
+    if arm == 0.0 && off == 0.0 {
+        return (d2, 0.0);
+    }
+    let (q, q0) = (b.ori[k].coords, s.ori[k].coords);
+    let turn = (q - q0).norm_squared().min((q + q0).norm_squared()).sqrt();
+    (0.0, d2.sqrt() + 2.0 * turn * arm + off)
+}
+
+/// The largest moves of bodies `range` since the two snapshots.
+#[inline(always)]
+fn largest(
+    b: &Bodies,
+    verlet: &Snapshot,
+    near: &Snapshot,
+    range: std::ops::Range<usize>,
+) -> ((f64, f64), (f64, f64)) {
+    let mut acc = ((0.0, 0.0), (0.0, 0.0));
+    for k in range {
+        acc = (most(acc.0, one(b, verlet, k)), most(acc.1, one(b, near, k)));
+    }
+    acc
+}
+
+/// [`largest`] compiled for AVX.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+fn largest_avx(
+    b: &Bodies,
+    verlet: &Snapshot,
+    near: &Snapshot,
+    range: std::ops::Range<usize>,
+) -> ((f64, f64), (f64, f64)) {
+    largest(b, verlet, near, range)
 }
 
 #[cfg(test)]
@@ -186,7 +239,8 @@ mod tests {
     /// bound is never below the largest move the exact test computes from the placed spheres,
     /// and for moves without turns it is that move to within its allowance. Fails if the turn
     /// term is left out (or halved), or the rounding allowance dropped: the 10⁻¹⁸ m moves then
-    /// come out below the exact test's.
+    /// come out below the exact test's. Both copies of the loop (for AVX and for any
+    /// processor) give the same bits.
     #[test]
     fn the_bound_covers_every_members_move_rounding_included() {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
@@ -211,6 +265,10 @@ mod tests {
             let exact = largest_move(&st.spheres.pos, &at_build);
             let (v, near) = bound(&st.bodies, n, &snap, &snap).expect("snapshots fit");
             assert_eq!(v, near);
+            // The loop compiled for any processor gives the AVX copy's bits.
+            let (v0, _) = crate::engine::wide::baseline(|| bound(&st.bodies, n, &snap, &snap))
+                .expect("snapshots fit");
+            assert_eq!(v0.to_bits(), v.to_bits(), "trial {trial}: the two copies differ");
             assert!(
                 v >= exact,
                 "trial {trial}: bound {v:e} below the move {exact:e}"

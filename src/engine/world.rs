@@ -4,7 +4,7 @@ use super::contacts::{Blocks, Contribution, Gate, PairList, SphereIndex, Spilled
 use super::integrate::{self, KineticEnergy};
 use super::state::State;
 use super::wall::Wall;
-use super::{grain, grid, place, reach, touched, Vec3};
+use super::{grain, grid, place, reach, touched, wide, Vec3};
 use crate::physics::bond::parallel_bond::{self as pbond, BondParams, BondState};
 use crate::physics::contact::{self, Geometry, PairLaw, Springs};
 use rayon::prelude::*;
@@ -297,14 +297,18 @@ fn sphere_contacts(
     live: &mut [bool],
     dt: f64,
 ) {
-    if materials.is_plain() {
-        list.evaluate(live, |(i, j), g, s| {
-            sphere_sphere::<true>(kin, materials, i as usize, j as usize, g, s, dt)
-        });
-    } else {
-        list.evaluate(live, |(i, j), g, s| {
-            sphere_sphere::<false>(kin, materials, i as usize, j as usize, g, s, dt)
-        });
+    macro_rules! evaluate {
+        ($plain:literal, $wide:literal) => {
+            list.evaluate::<$wide, _>(live, |(i, j), g, s| {
+                sphere_sphere::<$plain>(kin, materials, i as usize, j as usize, g, s, dt)
+            })
+        };
+    }
+    match (materials.is_plain(), wide::avx()) {
+        (true, true) => evaluate!(true, true),
+        (true, false) => evaluate!(true, false),
+        (false, true) => evaluate!(false, true),
+        (false, false) => evaluate!(false, false),
     }
 }
 
@@ -723,12 +727,13 @@ impl World {
         let work = &mut self.block_work;
         work.clear();
         work.resize(blocks.planned.len(), 0);
-        // One kernel for plain laws and one for any law (`contact::update_for`), each with its
-        // closures written out so that both are inlined into their loops: a closure shared by
-        // the two calls was left out of line (perf: 4.8 % of a mini shear run in it).
+        // One kernel for plain laws and one for any law (`contact::update_for`), each compiled
+        // for AVX and for any processor (`wide`), each with its closures written out so that
+        // all are inlined into their loops: a closure shared by two calls was left out of line
+        // (perf: 4.8 % of a mini shear run in it).
         macro_rules! evaluate {
-            ($plain:literal) => {
-                self.contacts.evaluate_blocks(
+            ($plain:literal, $wide:literal) => {
+                self.contacts.evaluate_blocks::<$wide, _, _>(
                     live,
                     blocks.ss_runs(),
                     sums,
@@ -743,10 +748,11 @@ impl World {
                 )
             };
         }
-        if materials.is_plain() {
-            evaluate!(true);
-        } else {
-            evaluate!(false);
+        match (materials.is_plain(), wide::avx()) {
+            (true, true) => evaluate!(true, true),
+            (true, false) => evaluate!(true, false),
+            (false, true) => evaluate!(false, true),
+            (false, false) => evaluate!(false, false),
         }
         self.scattered = Scattered::Spheres;
     }
@@ -772,8 +778,8 @@ impl World {
             };
             // One kernel for each case, each inlined into its loop (see `sphere_forces`).
             macro_rules! evaluate {
-                ($plain:literal) => {
-                    self.wall_contacts.evaluate_blocks(
+                ($plain:literal, $wide:literal) => {
+                    self.wall_contacts.evaluate_blocks::<$wide, _, _>(
                         live,
                         blocks.sw_runs(),
                         sums,
@@ -786,17 +792,19 @@ impl World {
                     )
                 };
             }
-            if materials.is_plain() {
-                evaluate!(true);
-            } else {
-                evaluate!(false);
+            match (materials.is_plain(), wide::avx()) {
+                (true, true) => evaluate!(true, true),
+                (true, false) => evaluate!(true, false),
+                (false, true) => evaluate!(false, true),
+                (false, false) => evaluate!(false, false),
             }
             self.scattered = Scattered::SpheresAndWalls;
         } else {
             let kin = Kin::of(&self.state);
-            self.wall_contacts.evaluate(live, |(s, w), g, sp| {
-                sphere_wall::<false>(&kin, materials, &walls[w as usize], s as usize, g, sp, dt)
-            });
+            self.wall_contacts
+                .evaluate::<false, _>(live, |(s, w), g, sp| {
+                    sphere_wall::<false>(&kin, materials, &walls[w as usize], s as usize, g, sp, dt)
+                });
             self.scattered = Scattered::None;
         }
     }

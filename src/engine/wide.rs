@@ -1,0 +1,62 @@
+//! The hot loops compiled twice: once for the x86-64 baseline (SSE2) and once for AVX, the copy
+//! chosen at run time where the processor has AVX ([`avx`]).
+//!
+//! Why: the baseline's two-operand SSE2 instructions overwrite one of their operands, so the
+//! compiled contact kernel spends a large part of its instructions copying registers and
+//! spilling them to the stack (perf annotate on bench scenario A put 5 of its 10 hottest
+//! instructions on `movapd` copies). AVX's three-operand (VEX) forms of the same operations need
+//! none of those copies, and the compiler may use its four-wide registers where it vectorises.
+//! A build for the processor it runs on (`-C target-cpu=native`) would give the same code but
+//! a binary that stops with an illegal instruction on a processor without AVX; the copies here
+//! are picked per processor.
+//!
+//! Same results bit for bit: AVX's additions, multiplications, divisions and square roots are
+//! the IEEE operations SSE2's are, rounded the same way, and the compiler keeps the source's
+//! order of operations (it reassociates no floating-point arithmetic). FMA, the one extension
+//! that would change results (a multiplication and an addition rounded once), is never enabled.
+//! The bench's cross-checks and every snapshot pin it; the unit tests of the kernels run both
+//! copies and compare their bits.
+
+use std::cell::Cell;
+
+thread_local! {
+    /// Set by [`baseline`] on this thread.
+    static BASELINE: Cell<bool> = const { Cell::new(false) };
+}
+
+/// Whether the hot loops started from this thread run their AVX copies: the processor has AVX
+/// (detected once and cached by the standard library) and the thread is not inside
+/// [`baseline`].
+#[inline]
+pub fn avx() -> bool {
+    processor_has_avx() && !BASELINE.with(Cell::get)
+}
+
+/// Whether this processor has AVX: what the AVX copies need to run at all (checked where they
+/// start, on any thread).
+#[inline]
+pub fn processor_has_avx() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Runs `f` with the copies of the hot loops for any processor, as on a processor without AVX:
+/// for the tests that compare the two copies' results bit for bit. The choice is made where a
+/// stage starts (the kernels, the integration, the placing), on the thread that steps the world,
+/// so `f` must step it on this thread (inside `ThreadPool::install`, call this inside too).
+pub fn baseline<R>(f: impl FnOnce() -> R) -> R {
+    struct Restore(bool);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            BASELINE.with(|b| b.set(self.0));
+        }
+    }
+    let _restore = Restore(BASELINE.with(|b| b.replace(true)));
+    f()
+}
