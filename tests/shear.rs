@@ -286,7 +286,7 @@ fn same_seed_gives_bit_identical_shear_rows_on_one_and_two_threads_and_any_skin(
     cfg.box_.height = sandrubber::units::Length(3e-3);
     cfg.loading.max_shear_strain = 0.004;
     cfg.run.record_every_strain = 0.001;
-    let rows = |threads: usize, cfg: &config::ShearConfig| {
+    let rows_with = |threads: usize, cfg: &config::ShearConfig, any_processor: bool| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
@@ -297,16 +297,43 @@ fn same_seed_gives_bit_identical_shear_rows_on_one_and_two_threads_and_any_skin(
         ));
         sandrubber::io::output::prepare_dir(&dir, true).unwrap();
         let mut cb = |_: &str, _: f64| {};
+        // The run steps its world on the thread that calls it: there the hot loops' copies
+        // for any processor are chosen instead of the AVX ones (`engine::wide::baseline`).
         let (_, o) = pool
-            .install(|| shear::execute(cfg, Path::new("."), &dir, &mut cb))
+            .install(|| {
+                let mut run = || shear::execute(cfg, Path::new("."), &dir, &mut cb);
+                if any_processor {
+                    sandrubber::engine::wide::baseline(run)
+                } else {
+                    run()
+                }
+            })
             .unwrap_or_else(|e| panic!("{e}"));
         o.rows
             .iter()
             .map(|r| r.values().map(f64::to_bits))
             .collect::<Vec<_>>()
     };
+    let rows = |threads: usize, cfg: &config::ShearConfig| rows_with(threads, cfg, false);
     let (a, b) = (rows(1, &cfg), rows(2, &cfg));
     assert!(!a.is_empty());
+    // The hot loops compiled for any processor give the AVX copies' rows, with the paper's
+    // plain law and with rolling resistance on the sand (the general kernel): clumps, fibres,
+    // cylinder walls and the servo. (On a processor without AVX both take the same copies.)
+    assert_eq!(
+        a,
+        rows_with(2, &cfg, true),
+        "the AVX copies change the rows"
+    );
+    let mut rolling = cfg.clone();
+    rolling.specimen.rolling_resistance = Some(0.05);
+    let r = rows(1, &rolling);
+    assert_ne!(a, r, "rolling resistance must change the rows");
+    assert_eq!(
+        r,
+        rows_with(1, &rolling, true),
+        "the AVX copies change the rows with rolling resistance"
+    );
     assert_eq!(a, b, "1 and 2 threads differ");
     let mut skins = cfg.clone();
     skins.run.compaction_skin = 0.5;

@@ -523,6 +523,27 @@ fn build(key: char, opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Resu
 }
 
 /// Runs the benchmark and returns the report.
+/// What the ratios to `--baseline` include besides the two builds: the switches given to ours
+/// only (`--no-sphere-orientation`, `--near-fraction`), which the baseline runs without. A
+/// comparison of two builds must give neither, or the ratio measures the switch as well (with
+/// the orientation off, A's step was ~1.15 × with it).
+fn baseline_caveat(opts: &Options) -> String {
+    let mut only_ours = Vec::new();
+    if !opts.sphere_orientation {
+        only_ours.push("without the spheres' orientation");
+    }
+    if opts.near_fraction.is_some() {
+        only_ours.push("with the near fraction given");
+    }
+    if only_ours.is_empty() {
+        return String::new();
+    }
+    format!(
+        "; NOTE: this build ran {} and the baseline did not, so the ratios include that switch (compare two builds without it)",
+        only_ours.join(" and ")
+    )
+}
+
 pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String> {
     if opts.spheres < 10 || opts.steps == 0 || opts.threads.is_empty() || opts.threads.contains(&0)
     {
@@ -667,13 +688,14 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
                     .map(|r| reps_ours[r][k].kernel_rate / reps_base[r][k].1)
                     .collect();
                 baseline_lines.push(format!(
-                    "this build / baseline {} on {t} thread(s), side by side in each of {} repetitions: full step {} (median {:.3}), kernel {} (median {:.3})",
+                    "this build / baseline {} on {t} thread(s), side by side in each of {} repetitions: full step {} (median {:.3}), kernel {} (median {:.3}){}",
                     bin.display(),
                     reps_base.len(),
                     joined(&full, 3),
                     median(&mut full.clone()),
                     joined(&kern, 3),
                     median(&mut kern.clone()),
+                    baseline_caveat(opts),
                 ));
             }
         }

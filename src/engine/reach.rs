@@ -268,7 +268,11 @@ mod tests {
             // The loop compiled for any processor gives the AVX copy's bits.
             let (v0, _) = crate::engine::wide::baseline(|| bound(&st.bodies, n, &snap, &snap))
                 .expect("snapshots fit");
-            assert_eq!(v0.to_bits(), v.to_bits(), "trial {trial}: the two copies differ");
+            assert_eq!(
+                v0.to_bits(),
+                v.to_bits(),
+                "trial {trial}: the two copies differ"
+            );
             assert!(
                 v >= exact,
                 "trial {trial}: bound {v:e} below the move {exact:e}"
