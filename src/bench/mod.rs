@@ -1084,5 +1084,22 @@ mod tests {
             e.contains("--baseline") && e.contains("/nonexistent/sandrubber-baseline"),
             "{e}"
         );
+        // Without a switch for ours only, the ratio to the baseline carries no note; with one,
+        // the note names it.
+        assert_eq!(baseline_caveat(&opts), "");
+        let off = Options {
+            sphere_orientation: false,
+            ..opts.clone()
+        };
+        assert!(baseline_caveat(&off).contains("without the spheres' orientation"));
+        let near = Options {
+            near_fraction: Some(1.0),
+            ..opts
+        };
+        let note = baseline_caveat(&near);
+        assert!(
+            note.contains("near fraction") && !note.contains("orientation"),
+            "{note}"
+        );
     }
 }
