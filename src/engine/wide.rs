@@ -3,9 +3,12 @@
 //!
 //! Why: the baseline's two-operand SSE2 instructions overwrite one of their operands, so the
 //! compiled contact kernel spends a large part of its instructions copying registers and
-//! spilling them to the stack (perf annotate on bench scenario A put 5 of its 10 hottest
-//! instructions on `movapd` copies). AVX's three-operand (VEX) forms of the same operations need
-//! none of those copies, and the compiler may use its four-wide registers where it vectorises.
+//! spilling them to the stack (perf annotate on bench scenario A put four of its ten hottest
+//! instructions on register copies, `movapd`, and two on reloads from the stack). AVX's
+//! three-operand (VEX) forms of the same operations need none of those copies, and the compiler
+//! may use its four-wide registers where it vectorises. Measured side by side with the build
+//! before on A, 1 thread: kernel floor 1.086 ×, full step 1.052 × (medians of 7; README,
+//! §Benchmark).
 //! A build for the processor it runs on (`-C target-cpu=native`) would give the same code but
 //! a binary that stops with an illegal instruction on a processor without AVX; the copies here
 //! are picked per processor.
@@ -14,8 +17,10 @@
 //! the IEEE operations SSE2's are, rounded the same way, and the compiler keeps the source's
 //! order of operations (it reassociates no floating-point arithmetic). FMA, the one extension
 //! that would change results (a multiplication and an addition rounded once), is never enabled.
-//! The bench's cross-checks and every snapshot pin it; the unit tests of the kernels run both
-//! copies and compare their bits.
+//! The snapshots and cross-checks pin it, and the copies are compared with each other through
+//! [`baseline`]: the kernels' in the deposition tests (spheres, clumps, fibres) and the shear
+//! test (plain law and rolling resistance), the integration's and the bound's in their unit
+//! tests.
 
 use std::cell::Cell;
 
