@@ -9,9 +9,9 @@
 //! may use its four-wide registers where it vectorises. Measured side by side with the build
 //! before on A, 1 thread: kernel floor 1.086 ×, full step 1.052 × (medians of 7; README,
 //! §Benchmark).
-//! A build for the processor it runs on (`-C target-cpu=native`) would give the same code but
-//! a binary that stops with an illegal instruction on a processor without AVX; the copies here
-//! are picked per processor.
+//! A build for the processor it runs on (`-C target-cpu=native`) would compile the whole binary
+//! so, but it stops with an illegal instruction on a processor without AVX; the copies here are
+//! picked per processor.
 //!
 //! Same results bit for bit: AVX's additions, multiplications, divisions and square roots are
 //! the IEEE operations SSE2's are, rounded the same way, and the compiler keeps the source's
