@@ -729,10 +729,7 @@ where
 {
     #[cfg(target_arch = "x86_64")]
     if WIDE {
-        assert!(
-            super::wide::processor_has_avx(),
-            "the AVX kernel loop on a processor without AVX"
-        );
+        super::wide::assert_avx();
         // SAFETY: the processor has AVX, asserted just above.
         return unsafe { run_avx(r, kernel, sink) };
     }

@@ -320,10 +320,7 @@ fn advance_all_with(s: &Settings, b: &mut Bodies, ke: &mut Vec<KineticEnergy>, w
             let group = Group { p, v, w, l, q, e };
             #[cfg(target_arch = "x86_64")]
             if wide {
-                assert!(
-                    super::wide::processor_has_avx(),
-                    "AVX integration without AVX"
-                );
+                super::wide::assert_avx();
                 // SAFETY: the processor has AVX, asserted just above.
                 unsafe { advance_group_avx(s, &fixed, group) };
                 return;

@@ -26,12 +26,7 @@ pub const LANES: usize = 4;
 /// Places every sphere with its body (in parallel over runs of spheres; each sphere's position and
 /// velocity depend on its body alone, so the result does not depend on the thread count).
 pub fn place_all(bd: &Bodies, sp: &mut Spheres) {
-    place_all_with(bd, sp, wide_lanes());
-}
-
-/// Whether the processor does four lanes of f64 in one instruction (AVX, [`super::wide`]).
-fn wide_lanes() -> bool {
-    super::wide::avx()
+    place_all_with(bd, sp, super::wide::avx());
 }
 
 fn place_all_with(bd: &Bodies, sp: &mut Spheres, wide: bool) {
@@ -45,7 +40,8 @@ fn place_all_with(bd: &Bodies, sp: &mut Spheres, wide: bool) {
             let (body, local) = (&body[s0..], &local[s0..]);
             #[cfg(target_arch = "x86_64")]
             if wide {
-                // SAFETY: `wide` is true only when the processor has AVX (`wide_lanes`).
+                super::wide::assert_avx();
+                // SAFETY: the processor has AVX, asserted just above.
                 unsafe { place_chunk_avx(bd, body, local, s0, pos, vel) };
                 return;
             }
@@ -319,7 +315,7 @@ mod tests {
                 .num_threads(threads)
                 .build()
                 .unwrap();
-            for wide in [false, wide_lanes()] {
+            for wide in [false, crate::engine::wide::avx()] {
                 sp.pos.fill(Vec3::zeros());
                 sp.vel.fill(Vec3::zeros());
                 pool.install(|| place_all_with(&bd, &mut sp, wide));

@@ -116,7 +116,7 @@ pub fn bound(b: &Bodies, spheres: usize, verlet: &Snapshot, near: &Snapshot) -> 
             let range = c * CHUNK..((c + 1) * CHUNK).min(b.len());
             #[cfg(target_arch = "x86_64")]
             if wide {
-                assert!(super::wide::processor_has_avx(), "AVX bound without AVX");
+                super::wide::assert_avx();
                 // SAFETY: the processor has AVX, asserted just above.
                 return unsafe { largest_avx(b, verlet, near, range) };
             }

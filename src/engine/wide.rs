@@ -37,10 +37,19 @@ pub fn avx() -> bool {
     processor_has_avx() && !BASELINE.with(Cell::get)
 }
 
-/// Whether this processor has AVX: what the AVX copies need to run at all (checked where they
-/// start, on any thread).
+/// Panics unless this processor has AVX: called where an AVX copy starts (on any thread), so
+/// that calling it is sound whatever its caller asked for.
 #[inline]
-pub fn processor_has_avx() -> bool {
+pub fn assert_avx() {
+    assert!(
+        processor_has_avx(),
+        "an AVX copy of a hot loop on a processor without AVX"
+    );
+}
+
+/// Whether this processor has AVX.
+#[inline]
+fn processor_has_avx() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
         std::arch::is_x86_feature_detected!("avx")

@@ -289,6 +289,21 @@ impl<'a> Kin<'a> {
     }
 }
 
+/// Runs the caller's `$evaluate!(plain, wide)` with the kernel this step takes: `plain` when
+/// every law of the material table is plain (`contact::update_for::<true>`), `wide` when the
+/// loops' AVX copies run (`wide::avx`). Each arm makes its own closures, so each is inlined into
+/// its own loop (see `PairList::evaluate_blocks` and `contacts::run`).
+macro_rules! for_each_kernel {
+    ($materials:expr, $evaluate:ident) => {
+        match ($materials.is_plain(), wide::avx()) {
+            (true, true) => $evaluate!(true, true),
+            (true, false) => $evaluate!(true, false),
+            (false, true) => $evaluate!(false, true),
+            (false, false) => $evaluate!(false, false),
+        }
+    };
+}
+
 /// All sphere–sphere contacts of `list`, in parallel (see [`PairList::evaluate`]).
 fn sphere_contacts(
     kin: &Kin,
@@ -304,12 +319,7 @@ fn sphere_contacts(
             })
         };
     }
-    match (materials.is_plain(), wide::avx()) {
-        (true, true) => evaluate!(true, true),
-        (true, false) => evaluate!(true, false),
-        (false, true) => evaluate!(false, true),
-        (false, false) => evaluate!(false, false),
-    }
+    for_each_kernel!(materials, evaluate);
 }
 
 impl World {
@@ -748,12 +758,7 @@ impl World {
                 )
             };
         }
-        match (materials.is_plain(), wide::avx()) {
-            (true, true) => evaluate!(true, true),
-            (true, false) => evaluate!(true, false),
-            (false, true) => evaluate!(false, true),
-            (false, false) => evaluate!(false, false),
-        }
+        for_each_kernel!(materials, evaluate);
         self.scattered = Scattered::Spheres;
     }
 
@@ -792,12 +797,7 @@ impl World {
                     )
                 };
             }
-            match (materials.is_plain(), wide::avx()) {
-                (true, true) => evaluate!(true, true),
-                (true, false) => evaluate!(true, false),
-                (false, true) => evaluate!(false, true),
-                (false, false) => evaluate!(false, false),
-            }
+            for_each_kernel!(materials, evaluate);
             self.scattered = Scattered::SpheresAndWalls;
         } else {
             let kin = Kin::of(&self.state);
