@@ -88,22 +88,67 @@ fn kernel_lead(threads: usize, kernel_rate: f64) -> String {
     format!("{}{kernel_rate:.3e} sphere-steps/s", kernel_prefix(threads))
 }
 
-/// The baseline build's rate and kernel floor for `threads`, read from its report.
-fn parse_baseline(report: &str, threads: usize) -> Option<(f64, f64)> {
+/// The stages' shares of the kernel-floor line (read back by [`parse_baseline`]).
+fn stages_text(s: &Stages, servo: bool) -> String {
+    let tot = s.total().max(1e-12);
+    let pct = |x: f64| 100.0 * x / tot;
+    format!(
+        "lists {:.1} %, sphere contacts {:.1} %, walls {:.1} %, bonds {:.1} %, sums{} {:.1} %, integration {:.1} %",
+        pct(s.lists),
+        pct(s.spheres),
+        pct(s.walls),
+        pct(s.bonds),
+        if servo { " + servo" } else { "" },
+        pct(s.sums),
+        pct(s.integrate),
+    )
+}
+
+/// The sphere-contact stage's time over the integration's in the same steps.
+///
+/// Why: the two stages alternate within every step, so a slower or faster minute of a shared
+/// host scales both and cancels in the ratio, where it does not cancel in rates timed minutes
+/// apart. On scenario A (1 thread) three runs of one build gave 2.01, 1.93 and 2.05 (±3 %),
+/// while its full-step rate moved by a factor of 2 over the same half hour. It judges a change
+/// of the contact kernel (the integration unchanged) and no other.
+fn contacts_per_integration(s: &Stages) -> f64 {
+    s.spheres / s.integrate
+}
+
+/// The number after `word` in `line` (`word` followed by a space, the number by a space).
+fn number_after(line: &str, word: &str) -> Option<f64> {
+    let at = line.find(&format!("{word} "))? + word.len() + 1;
+    line[at..].split_whitespace().next()?.parse().ok()
+}
+
+/// What [`time_baseline`] reads from a baseline build's report for one thread count.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct BaselineFigures {
+    rate: f64,
+    kernel: f64,
+    /// [`contacts_per_integration`], from the stages' shares (`None` from a build whose report
+    /// has none).
+    contacts_per_integration: Option<f64>,
+}
+
+/// The baseline build's figures for `threads`, read from its report.
+fn parse_baseline(report: &str, threads: usize) -> Option<BaselineFigures> {
     let rate = report.lines().find_map(|l| {
         let mut it = l.split_whitespace();
         (it.next()? == "sandrubber" && it.next()?.parse::<usize>().ok()? == threads)
             .then(|| it.next()?.parse::<f64>().ok())?
     })?;
     let prefix = kernel_prefix(threads);
-    let kernel = report.lines().find_map(|l| {
-        l.strip_prefix(&prefix)?
-            .split_whitespace()
-            .next()?
-            .parse::<f64>()
-            .ok()
-    })?;
-    Some((rate, kernel))
+    let line = report.lines().find_map(|l| l.strip_prefix(&prefix))?;
+    let kernel = line.split_whitespace().next()?.parse::<f64>().ok()?;
+    let contacts_per_integration = number_after(line, "sphere contacts")
+        .zip(number_after(line, "integration"))
+        .map(|(c, i)| c / i);
+    Some(BaselineFigures {
+        rate,
+        kernel,
+        contacts_per_integration,
+    })
 }
 
 /// Times the baseline build on scenario `key` with `threads` (its own engine only).
@@ -112,7 +157,7 @@ fn time_baseline(
     key: char,
     opts: &Options,
     threads: usize,
-) -> anyhow::Result<(f64, f64)> {
+) -> anyhow::Result<BaselineFigures> {
     let mut cmd = std::process::Command::new(bin);
     cmd.args(["bench", "--ours-only", "--scenario"])
         .arg(key.to_string())
@@ -602,8 +647,8 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
         type Ext = Vec<(String, usize, Result<external::ExternalTiming, String>)>;
         let mut reps_ext: Vec<Ext> = Vec::new();
         let mut reps_ours: Vec<Vec<OurTiming>> = Vec::new();
-        // Per repetition and thread count: the baseline build's (rate, kernel floor).
-        let mut reps_base: Vec<Vec<(f64, f64)>> = Vec::new();
+        // Per repetition and thread count: the baseline build's figures.
+        let mut reps_base: Vec<Vec<BaselineFigures>> = Vec::new();
         // Per repetition: the machine's parallel ceiling (with two or more thread counts).
         let mut reps_ceiling: Vec<f64> = Vec::new();
         for r in 0..opts.repeat.max(1) {
@@ -682,13 +727,29 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
         if let Some(bin) = &opts.baseline {
             for (k, &t) in opts.threads.iter().enumerate() {
                 let full: Vec<f64> = (0..reps_base.len())
-                    .map(|r| reps_ours[r][k].rate / reps_base[r][k].0)
+                    .map(|r| reps_ours[r][k].rate / reps_base[r][k].rate)
                     .collect();
                 let kern: Vec<f64> = (0..reps_base.len())
-                    .map(|r| reps_ours[r][k].kernel_rate / reps_base[r][k].1)
+                    .map(|r| reps_ours[r][k].kernel_rate / reps_base[r][k].kernel)
                     .collect();
+                // Baseline over this build: above 1 where this build's sphere contacts take
+                // less time against the same integration.
+                let shares: Option<Vec<f64>> = (0..reps_base.len())
+                    .map(|r| {
+                        let ours = contacts_per_integration(&reps_ours[r][k].stages);
+                        Some(reps_base[r][k].contacts_per_integration? / ours)
+                    })
+                    .collect();
+                let shares = match shares {
+                    Some(v) => format!(
+                        ", sphere contacts against the integration of the same steps {} (median {:.3}; host drift cancels in it: it judges a change of the kernel with the integration unchanged)",
+                        joined(&v, 3),
+                        median(&mut v.clone())
+                    ),
+                    None => String::new(),
+                };
                 baseline_lines.push(format!(
-                    "this build / baseline {} on {t} thread(s), side by side in each of {} repetitions: full step {} (median {:.3}), kernel {} (median {:.3}){}",
+                    "this build / baseline {} on {t} thread(s), side by side in each of {} repetitions: full step {} (median {:.3}), kernel {} (median {:.3}){shares}{}",
                     bin.display(),
                     reps_base.len(),
                     joined(&full, 3),
@@ -813,21 +874,14 @@ pub fn run(opts: &Options, log: &mut dyn FnMut(String)) -> anyhow::Result<String
         for o in &ours {
             let s = &o.stages;
             let tot = s.total().max(1e-12);
-            let pct = |x: f64| 100.0 * x / tot;
             writeln!(
                 rep,
-                "{}, full step / kernel = {:.2}; traffic floor at the copy bandwidth {:.3e}; stages over {} steps: lists {:.1} %, sphere contacts {:.1} %, walls {:.1} %, bonds {:.1} %, sums{} {:.1} %, integration {:.1} % (timed loop {:.3e} sphere-steps/s); sums made in the kernels for all but {} of {} spheres (at the edges of the threads' blocks, added from the blocks' spills); {} list rebuilds in the {} timed steps, {} list tests by the exact pass over the spheres (the others by the bodies' bound); near lists: {:.2} sphere pairs per sphere visited by the kernel ({}), {} near builds; {} plans of the threads' blocks, kernel work per block {} (visited pairs + {} × touching ones); allocations: {}",
+                "{}, full step / kernel = {:.2}; traffic floor at the copy bandwidth {:.3e}; stages over {} steps: {} (timed loop {:.3e} sphere-steps/s); sums made in the kernels for all but {} of {} spheres (at the edges of the threads' blocks, added from the blocks' spills); {} list rebuilds in the {} timed steps, {} list tests by the exact pass over the spheres (the others by the bodies' bound); near lists: {:.2} sphere pairs per sphere visited by the kernel ({}), {} near builds; {} plans of the threads' blocks, kernel work per block {} (visited pairs + {} × touching ones); allocations: {}",
                 kernel_lead(o.threads, o.kernel_rate),
                 o.kernel_rate / o.rate,
                 bw / bytes,
                 o.stage_steps,
-                pct(s.lists),
-                pct(s.spheres),
-                pct(s.walls),
-                pct(s.bonds),
-                if sc.servo.is_some() { " + servo" } else { "" },
-                pct(s.sums),
-                pct(s.integrate),
+                stages_text(s, sc.servo.is_some()),
                 n as f64 * o.stage_steps as f64 / tot,
                 o.boundary.0,
                 o.boundary.1,
@@ -1023,16 +1077,38 @@ mod tests {
     /// an error, not a zero.
     #[test]
     fn baseline_figures_are_read_per_thread_count() {
+        // Sphere contacts 62 % and integration 31 % of the step, the rest in the other stages
+        // ("sums" carries the servo's tag, which the reader must step over).
+        let stages = Stages {
+            lists: 1.0,
+            spheres: 62.0,
+            walls: 5.0,
+            bonds: 0.0,
+            sums: 1.0,
+            integrate: 31.0,
+        };
         let report = [
             "scenario D: mini direct shear".to_string(),
             our_row(1, 1.227e7, "—", 1.04, 0.58),
             our_row(2, 1.202e7, "0.91", 1.04, 0.58),
-            format!("{}, full step / kernel = 2.73; …", kernel_lead(1, 3.028e7)),
+            format!(
+                "{}, full step / kernel = 2.73; stages over 500 steps: {} (timed loop …",
+                kernel_lead(1, 3.028e7),
+                stages_text(&stages, true)
+            ),
             format!("{}, full step / kernel = 4.59; …", kernel_lead(2, 5.512e7)),
         ]
         .join("\n");
-        assert_eq!(parse_baseline(&report, 1), Some((1.227e7, 3.028e7)));
-        assert_eq!(parse_baseline(&report, 2), Some((1.202e7, 5.512e7)));
+        let one = parse_baseline(&report, 1).unwrap();
+        assert_eq!((one.rate, one.kernel), (1.227e7, 3.028e7));
+        // The shares are printed to 0.1 %: 62.0 % and 31.0 % of the total.
+        assert_eq!(one.contacts_per_integration, Some(62.0 / 31.0));
+        // A report without the stages (an older build) still gives its rates.
+        let two = parse_baseline(&report, 2).unwrap();
+        assert_eq!(
+            (two.rate, two.kernel, two.contacts_per_integration),
+            (1.202e7, 5.512e7, None)
+        );
         assert_eq!(parse_baseline(&report, 4), None);
         assert_eq!(parse_baseline("no table here", 1), None);
     }
