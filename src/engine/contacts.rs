@@ -219,10 +219,7 @@ impl PairList {
     /// loads of a touching pair's history in `contact::update_for` (cache misses); with it, 5 % and
     /// 3 %. Which pairs touch depends only on the pair, so splitting the list and prefetching
     /// change no result.
-    pub(super) fn evaluate<const WIDE: bool, F>(&mut self, live: &mut [bool], kernel: F)
-    where
-        F: Fn((u32, u32), &mut Gate, Springs) -> Option<Contribution> + Sync,
-    {
+    pub(super) fn evaluate<const WIDE: bool, K: Kernel>(&mut self, live: &mut [bool], kernel: K) {
         assert!(self.near_ok(), "the near list is not built for these pairs");
         let PairList {
             pairs,
@@ -263,16 +260,15 @@ impl PairList {
     /// block b's kernel work ([`Blocks::work`]) added. Same kernel, same outputs and live flags
     /// as [`Self::evaluate`]. `runs` is [`Blocks::ss_runs`] or [`Blocks::sw_runs`], whichever
     /// this list is.
-    pub(super) fn evaluate_blocks<const WIDE: bool, F, S>(
+    pub(super) fn evaluate_blocks<const WIDE: bool, K: Kernel, S>(
         &mut self,
         live: &mut [bool],
         runs: BlockRuns,
         sums: Sums,
         work: &mut [u64],
-        kernel: F,
+        kernel: K,
         sink: S,
     ) where
-        F: Fn((u32, u32), &mut Gate, Springs) -> Option<Contribution> + Sync,
         S: Fn(&mut Sums, (u32, u32), &Contribution) + Sync,
     {
         assert!(self.near_ok(), "the near list is not built for these pairs");
@@ -322,15 +318,46 @@ impl PairList {
 /// and live flags,
 /// and the part of the near list that falls in it (list indices; `base` is the list index of
 /// the run's first pair).
-struct Run<'a> {
-    pairs: &'a [(u32, u32)],
-    gate: &'a mut [Gate],
-    hist: &'a mut [History],
-    rolling: &'a mut [Vec3],
-    out: &'a mut [Contribution],
-    live: &'a mut [bool],
-    near: &'a [u32],
-    base: usize,
+pub(super) struct Run<'a> {
+    pub pairs: &'a [(u32, u32)],
+    pub gate: &'a mut [Gate],
+    pub hist: &'a mut [History],
+    pub rolling: &'a mut [Vec3],
+    pub out: &'a mut [Contribution],
+    pub live: &'a mut [bool],
+    pub near: &'a [u32],
+    pub base: usize,
+}
+
+/// What [`PairList::evaluate`] and [`PairList::evaluate_blocks`] run over one run of pairs: the
+/// loop over its near pairs in list order, which hands each non-empty contribution to `sink` as
+/// it is made and returns how many pairs touch. A closure `kernel(pair, gate, springs)` (see
+/// [`PairList::evaluate`]) is a kernel through [`run`], pair after pair; the plain sphere law
+/// has its own loop, four touching pairs at a time ([`super::lanes`]).
+pub(super) trait Kernel: Sync {
+    /// With `WIDE`, the loop compiled for AVX ([`super::wide`]), which only a processor with AVX
+    /// may ask for (asserted).
+    fn run<const WIDE: bool, S: FnMut((u32, u32), &Contribution)>(&self, r: Run, sink: S) -> u64;
+}
+
+/// A closure `kernel(pair, gate, springs)` as a [`Kernel`] (the bound makes the compiler give
+/// the closure the signature for every lifetime, which a bare `K: Kernel` does not ask for).
+#[inline(always)]
+pub(super) fn pairwise<F>(kernel: F) -> F
+where
+    F: Fn((u32, u32), &mut Gate, Springs) -> Option<Contribution> + Sync,
+{
+    kernel
+}
+
+impl<F> Kernel for F
+where
+    F: Fn((u32, u32), &mut Gate, Springs) -> Option<Contribution> + Sync,
+{
+    #[inline(always)]
+    fn run<const WIDE: bool, S: FnMut((u32, u32), &Contribution)>(&self, r: Run, sink: S) -> u64 {
+        run::<WIDE, _, _>(r, self, sink)
+    }
 }
 
 impl<'a> Run<'a> {
@@ -370,12 +397,9 @@ impl<'a> Run<'a> {
 
 /// [`PairList::evaluate`]: halves the run at the middle of its near pairs until at most
 /// [`grain::PAIRS`] are left, the halves on two threads (`rayon::join`), then runs the kernel.
-fn in_halves<const WIDE: bool, F>(r: Run, kernel: &F)
-where
-    F: Fn((u32, u32), &mut Gate, Springs) -> Option<Contribution> + Sync,
-{
+fn in_halves<const WIDE: bool, K: Kernel>(r: Run, kernel: &K) {
     if r.near.len() <= grain::PAIRS {
-        run::<WIDE, _, _>(r, kernel, |_, _| {});
+        kernel.run::<WIDE, _>(r, |_, _| {});
         return;
     }
     let cut = r.near[r.near.len() / 2] as usize - r.base;
@@ -388,23 +412,22 @@ where
 
 /// [`PairList::evaluate_blocks`]: halves the blocks until one is left, the halves on two
 /// threads (`rayon::join`, so no allocation), then runs the kernel over the block's pairs.
-fn in_blocks<const WIDE: bool, F, S>(
+fn in_blocks<const WIDE: bool, K: Kernel, S>(
     run_: Run,
     pair_at: &[usize],
     sphere_at: &[u32],
     sums: Sums,
     work: &mut [u64],
-    kernel: &F,
+    kernel: &K,
     sink: &S,
 ) where
-    F: Fn((u32, u32), &mut Gate, Springs) -> Option<Contribution> + Sync,
     S: Fn(&mut Sums, (u32, u32), &Contribution) + Sync,
 {
     let nb = pair_at.len() - 1;
     if nb <= 1 {
         let mut sums = sums;
         let visited = run_.near.len() as u64;
-        let touching = run::<WIDE, _, _>(run_, kernel, |p, c| sink(&mut sums, p, c));
+        let touching = kernel.run::<WIDE, _>(run_, |p, c| sink(&mut sums, p, c));
         work[0] += Blocks::work(visited, touching);
         return;
     }
@@ -722,7 +745,7 @@ impl Blocks {
 /// a closure out of line before (a sink shared by two kernels: 4.8 % of a mini shear run). With
 /// `WIDE` a constant, the callers make their closures once per copy, each called by one loop.
 #[inline(always)]
-fn run<const WIDE: bool, F, S>(r: Run, kernel: &F, sink: S) -> u64
+pub(super) fn run<const WIDE: bool, F, S>(r: Run, kernel: &F, sink: S) -> u64
 where
     F: Fn((u32, u32), &mut Gate, Springs) -> Option<Contribution>,
     S: FnMut((u32, u32), &Contribution),
@@ -772,21 +795,12 @@ where
         &mut out[..n],
         &mut live[..n],
     );
-    let fetch = |m: usize, gate: &[Gate], hist: &[History], out: &[Contribution]| {
-        if let Some(&q) = near.get(m) {
-            let k = q as usize - base;
-            if gate[k].active {
-                prefetch(&hist[k]);
-                prefetch(&out[k]);
-            }
-        }
-    };
     for m in 0..AHEAD {
-        fetch(m, gate, hist, out);
+        fetch_ahead(near, base, m, gate, hist, out);
     }
     let mut touching = 0;
     for (m, &q) in near.iter().enumerate() {
-        fetch(m + AHEAD, gate, hist, out);
+        fetch_ahead(near, base, m + AHEAD, gate, hist, out);
         let k = q as usize - base;
         let was_active = gate[k].active;
         let springs = Springs {
@@ -802,32 +816,57 @@ where
                     sink(pairs[k], &c);
                 }
             }
-            // Not touching: write only if the slot still holds an old contact, so far
-            // candidate pairs cost no store. A slot whose history was inactive is already
-            // empty (a contribution is only stored by a contact that became active, and
-            // deactivation clears it), so only a slot active until now needs the read. (The
-            // test is `is_empty`, not `fn_mag != 0`: a contact that left with zero normal force
-            // but a shear force, as a bonded pair exactly at its reference overlap, would
-            // otherwise stay live with last step's force.)
-            None if was_active && !out[k].is_empty() => {
-                out[k] = Contribution::default();
-                live[k] = false;
-            }
-            None => {}
+            None => left(was_active, &mut out[k], &mut live[k]),
         }
     }
     touching
+}
+
+/// Fetches the history and output slot of near pair `m` of a run into the cache if it was
+/// touching (see [`AHEAD`]).
+#[inline(always)]
+pub(super) fn fetch_ahead(
+    near: &[u32],
+    base: usize,
+    m: usize,
+    gate: &[Gate],
+    hist: &[History],
+    out: &[Contribution],
+) {
+    if let Some(&q) = near.get(m) {
+        let k = q as usize - base;
+        if gate[k].active {
+            prefetch(&hist[k]);
+            prefetch(&out[k]);
+        }
+    }
+}
+
+/// A pair's output slot and live flag when its kernel found it not touching.
+///
+/// Written only if the slot still holds an old contact, so far candidate pairs cost no store. A
+/// slot whose history was inactive is already empty (a contribution is only stored by a contact
+/// that became active, and deactivation clears it), so only a slot active until now
+/// (`was_active`) needs the read. (The test is `is_empty`, not `fn_mag != 0`: a contact that
+/// left with zero normal force but a shear force, as a bonded pair exactly at its reference
+/// overlap, would otherwise stay live with last step's force.)
+#[inline(always)]
+pub(super) fn left(was_active: bool, out: &mut Contribution, live: &mut bool) {
+    if was_active && !out.is_empty() {
+        *out = Contribution::default();
+        *live = false;
+    }
 }
 
 /// How many pairs ahead [`PairList::evaluate`] fetches the history and output slot of a pair that
 /// was touching: a candidate takes ~14 ns on average on scenario A (1 thread), so 8 ahead is
 /// ~110 ns of work, about a memory latency. 4 and 16 were no better (each against 8, 5
 /// side-by-side repetitions: 4 kernel 1.11× but full step 0.82×, 16 kernel 0.88×).
-const AHEAD: usize = 8;
+pub(super) const AHEAD: usize = 8;
 
 /// Asks for the cache lines of `x` to be loaded (a hint: no effect on any value).
 #[inline(always)]
-fn prefetch<T>(x: &T) {
+pub(super) fn prefetch<T>(x: &T) {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};

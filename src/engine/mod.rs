@@ -10,6 +10,7 @@ pub mod contacts;
 pub mod grid;
 pub mod health;
 pub mod integrate;
+pub mod lanes;
 pub mod place;
 pub mod reach;
 pub mod state;

@@ -1,7 +1,8 @@
 //! The simulated world and its time step.
 
-use super::contacts::{Blocks, Contribution, Gate, PairList, SphereIndex, Spilled, Sums};
+use super::contacts::{pairwise, Blocks, Contribution, Gate, PairList, SphereIndex, Spilled, Sums};
 use super::integrate::{self, KineticEnergy};
+use super::lanes::PlainSpheres;
 use super::state::State;
 use super::wall::Wall;
 use super::{grain, grid, place, reach, touched, wide, Vec3};
@@ -246,14 +247,14 @@ enum Scattered {
 }
 
 /// Read-only view of what the contact kernels need.
-struct Kin<'a> {
-    pos: &'a [Vec3],
-    vel: &'a [Vec3],
-    radius: &'a [f64],
-    body: &'a [u32],
-    material: &'a [u16],
-    omega: &'a [Vec3],
-    mass: &'a [f64],
+pub(super) struct Kin<'a> {
+    pub pos: &'a [Vec3],
+    pub vel: &'a [Vec3],
+    pub radius: &'a [f64],
+    pub body: &'a [u32],
+    pub material: &'a [u16],
+    pub omega: &'a [Vec3],
+    pub mass: &'a [f64],
 }
 
 impl<'a> Kin<'a> {
@@ -314,10 +315,17 @@ fn sphere_contacts(
 ) {
     macro_rules! evaluate {
         ($plain:literal, $wide:literal) => {
-            list.evaluate::<$wide, _>(live, |(i, j), g, s| {
-                sphere_sphere::<$plain>(kin, materials, i as usize, j as usize, g, s, dt)
-            })
+            list.evaluate::<$wide, _>(
+                live,
+                pairwise(|(i, j), g, s| {
+                    sphere_sphere::<$plain>(kin, materials, i as usize, j as usize, g, s, dt)
+                }),
+            )
         };
+    }
+    if let Some(lanes) = PlainSpheres::for_step(kin, materials, dt) {
+        list.evaluate::<true, _>(live, lanes);
+        return;
     }
     for_each_kernel!(materials, evaluate);
 }
@@ -741,16 +749,14 @@ impl World {
         // for AVX and for any processor (`wide`), each with its closures written out so that
         // all are inlined into their loops: a closure shared by two calls was left out of line
         // (perf: 4.8 % of a mini shear run in it).
-        macro_rules! evaluate {
-            ($plain:literal, $wide:literal) => {
+        macro_rules! evaluate_with {
+            ($wide:literal, $kernel:expr) => {
                 self.contacts.evaluate_blocks::<$wide, _, _>(
                     live,
                     blocks.ss_runs(),
                     sums,
                     work,
-                    |(i, j), g, s| {
-                        sphere_sphere::<$plain>(&kin, materials, i as usize, j as usize, g, s, dt)
-                    },
+                    $kernel,
                     |sums, (i, j), c| {
                         sums.add(i as usize, c.force, &c.torque1);
                         sums.add(j as usize, -c.force, &c.torque2);
@@ -758,7 +764,21 @@ impl World {
                 )
             };
         }
-        for_each_kernel!(materials, evaluate);
+        macro_rules! evaluate {
+            ($plain:literal, $wide:literal) => {
+                evaluate_with!(
+                    $wide,
+                    pairwise(|(i, j), g, s| {
+                        sphere_sphere::<$plain>(&kin, materials, i as usize, j as usize, g, s, dt)
+                    })
+                )
+            };
+        }
+        if let Some(lanes) = PlainSpheres::for_step(&kin, materials, dt) {
+            evaluate_with!(true, lanes);
+        } else {
+            for_each_kernel!(materials, evaluate);
+        }
         self.scattered = Scattered::Spheres;
     }
 
@@ -789,10 +809,10 @@ impl World {
                         blocks.sw_runs(),
                         sums,
                         &mut self.block_work,
-                        |(s, w), g, sp| {
+                        pairwise(|(s, w), g, sp| {
                             let wall = &walls[w as usize];
                             sphere_wall::<$plain>(&kin, materials, wall, s as usize, g, sp, dt)
-                        },
+                        }),
                         |sums, (s, _), c| sums.add(s as usize, c.force, &c.torque1),
                     )
                 };
@@ -801,10 +821,12 @@ impl World {
             self.scattered = Scattered::SpheresAndWalls;
         } else {
             let kin = Kin::of(&self.state);
-            self.wall_contacts
-                .evaluate::<false, _>(live, |(s, w), g, sp| {
+            self.wall_contacts.evaluate::<false, _>(
+                live,
+                pairwise(|(s, w), g, sp| {
                     sphere_wall::<false>(&kin, materials, &walls[w as usize], s as usize, g, sp, dt)
-                });
+                }),
+            );
             self.scattered = Scattered::None;
         }
     }
@@ -1238,10 +1260,66 @@ fn add_entry(fs: &mut Vec3, ts: &mut Vec3, o: &Contribution, e: u32) {
     }
 }
 
-/// One sphere pair: the gate `gate` (whether the pair touched, its bond) decides whether the
-/// pair touches; the `springs` are read and written only if it does or did.
+/// What the gate test of a sphere pair finds (see [`GateTest::of`]).
+pub(super) struct GateTest {
+    /// The linear contact acts between the two spheres (false only for a bonded pair whose
+    /// bond has no linear part).
+    pub acts: bool,
+    /// The pair touches: the contact acts, and its normal spring may pull or the spheres are
+    /// closer than the sum of their radii less the reference overlap.
+    pub touch: bool,
+    /// The bond's reference overlap (0 for an ordinary pair).
+    pub reference: f64,
+    /// The normal spring may pull (a bonded pair's bilateral linear part).
+    pub tension: bool,
+}
+
+impl GateTest {
+    /// The gate test of spheres `i` and `j` with the pair's gate `gate`, its outcome computed
+    /// without a branch on it (the lanes' loop, [`super::lanes`], takes it so).
+    #[inline(always)]
+    pub fn of(k: &Kin, i: usize, j: usize, gate: &Gate) -> Self {
+        let d = k.pos[j] - k.pos[i];
+        let dist_sq = d.norm_squared();
+        let sum = k.radius[i] + k.radius[j];
+        let (acts, (reference, tension)) = match gate.part {
+            None => (true, (0.0, false)),
+            Some(part) => match part.contact_terms(gate.reference) {
+                Some(terms) => (true, terms),
+                None => (false, (0.0, false)),
+            },
+        };
+        // Not "at or beyond the reach": a NaN distance counts as touching, as it always has.
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
+        let close = !(dist_sq >= (sum - reference) * (sum - reference));
+        GateTest {
+            acts,
+            touch: acts & (tension | close),
+            reference,
+            tension,
+        }
+    }
+}
+
+/// The gate test of a sphere pair (see [`sphere_sphere`]): `None` when the pair does not touch
+/// (its gate then cleared, unless the pair is bonded with no linear part, which leaves the gate
+/// alone), else the pair's `(reference overlap, may pull)`.
 #[inline(always)]
-fn sphere_sphere<const PLAIN: bool>(
+fn sphere_gate(k: &Kin, i: usize, j: usize, gate: &mut Gate) -> Option<(f64, bool)> {
+    let t = GateTest::of(k, i, j, gate);
+    if !t.touch {
+        if t.acts {
+            gate.leave();
+        }
+        return None;
+    }
+    Some((t.reference, t.tension))
+}
+
+/// One sphere pair: the gate `gate` (whether the pair touched, its bond) decides whether the
+/// pair touches ([`sphere_gate`]); the `springs` are read and written only if it does or did.
+#[inline(always)]
+pub(super) fn sphere_sphere<const PLAIN: bool>(
     k: &Kin,
     m: &MaterialTable,
     i: usize,
@@ -1250,19 +1328,12 @@ fn sphere_sphere<const PLAIN: bool>(
     springs: Springs,
     dt: f64,
 ) -> Option<Contribution> {
+    let (reference, tension) = sphere_gate(k, i, j, gate)?;
     let (xi, xj) = (k.pos[i], k.pos[j]);
     let (ri, rj) = (k.radius[i], k.radius[j]);
     let d = xj - xi;
     let dist_sq = d.norm_squared();
     let sum = ri + rj;
-    let (reference, tension) = match gate.part {
-        None => (0.0, false),
-        Some(part) => part.contact_terms(gate.reference)?,
-    };
-    if !tension && dist_sq >= (sum - reference) * (sum - reference) {
-        gate.leave();
-        return None;
-    }
     let dist = dist_sq.sqrt();
     let overlap = sum - dist;
     let n = d / dist;

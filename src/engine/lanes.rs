@@ -1,0 +1,725 @@
+//! The plain sphere law (a linear normal spring and Coulomb friction, the paper's law:
+//! [`contact::update_for`] with `PLAIN`) four touching pairs at a time, one AVX lane each.
+//!
+//! The loop goes over the near pairs in list order as [`contacts::run`] does. The gate test of
+//! each pair is scalar ([`GateTest`]) with no branch on its outcome: the pair is written into
+//! the group's next slot whether it touches or not, and the group grows by one if it does (on
+//! bench scenario A about half of the near pairs touch, an outcome no branch predictor guesses).
+//! When [`LANES`] touching pairs are in the group, their laws' parameters are looked up (and,
+//! for a contact that forms, its stiffnesses born and its springs zeroed, what `update_for` does
+//! first), their geometry and law computed together, one pair per lane, and they are written
+//! back pair after pair in list order: the history, the gate, the output slot and the sink. A
+//! pair's kernel reads only the positions and velocities of the step and writes only its own
+//! history, gate and slot, and the sink gets the contributions in the same order as pair by
+//! pair: deferring a pair to the end of its group changes nothing but when it is computed.
+//!
+//! Bit for bit the pair-by-pair kernel: each lane makes the scalar kernel's IEEE operations in
+//! the same order (nalgebra's: `a·b = (a.x b.x + a.y b.y) + a.z b.z`, `|a|² = a·a`,
+//! `a × b = (a.y b.z − a.z b.y, …)`, a vector divided by a number component by component), the
+//! branches of the scalar law are both computed and one picked per lane, and FMA is never
+//! enabled. The tests pin it: a unit test against `update_for` on random contacts, and the
+//! AVX-against-baseline comparisons of `tests/deposition.rs` and `tests/shear.rs` (the
+//! baseline copy runs the pair-by-pair kernel).
+//!
+//! Why: the pair-by-pair law is a chain of ~350 instructions on three-vectors, whose
+//! components the compiler leaves in scalar registers, and half of the near pairs of a settled
+//! packing touch, at random, so the branch on the gate test is mispredicted about every other
+//! pair. Measured on bench scenario A (20,000 spheres, 1 thread) side by side with the build
+//! before (`bench --scenario A --ours-only --threads 1 --baseline`, medians): full step 1.069 ×,
+//! kernel floor 1.227 ×, sphere contacts against the integration of the same steps 1.106 × (7
+//! repetitions); 1.06, 1.22 and 1.12 × in an earlier run of 3. The lanes alone, with the branch
+//! on the gate test still in the loop, showed no gain in perf's samples (the kernel's against
+//! the integration's, 3.25 and 3.32 against 3.28 and 3.34): the law is not the whole cost; the
+//! loop around it, the gathers and the stores are most of it.
+//!
+//! Written with the intrinsics, as [`super::place`] is: arrays of four left to the compiler
+//! were split into SSE2 pairs and spilled to the stack there.
+
+use super::contacts::{self, Contribution, Gate, Kernel, Run};
+#[cfg(target_arch = "x86_64")]
+use super::contacts::{fetch_ahead, left, AHEAD};
+#[cfg(target_arch = "x86_64")]
+use super::world::GateTest;
+use super::world::{sphere_sphere, Kin, MaterialTable};
+use super::{wide, Vec3};
+use crate::physics::contact::Springs;
+#[cfg(target_arch = "x86_64")]
+use crate::physics::contact::{History, Tangential};
+
+/// Touching pairs computed together, one lane each.
+pub const LANES: usize = 4;
+
+/// The sphere–sphere kernel with plain laws, in lanes (where [`Self::for_step`] gives it).
+pub(super) struct PlainSpheres<'a> {
+    kin: &'a Kin<'a>,
+    materials: &'a MaterialTable,
+    dt: f64,
+}
+
+impl<'a> PlainSpheres<'a> {
+    /// The kernel in lanes for this step's sphere pairs: where every law of `materials` is plain
+    /// and the loops' AVX copies run ([`wide::avx`]); `None` elsewhere (the pair-by-pair kernel
+    /// then runs).
+    pub fn for_step(kin: &'a Kin<'a>, materials: &'a MaterialTable, dt: f64) -> Option<Self> {
+        (cfg!(target_arch = "x86_64") && materials.is_plain() && wide::avx())
+            .then_some(PlainSpheres { kin, materials, dt })
+    }
+}
+
+impl Kernel for PlainSpheres<'_> {
+    #[inline(always)]
+    fn run<const WIDE: bool, S: FnMut((u32, u32), &Contribution)>(&self, r: Run, sink: S) -> u64 {
+        #[cfg(target_arch = "x86_64")]
+        if WIDE {
+            wide::assert_avx();
+            // SAFETY: the processor has AVX, asserted just above.
+            return unsafe { run_avx(self, r, sink) };
+        }
+        let (kin, m, dt) = (self.kin, self.materials, self.dt);
+        let kernel = |(i, j): (u32, u32), g: &mut Gate, s: Springs| {
+            sphere_sphere::<true>(kin, m, i as usize, j as usize, g, s, dt)
+        };
+        contacts::run::<false, _, _>(r, &kernel, sink)
+    }
+}
+
+/// The touching pairs waiting for their law, one lane each (the first `len`).
+#[cfg(target_arch = "x86_64")]
+#[derive(Default)]
+struct Group {
+    len: usize,
+    /// List index within the run.
+    k: [usize; LANES],
+    i: [usize; LANES],
+    j: [usize; LANES],
+    reference: [f64; LANES],
+    mu: [f64; LANES],
+    /// All bits set where the normal spring may pull (a bonded pair's bilateral part).
+    tension: [i64; LANES],
+    /// All bits set where the contact forms this step.
+    fresh: [i64; LANES],
+}
+
+/// The loop of [`contacts::run`] for the plain sphere law, its touching pairs in lanes.
+///
+/// # Safety
+/// The processor must have AVX.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn run_avx<S: FnMut((u32, u32), &Contribution)>(
+    ker: &PlainSpheres,
+    r: Run,
+    mut sink: S,
+) -> u64 {
+    let Run {
+        pairs,
+        gate,
+        hist,
+        rolling,
+        out,
+        live,
+        near,
+        base,
+    } = r;
+    let n = pairs.len();
+    let (gate, hist, rolling, out, live) = (
+        &mut gate[..n],
+        &mut hist[..n],
+        &mut rolling[..n],
+        &mut out[..n],
+        &mut live[..n],
+    );
+    for m in 0..AHEAD {
+        fetch_ahead(near, base, m, gate, hist, out);
+    }
+    let mut group = Group::default();
+    let mut touching = 0;
+    for (m, &q) in near.iter().enumerate() {
+        fetch_ahead(near, base, m + AHEAD, gate, hist, out);
+        let k = q as usize - base;
+        let (i, j) = (pairs[k].0 as usize, pairs[k].1 as usize);
+        let was_active = gate[k].active;
+        // The gate test, with no branch on its outcome: the pair goes into the group's next
+        // slot whether it touches or not, and the group grows only if it does.
+        let GateTest {
+            acts,
+            touch,
+            reference,
+            tension,
+        } = GateTest::of(ker.kin, i, j, &gate[k]);
+        let l = group.len;
+        group.k[l] = k;
+        group.i[l] = i;
+        group.j[l] = j;
+        group.reference[l] = reference;
+        group.tension[l] = -(tension as i64);
+        group.fresh[l] = -(!was_active as i64);
+        group.len += touch as usize;
+        if was_active & !touch {
+            if acts {
+                gate[k].active = false;
+            }
+            left(true, &mut out[k], &mut live[k]);
+        }
+        // One call of `finish`, so that the sink is inlined into it (called from two places,
+        // the compiler left the sink out of line: 3 % of scenario A's step).
+        if group.len == LANES || (group.len > 0 && m + 1 == near.len()) {
+            touching += finish(
+                ker, &mut group, pairs, gate, hist, rolling, out, live, &mut sink,
+            );
+        }
+    }
+    touching
+}
+
+/// Three coordinates of four vectors, one register each.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+struct V3 {
+    x: std::arch::x86_64::__m256d,
+    y: std::arch::x86_64::__m256d,
+    z: std::arch::x86_64::__m256d,
+}
+
+#[cfg(target_arch = "x86_64")]
+mod ops {
+    //! Lane-wise operations on [`V3`], each nalgebra's on `Vector3<f64>` in every lane.
+    use super::V3;
+    use std::arch::x86_64::*;
+
+    #[inline(always)]
+    pub unsafe fn add(a: V3, b: V3) -> V3 {
+        V3 {
+            x: _mm256_add_pd(a.x, b.x),
+            y: _mm256_add_pd(a.y, b.y),
+            z: _mm256_add_pd(a.z, b.z),
+        }
+    }
+    #[inline(always)]
+    pub unsafe fn sub(a: V3, b: V3) -> V3 {
+        V3 {
+            x: _mm256_sub_pd(a.x, b.x),
+            y: _mm256_sub_pd(a.y, b.y),
+            z: _mm256_sub_pd(a.z, b.z),
+        }
+    }
+    /// `a * s`, component by component.
+    #[inline(always)]
+    pub unsafe fn scale(a: V3, s: __m256d) -> V3 {
+        V3 {
+            x: _mm256_mul_pd(a.x, s),
+            y: _mm256_mul_pd(a.y, s),
+            z: _mm256_mul_pd(a.z, s),
+        }
+    }
+    /// `a / s`, component by component.
+    #[inline(always)]
+    pub unsafe fn div(a: V3, s: __m256d) -> V3 {
+        V3 {
+            x: _mm256_div_pd(a.x, s),
+            y: _mm256_div_pd(a.y, s),
+            z: _mm256_div_pd(a.z, s),
+        }
+    }
+    #[inline(always)]
+    pub unsafe fn dot(a: V3, b: V3) -> __m256d {
+        _mm256_add_pd(
+            _mm256_add_pd(_mm256_mul_pd(a.x, b.x), _mm256_mul_pd(a.y, b.y)),
+            _mm256_mul_pd(a.z, b.z),
+        )
+    }
+    #[inline(always)]
+    pub unsafe fn cross(a: V3, b: V3) -> V3 {
+        V3 {
+            x: _mm256_sub_pd(_mm256_mul_pd(a.y, b.z), _mm256_mul_pd(a.z, b.y)),
+            y: _mm256_sub_pd(_mm256_mul_pd(a.z, b.x), _mm256_mul_pd(a.x, b.z)),
+            z: _mm256_sub_pd(_mm256_mul_pd(a.x, b.y), _mm256_mul_pd(a.y, b.x)),
+        }
+    }
+    /// `-a`: the sign bits flipped, as the scalar negation does.
+    #[inline(always)]
+    pub unsafe fn neg(a: V3) -> V3 {
+        let m = _mm256_set1_pd(-0.0);
+        V3 {
+            x: _mm256_xor_pd(a.x, m),
+            y: _mm256_xor_pd(a.y, m),
+            z: _mm256_xor_pd(a.z, m),
+        }
+    }
+    /// `b` where `mask` has its bits set, else `a`.
+    #[inline(always)]
+    pub unsafe fn pick(a: V3, b: V3, mask: __m256d) -> V3 {
+        V3 {
+            x: _mm256_blendv_pd(a.x, b.x, mask),
+            y: _mm256_blendv_pd(a.y, b.y, mask),
+            z: _mm256_blendv_pd(a.z, b.z, mask),
+        }
+    }
+    #[inline(always)]
+    pub unsafe fn splat(v: f64) -> V3 {
+        let s = _mm256_set1_pd(v);
+        V3 { x: s, y: s, z: s }
+    }
+    /// `v[at[0]] … v[at[3]]`, one lane each.
+    #[inline(always)]
+    pub unsafe fn gather(v: &[crate::engine::Vec3], at: &[usize; 4]) -> V3 {
+        let (a, b, c, d) = (&v[at[0]], &v[at[1]], &v[at[2]], &v[at[3]]);
+        V3 {
+            x: _mm256_set_pd(d.x, c.x, b.x, a.x),
+            y: _mm256_set_pd(d.y, c.y, b.y, a.y),
+            z: _mm256_set_pd(d.z, c.z, b.z, a.z),
+        }
+    }
+    /// `v[at[0]] … v[at[3]]`, one lane each.
+    #[inline(always)]
+    pub unsafe fn gather1(v: &[f64], at: &[usize; 4]) -> __m256d {
+        _mm256_set_pd(v[at[3]], v[at[2]], v[at[1]], v[at[0]])
+    }
+    /// Rows into columns: `r[l][c]` becomes lane `l` of the result's `c`-th register.
+    #[inline(always)]
+    pub unsafe fn transpose(r: [__m256d; 4]) -> [__m256d; 4] {
+        let t0 = _mm256_unpacklo_pd(r[0], r[1]); // r0a r1a | r0c r1c
+        let t1 = _mm256_unpackhi_pd(r[0], r[1]); // r0b r1b | r0d r1d
+        let t2 = _mm256_unpacklo_pd(r[2], r[3]); // r2a r3a | r2c r3c
+        let t3 = _mm256_unpackhi_pd(r[2], r[3]); // r2b r3b | r2d r3d
+        [
+            _mm256_permute2f128_pd::<0x20>(t0, t2),
+            _mm256_permute2f128_pd::<0x20>(t1, t3),
+            _mm256_permute2f128_pd::<0x31>(t0, t2),
+            _mm256_permute2f128_pd::<0x31>(t1, t3),
+        ]
+    }
+}
+
+/// What the plain law of four pairs gives, one lane each.
+#[cfg(target_arch = "x86_64")]
+struct Law4 {
+    /// The springs after this step, and the normal they now lie against.
+    shear: V3,
+    normal: V3,
+    force: V3,
+    torque1: V3,
+    torque2: V3,
+    fn_signed: std::arch::x86_64::__m256d,
+    energy: std::arch::x86_64::__m256d,
+}
+
+/// What the law of four pairs reads, one lane each: the two spheres' positions, radii,
+/// velocities and their bodies' angular velocities, the history (`shear`, `normal`, `kn`, `ks`),
+/// the bond's reference overlap, the friction coefficient and the masks of the pairs whose
+/// normal spring may pull and whose contact forms this step.
+#[cfg(target_arch = "x86_64")]
+struct Pairs4 {
+    xi: V3,
+    xj: V3,
+    ri: std::arch::x86_64::__m256d,
+    rj: std::arch::x86_64::__m256d,
+    vi: V3,
+    vj: V3,
+    wi: V3,
+    wj: V3,
+    shear: V3,
+    normal: V3,
+    kn: std::arch::x86_64::__m256d,
+    ks: std::arch::x86_64::__m256d,
+    reference: std::arch::x86_64::__m256d,
+    mu: std::arch::x86_64::__m256d,
+    tension: std::arch::x86_64::__m256d,
+    fresh: std::arch::x86_64::__m256d,
+}
+
+/// [`super::world::sphere_sphere`] and [`contact::update_for`] with `PLAIN`, in lanes, after the
+/// gate test and (for a contact that forms) the birth of its stiffnesses.
+///
+/// # Safety
+/// The processor must have AVX.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn law4(p: &Pairs4, dt: f64) -> Law4 {
+    use ops::*;
+    use std::arch::x86_64::*;
+    let (mul, sub_, add_) = (_mm256_mul_pd, _mm256_sub_pd, _mm256_add_pd);
+    let zero = _mm256_setzero_pd();
+    let half = _mm256_set1_pd(0.5);
+    let dt_ = _mm256_set1_pd(dt);
+    // The geometry (`sphere_sphere`).
+    let d = sub(p.xj, p.xi);
+    let dist_sq = dot(d, d);
+    let sum = add_(p.ri, p.rj);
+    let dist = _mm256_sqrt_pd(dist_sq);
+    let overlap = sub_(sum, dist);
+    let n = div(d, dist);
+    // The contact point `xi + n·(ri − overlap/2)` (`point_of`).
+    let c = add(p.xi, scale(n, sub_(p.ri, mul(half, overlap))));
+    let ci = sub(c, p.xi);
+    let cj = sub(c, p.xj);
+    let rel_vel = sub(add(p.vj, cross(p.wj, cj)), add(p.vi, cross(p.wi, ci)));
+    let ov = sub_(overlap, p.reference);
+    let omega_sum = add(p.wi, p.wj);
+    // The shear spring turned with the contact, unless the contact forms (`update_for`).
+    let orth = cross(p.normal, n);
+    let twist = scale(p.normal, mul(mul(dt_, half), dot(p.normal, omega_sum)));
+    let s1 = sub(p.shear, cross(p.shear, orth));
+    let s2 = sub(s1, cross(s1, twist));
+    let shear = pick(s2, splat(0.0), p.fresh);
+    // The normal force: `kn·max(overlap, 0)`, or `kn·overlap` where the spring may pull.
+    // `max_pd` gives its second operand (0) where the overlap is NaN, as `f64::max` does; the
+    // two could differ only on an overlap of −0, which a difference of positive lengths
+    // `sum − dist − reference` never is.
+    let fn_signed = _mm256_blendv_pd(mul(p.kn, _mm256_max_pd(ov, zero)), mul(p.kn, ov), p.tension);
+    let fn_mag = _mm256_andnot_pd(_mm256_set1_pd(-0.0), fn_signed);
+    let vt = sub(rel_vel, scale(n, dot(n, rel_vel)));
+    // The increment and the Coulomb cap (`tangential_coulomb::update`).
+    let shear = sub(shear, scale(vt, mul(p.ks, dt_)));
+    let cap = mul(fn_mag, p.mu);
+    let max_sq = mul(cap, cap);
+    let sq = dot(shear, shear);
+    let over = _mm256_cmp_pd::<_CMP_GT_OQ>(sq, max_sq);
+    let ratio = _mm256_div_pd(_mm256_sqrt_pd(max_sq), _mm256_sqrt_pd(sq));
+    let shear = pick(shear, scale(shear, ratio), over);
+    let elastic = mul(mul(half, fn_signed), ov);
+    let spring = _mm256_div_pd(mul(half, dot(shear, shear)), p.ks);
+    let spring = _mm256_and_pd(spring, _mm256_cmp_pd::<_CMP_GT_OQ>(p.ks, zero));
+    let energy = add_(elastic, spring);
+    let force = neg(add(scale(n, fn_signed), shear));
+    // The torques: the moment of the force, plus (minus) the law's zero couple.
+    let torque1 = add(cross(ci, force), splat(0.0));
+    let torque2 = sub(neg(cross(cj, force)), splat(0.0));
+    Law4 {
+        shear,
+        normal: n,
+        force,
+        torque1,
+        torque2,
+        fn_signed,
+        energy,
+    }
+}
+
+/// The law of the group's pairs in lanes, then each pair's history, gate, output slot and sink
+/// in list order; empties the group and returns how many pairs it held.
+///
+/// # Safety
+/// The processor must have AVX.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+unsafe fn finish<S: FnMut((u32, u32), &Contribution)>(
+    ker: &PlainSpheres,
+    g: &mut Group,
+    pairs: &[(u32, u32)],
+    gate: &mut [Gate],
+    hist: &mut [History],
+    rolling: &mut [Vec3],
+    out: &mut [Contribution],
+    live: &mut [bool],
+    sink: &mut S,
+) -> u64 {
+    use ops::*;
+    use std::arch::x86_64::*;
+    const _: () = assert!(
+        std::mem::size_of::<History>() == 64
+            && std::mem::offset_of!(History, shear) == 0
+            && std::mem::offset_of!(History, normal) == 24
+            && std::mem::offset_of!(History, kn) == 48
+            && std::mem::offset_of!(History, ks) == 56
+    );
+    let len = g.len;
+    let kin = ker.kin;
+    for l in 0..len {
+        let (k, i, j) = (g.k[l], g.i[l], g.j[l]);
+        let law = ker
+            .materials
+            .law(kin.material[i], kin.material[j])
+            .expect("material pair validated at set-up");
+        if g.fresh[l] != 0 {
+            // What `update_for` does first when a contact forms.
+            let p = law.birth(kin.radius[i], Some(kin.radius[j]));
+            let h = &mut hist[k];
+            (h.kn, h.ks) = (p.kn, p.ks);
+            h.shear = Vec3::zeros();
+            rolling[k] = Vec3::zeros();
+        }
+        let Tangential::Coulomb { mu, .. } = law.tangential;
+        g.mu[l] = mu;
+    }
+    // The lanes past the group's pairs repeat its first pair; nothing of theirs is written.
+    for l in len..LANES {
+        g.k[l] = g.k[0];
+        g.i[l] = g.i[0];
+        g.j[l] = g.j[0];
+        g.reference[l] = g.reference[0];
+        g.mu[l] = g.mu[0];
+        g.tension[l] = g.tension[0];
+        g.fresh[l] = g.fresh[0];
+    }
+    let bi = g.i.map(|s| kin.body[s] as usize);
+    let bj = g.j.map(|s| kin.body[s] as usize);
+    // Each history is 8 numbers in a row (shear, normal, kn, ks): two rows of four per pair,
+    // transposed into one register per number.
+    let row = |l: usize, half: usize| {
+        _mm256_loadu_pd(
+            (&hist[g.k[l]] as *const History)
+                .cast::<f64>()
+                .add(4 * half),
+        )
+    };
+    let lo = transpose([row(0, 0), row(1, 0), row(2, 0), row(3, 0)]);
+    let hi = transpose([row(0, 1), row(1, 1), row(2, 1), row(3, 1)]);
+    let mask = |m: &[i64; LANES]| _mm256_castsi256_pd(_mm256_loadu_si256(m.as_ptr().cast()));
+    let p = Pairs4 {
+        xi: gather(kin.pos, &g.i),
+        xj: gather(kin.pos, &g.j),
+        ri: gather1(kin.radius, &g.i),
+        rj: gather1(kin.radius, &g.j),
+        vi: gather(kin.vel, &g.i),
+        vj: gather(kin.vel, &g.j),
+        wi: gather(kin.omega, &bi),
+        wj: gather(kin.omega, &bj),
+        shear: V3 {
+            x: lo[0],
+            y: lo[1],
+            z: lo[2],
+        },
+        normal: V3 {
+            x: lo[3],
+            y: hi[0],
+            z: hi[1],
+        },
+        kn: hi[2],
+        ks: hi[3],
+        reference: _mm256_loadu_pd(g.reference.as_ptr()),
+        mu: _mm256_loadu_pd(g.mu.as_ptr()),
+        tension: mask(&g.tension),
+        fresh: mask(&g.fresh),
+    };
+    let f = law4(&p, ker.dt);
+    // The histories back, row by row (`kn` and `ks` as read).
+    let lo = transpose([f.shear.x, f.shear.y, f.shear.z, f.normal.x]);
+    let hi = transpose([f.normal.y, f.normal.z, p.kn, p.ks]);
+    for l in 0..len {
+        let at = (&mut hist[g.k[l]] as *mut History).cast::<f64>();
+        _mm256_storeu_pd(at, lo[l]);
+        _mm256_storeu_pd(at.add(4), hi[l]);
+    }
+    let mut a = [[0.0f64; LANES]; 11];
+    let regs = [
+        f.force.x,
+        f.force.y,
+        f.force.z,
+        f.torque1.x,
+        f.torque1.y,
+        f.torque1.z,
+        f.torque2.x,
+        f.torque2.y,
+        f.torque2.z,
+        f.fn_signed,
+        f.energy,
+    ];
+    for (a, r) in a.iter_mut().zip(regs) {
+        _mm256_storeu_pd(a.as_mut_ptr(), r);
+    }
+    for (l, &k) in g.k[..len].iter().enumerate() {
+        let c = Contribution {
+            force: Vec3::new(a[0][l], a[1][l], a[2][l]),
+            torque1: Vec3::new(a[3][l], a[4][l], a[5][l]),
+            torque2: Vec3::new(a[6][l], a[7][l], a[8][l]),
+            fn_mag: a[9][l],
+            energy: a[10][l],
+        };
+        gate[k].active = true;
+        out[k] = c;
+        live[k] = !c.is_empty();
+        if live[k] {
+            sink(pairs[k], &c);
+        }
+    }
+    g.len = 0;
+    len as u64
+}
+
+#[cfg(all(test, target_arch = "x86_64"))]
+mod tests {
+    use super::*;
+    use crate::physics::contact::{self, Geometry, Normal, PairLaw, StiffnessRule};
+    use rand::{Rng, SeedableRng};
+
+    fn bits(v: &Vec3) -> [u64; 3] {
+        [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()]
+    }
+
+    /// Random contacts, fresh and old, touching deeply and barely, sliding and sticking, with
+    /// and without a pulling normal spring: the law in lanes gives the scalar kernel's bits
+    /// (`sphere_sphere`'s geometry, then `update_for::<true>`), for every lane.
+    #[test]
+    fn the_law_in_lanes_is_the_scalar_law_bit_for_bit() {
+        if !wide::avx() {
+            eprintln!("no AVX on this processor: the law in lanes is not run");
+            return;
+        }
+        let law = PairLaw {
+            normal: Normal::Linear {
+                e_star: 3e8,
+                rule: StiffnessRule::Pfc,
+            },
+            tangential: Tangential::Coulomb {
+                kappa: 1.5,
+                mu: 0.5,
+            },
+            rolling: None,
+            damping: None,
+            cohesion: None,
+        };
+        assert!(law.is_plain());
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+        let v = |s: f64, rng: &mut rand_pcg::Pcg64| {
+            Vec3::new(
+                rng.gen_range(-s..s),
+                rng.gen_range(-s..s),
+                rng.gen_range(-s..s),
+            )
+        };
+        let dt = 1e-6;
+        let mut compared = [0usize; 3];
+        for _ in 0..4000 {
+            // Four pairs of spheres of radius ~0.5 mm, overlapping by up to ~2 %, their
+            // histories as after some steps of contact (or zero where the contact forms).
+            let mut lanes = Vec::new();
+            for _ in 0..LANES {
+                let (ri, rj) = (rng.gen_range(4e-4..6e-4), rng.gen_range(4e-4..6e-4));
+                let xi = v(1e-2, &mut rng);
+                let dir = v(1.0, &mut rng).normalize();
+                let gap = rng.gen_range(-0.02..0.001) * (ri + rj);
+                let xj = xi + dir * (ri + rj + gap);
+                let fresh = rng.gen_bool(0.2);
+                let tension = rng.gen_bool(0.2);
+                let reference = if rng.gen_bool(0.3) {
+                    rng.gen_range(0.0..1e-5)
+                } else {
+                    0.0
+                };
+                let kn = law.birth(ri, Some(rj)).kn;
+                let normal = (dir + v(1e-3, &mut rng)).normalize();
+                let mut shear = v(1.0, &mut rng) * (kn * 1e-6 * rng.gen_range(0.0..2.0));
+                shear -= normal * normal.dot(&shear);
+                let h = History {
+                    shear: if fresh { Vec3::zeros() } else { shear },
+                    normal,
+                    kn,
+                    ks: kn / 1.5,
+                };
+                lanes.push((
+                    xi,
+                    xj,
+                    ri,
+                    rj,
+                    v(0.1, &mut rng),
+                    v(0.1, &mut rng),
+                    v(100.0, &mut rng),
+                    v(100.0, &mut rng),
+                    h,
+                    reference,
+                    tension,
+                    fresh,
+                ));
+            }
+            let g3 = |f: &dyn Fn(usize) -> Vec3| unsafe {
+                use std::arch::x86_64::_mm256_set_pd;
+                let (a, b, c, d) = (f(0), f(1), f(2), f(3));
+                V3 {
+                    x: _mm256_set_pd(d.x, c.x, b.x, a.x),
+                    y: _mm256_set_pd(d.y, c.y, b.y, a.y),
+                    z: _mm256_set_pd(d.z, c.z, b.z, a.z),
+                }
+            };
+            let g1 = |f: &dyn Fn(usize) -> f64| unsafe {
+                std::arch::x86_64::_mm256_set_pd(f(3), f(2), f(1), f(0))
+            };
+            let m = |b: bool| if b { f64::from_bits(u64::MAX) } else { 0.0 };
+            let p = Pairs4 {
+                xi: g3(&|l| lanes[l].0),
+                xj: g3(&|l| lanes[l].1),
+                ri: g1(&|l| lanes[l].2),
+                rj: g1(&|l| lanes[l].3),
+                vi: g3(&|l| lanes[l].4),
+                vj: g3(&|l| lanes[l].5),
+                wi: g3(&|l| lanes[l].6),
+                wj: g3(&|l| lanes[l].7),
+                shear: g3(&|l| lanes[l].8.shear),
+                normal: g3(&|l| lanes[l].8.normal),
+                kn: g1(&|l| lanes[l].8.kn),
+                ks: g1(&|l| lanes[l].8.ks),
+                reference: g1(&|l| lanes[l].9),
+                mu: g1(&|_| 0.5),
+                tension: g1(&|l| m(lanes[l].10)),
+                fresh: g1(&|l| m(lanes[l].11)),
+            };
+            let f = unsafe { law4(&p, dt) };
+            let lane = |r: std::arch::x86_64::__m256d| {
+                let mut a = [0.0; LANES];
+                unsafe { std::arch::x86_64::_mm256_storeu_pd(a.as_mut_ptr(), r) };
+                a
+            };
+            let lane3 = |r: V3, l: usize| Vec3::new(lane(r.x)[l], lane(r.y)[l], lane(r.z)[l]);
+            for (l, &(xi, xj, ri, rj, vi, vj, wi, wj, h, reference, tension, fresh)) in
+                lanes.iter().enumerate()
+            {
+                // The scalar kernel: `sphere_sphere` after its gate, and `update_for`.
+                let d = xj - xi;
+                let dist = d.norm_squared().sqrt();
+                let overlap = (ri + rj) - dist;
+                let n = d / dist;
+                let c = xi + n * (ri - 0.5 * overlap);
+                let (ci, cj) = (c - xi, c - xj);
+                let geo = Geometry {
+                    normal: n,
+                    overlap: overlap - reference,
+                    rel_vel: (vj + wj.cross(&cj)) - (vi + wi.cross(&ci)),
+                    omega_sum: wi + wj,
+                    rel_omega: wj - wi,
+                    tension,
+                    mass: 0.0,
+                };
+                let mut hs = h;
+                let mut rolling = Vec3::zeros();
+                let springs = Springs {
+                    hist: &mut hs,
+                    rolling: &mut rolling,
+                };
+                let r = contact::update_for::<true>(&law, fresh, springs, &geo, dt, ri, Some(rj));
+                let case = format!("lane {l}, fresh {fresh}, tension {tension}");
+                assert_eq!(bits(&lane3(f.shear, l)), bits(&hs.shear), "shear, {case}");
+                assert_eq!(
+                    bits(&lane3(f.normal, l)),
+                    bits(&hs.normal),
+                    "normal, {case}"
+                );
+                assert_eq!(bits(&lane3(f.force, l)), bits(&r.force), "force, {case}");
+                let t1 = ci.cross(&r.force) + r.moment;
+                let t2 = -cj.cross(&r.force) - r.moment;
+                assert_eq!(bits(&lane3(f.torque1, l)), bits(&t1), "torque 1, {case}");
+                assert_eq!(bits(&lane3(f.torque2, l)), bits(&t2), "torque 2, {case}");
+                assert_eq!(
+                    lane(f.fn_signed)[l].to_bits(),
+                    r.fn_mag.to_bits(),
+                    "normal force, {case}"
+                );
+                assert_eq!(
+                    lane(f.energy)[l].to_bits(),
+                    r.energy.to_bits(),
+                    "energy, {case}"
+                );
+                let sliding = hs.shear.norm() >= 0.5 * r.fn_mag.abs() * (1.0 - 1e-12);
+                compared[if fresh {
+                    0
+                } else if sliding {
+                    1
+                } else {
+                    2
+                }] += 1;
+            }
+        }
+        // Each branch of the law taken many times (fresh, sliding on the cap, sticking).
+        assert!(compared.iter().all(|&c| c > 500), "{compared:?}");
+    }
+}
