@@ -361,6 +361,23 @@ where
 }
 
 impl<'a> Run<'a> {
+    /// The run with every array cut to its pairs' length (so that the loops index them without
+    /// bounds checks beyond the first).
+    #[inline(always)]
+    pub fn trimmed(self) -> Self {
+        let n = self.pairs.len();
+        Run {
+            pairs: self.pairs,
+            gate: &mut self.gate[..n],
+            hist: &mut self.hist[..n],
+            rolling: &mut self.rolling[..n],
+            out: &mut self.out[..n],
+            live: &mut self.live[..n],
+            near: self.near,
+            base: self.base,
+        }
+    }
+
     fn split_at(self, k: usize) -> (Run<'a>, Run<'a>) {
         let (p0, p1) = self.pairs.split_at(k);
         let (g0, g1) = self.gate.split_at_mut(k);
@@ -786,15 +803,7 @@ where
         live,
         near,
         base,
-    } = r;
-    let n = pairs.len();
-    let (gate, hist, rolling, out, live) = (
-        &mut gate[..n],
-        &mut hist[..n],
-        &mut rolling[..n],
-        &mut out[..n],
-        &mut live[..n],
-    );
+    } = r.trimmed();
     for m in 0..AHEAD {
         fetch_ahead(near, base, m, gate, hist, out);
     }

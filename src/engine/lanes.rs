@@ -120,15 +120,7 @@ unsafe fn run_avx<S: FnMut((u32, u32), &Contribution)>(
         live,
         near,
         base,
-    } = r;
-    let n = pairs.len();
-    let (gate, hist, rolling, out, live) = (
-        &mut gate[..n],
-        &mut hist[..n],
-        &mut rolling[..n],
-        &mut out[..n],
-        &mut live[..n],
-    );
+    } = r.trimmed();
     for m in 0..AHEAD {
         fetch_ahead(near, base, m, gate, hist, out);
     }
@@ -541,7 +533,7 @@ unsafe fn finish<S: FnMut((u32, u32), &Contribution)>(
 #[cfg(all(test, target_arch = "x86_64"))]
 mod tests {
     use super::*;
-    use crate::physics::contact::{self, Geometry, Normal, PairLaw, StiffnessRule};
+    use crate::physics::contact::{self, Geometry};
     use rand::{Rng, SeedableRng};
 
     fn bits(v: &Vec3) -> [u64; 3] {
@@ -557,19 +549,7 @@ mod tests {
             eprintln!("no AVX on this processor: the law in lanes is not run");
             return;
         }
-        let law = PairLaw {
-            normal: Normal::Linear {
-                e_star: 3e8,
-                rule: StiffnessRule::Pfc,
-            },
-            tangential: Tangential::Coulomb {
-                kappa: 1.5,
-                mu: 0.5,
-            },
-            rolling: None,
-            damping: None,
-            cohesion: None,
-        };
+        let law = contact::plain_law();
         assert!(law.is_plain());
         let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
         let v = |s: f64, rng: &mut rand_pcg::Pcg64| {

@@ -309,26 +309,28 @@ pub fn update_for<const PLAIN: bool>(
     }
 }
 
+/// A plain law for the tests (E* = 300 MPa by the PFC rule, κ = 1.5, μ = 0.5).
+#[cfg(test)]
+pub(crate) fn plain_law() -> PairLaw {
+    PairLaw {
+        normal: Normal::Linear {
+            e_star: 3e8,
+            rule: StiffnessRule::Pfc,
+        },
+        tangential: Tangential::Coulomb {
+            kappa: 1.5,
+            mu: 0.5,
+        },
+        rolling: None,
+        damping: None,
+        cohesion: None,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
-
-    fn plain_law() -> PairLaw {
-        PairLaw {
-            normal: Normal::Linear {
-                e_star: 3e8,
-                rule: StiffnessRule::Pfc,
-            },
-            tangential: Tangential::Coulomb {
-                kappa: 1.5,
-                mu: 0.5,
-            },
-            rolling: None,
-            damping: None,
-            cohesion: None,
-        }
-    }
 
     fn bits(v: &Vec3) -> [u64; 3] {
         [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()]
