@@ -748,7 +748,8 @@ impl World {
         // One kernel for plain laws and one for any law (`contact::update_for`), each compiled
         // for AVX and for any processor (`wide`), each with its closures written out so that
         // all are inlined into their loops: a closure shared by two calls was left out of line
-        // (perf: 4.8 % of a mini shear run in it).
+        // (perf: 4.8 % of a mini shear run in it). Plain laws with the AVX copies take the
+        // kernel in lanes instead (`lanes::PlainSpheres`, the same bits).
         macro_rules! evaluate_with {
             ($wide:literal, $kernel:expr) => {
                 self.contacts.evaluate_blocks::<$wide, _, _>(
