@@ -819,11 +819,7 @@ where
         match kernel(pairs[k], &mut gate[k], springs) {
             Some(c) => {
                 touching += 1;
-                out[k] = c;
-                live[k] = !c.is_empty();
-                if live[k] {
-                    sink(pairs[k], &c);
-                }
+                made(c, pairs[k], &mut out[k], &mut live[k], &mut sink);
             }
             None => left(was_active, &mut out[k], &mut live[k]),
         }
@@ -851,6 +847,23 @@ pub(super) fn fetch_ahead(
     }
 }
 
+/// A pair's output slot and live flag when its kernel made the contribution `c`, which goes to
+/// `sink` unless it is empty.
+#[inline(always)]
+pub(super) fn made<S: FnMut((u32, u32), &Contribution)>(
+    c: Contribution,
+    pair: (u32, u32),
+    out: &mut Contribution,
+    live: &mut bool,
+    sink: &mut S,
+) {
+    *out = c;
+    *live = !c.is_empty();
+    if *live {
+        sink(pair, &c);
+    }
+}
+
 /// A pair's output slot and live flag when its kernel found it not touching.
 ///
 /// Written only if the slot still holds an old contact, so far candidate pairs cost no store. A
@@ -875,7 +888,7 @@ pub(super) const AHEAD: usize = 8;
 
 /// Asks for the cache lines of `x` to be loaded (a hint: no effect on any value).
 #[inline(always)]
-pub(super) fn prefetch<T>(x: &T) {
+fn prefetch<T>(x: &T) {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};

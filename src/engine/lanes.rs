@@ -37,7 +37,7 @@
 
 use super::contacts::{self, Contribution, Gate, Kernel, Run};
 #[cfg(target_arch = "x86_64")]
-use super::contacts::{fetch_ahead, left, AHEAD};
+use super::contacts::{fetch_ahead, left, made, AHEAD};
 #[cfg(target_arch = "x86_64")]
 use super::world::GateTest;
 use super::world::{sphere_sphere, Kin, MaterialTable};
@@ -520,11 +520,7 @@ unsafe fn finish<S: FnMut((u32, u32), &Contribution)>(
             energy: a[10][l],
         };
         gate[k].active = true;
-        out[k] = c;
-        live[k] = !c.is_empty();
-        if live[k] {
-            sink(pairs[k], &c);
-        }
+        made(c, pairs[k], &mut out[k], &mut live[k], sink);
     }
     g.len = 0;
     len as u64
@@ -532,25 +528,34 @@ unsafe fn finish<S: FnMut((u32, u32), &Contribution)>(
 
 #[cfg(all(test, target_arch = "x86_64"))]
 mod tests {
+    use super::ops::{gather, gather1};
     use super::*;
-    use crate::physics::contact::{self, Geometry};
+    use crate::physics::bond::parallel_bond::LinearPart;
+    use crate::physics::contact;
     use rand::{Rng, SeedableRng};
 
     fn bits(v: &Vec3) -> [u64; 3] {
         [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()]
     }
 
-    /// Random contacts, fresh and old, touching deeply and barely, sliding and sticking, with
-    /// and without a pulling normal spring: the law in lanes gives the scalar kernel's bits
-    /// (`sphere_sphere`'s geometry, then `update_for::<true>`), for every lane.
+    /// Random contacts, fresh and old, touching deeply and barely, sliding and sticking, bonded
+    /// with a pulling or a compressive linear part: the law in lanes, given its inputs through
+    /// `gather` as `finish` gives them, makes the pair-by-pair kernel's bits
+    /// (`sphere_sphere::<true>`), history and contribution, in every lane. No tolerance: bit for
+    /// bit.
     #[test]
-    fn the_law_in_lanes_is_the_scalar_law_bit_for_bit() {
+    fn the_law_in_lanes_is_the_scalar_kernel_bit_for_bit() {
         if !wide::avx() {
             eprintln!("no AVX on this processor: the law in lanes is not run");
             return;
         }
         let law = contact::plain_law();
         assert!(law.is_plain());
+        let materials = MaterialTable {
+            names: vec!["grain".into()],
+            density: vec![2650.0],
+            laws: vec![Some(law)],
+        };
         let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
         let v = |s: f64, rng: &mut rand_pcg::Pcg64| {
             Vec3::new(
@@ -560,79 +565,89 @@ mod tests {
             )
         };
         let dt = 1e-6;
+        // Pair `l` of a group of four is spheres `l` and `l + 4`, each its own body.
+        let (first, second) = ([0, 1, 2, 3], [4, 5, 6, 7]);
         let mut compared = [0usize; 3];
         for _ in 0..4000 {
             // Four pairs of spheres of radius ~0.5 mm, overlapping by up to ~2 %, their
-            // histories as after some steps of contact (or zero where the contact forms).
-            let mut lanes = Vec::new();
-            for _ in 0..LANES {
+            // histories as after some steps of contact, or as `finish` leaves them for a
+            // contact that forms (stiffnesses born, shear zero).
+            let (mut pos, mut radius) = (vec![Vec3::zeros(); 8], vec![0.0; 8]);
+            let vel: Vec<Vec3> = (0..8).map(|_| v(0.1, &mut rng)).collect();
+            let omega: Vec<Vec3> = (0..8).map(|_| v(100.0, &mut rng)).collect();
+            let mut gates = Vec::new();
+            let mut hist = Vec::new();
+            for l in 0..LANES {
                 let (ri, rj) = (rng.gen_range(4e-4..6e-4), rng.gen_range(4e-4..6e-4));
-                let xi = v(1e-2, &mut rng);
                 let dir = v(1.0, &mut rng).normalize();
-                let gap = rng.gen_range(-0.02..0.001) * (ri + rj);
-                let xj = xi + dir * (ri + rj + gap);
+                let gap = rng.gen_range(-0.02..0.0) * (ri + rj);
+                pos[l] = v(1e-2, &mut rng);
+                pos[l + 4] = pos[l] + dir * (ri + rj + gap);
+                (radius[l], radius[l + 4]) = (ri, rj);
                 let fresh = rng.gen_bool(0.2);
-                let tension = rng.gen_bool(0.2);
-                let reference = if rng.gen_bool(0.3) {
-                    rng.gen_range(0.0..1e-5)
-                } else {
-                    0.0
+                let (reference, part) = match rng.gen_range(0..5) {
+                    0 => (rng.gen_range(0.0..1e-5), Some(LinearPart::Bilateral)),
+                    1 => (rng.gen_range(0.0..1e-5), Some(LinearPart::Compression)),
+                    _ => (0.0, None),
                 };
-                let kn = law.birth(ri, Some(rj)).kn;
+                gates.push(Gate {
+                    reference,
+                    part,
+                    active: !fresh,
+                });
+                let p = law.birth(ri, Some(rj));
                 let normal = (dir + v(1e-3, &mut rng)).normalize();
-                let mut shear = v(1.0, &mut rng) * (kn * 1e-6 * rng.gen_range(0.0..2.0));
+                let mut shear = v(1.0, &mut rng) * (p.kn * 1e-6 * rng.gen_range(0.0..2.0));
                 shear -= normal * normal.dot(&shear);
-                let h = History {
+                hist.push(History {
                     shear: if fresh { Vec3::zeros() } else { shear },
                     normal,
-                    kn,
-                    ks: kn / 1.5,
-                };
-                lanes.push((
-                    xi,
-                    xj,
-                    ri,
-                    rj,
-                    v(0.1, &mut rng),
-                    v(0.1, &mut rng),
-                    v(100.0, &mut rng),
-                    v(100.0, &mut rng),
-                    h,
-                    reference,
-                    tension,
-                    fresh,
-                ));
+                    kn: p.kn,
+                    ks: p.ks,
+                });
             }
-            let g3 = |f: &dyn Fn(usize) -> Vec3| unsafe {
-                use std::arch::x86_64::_mm256_set_pd;
-                let (a, b, c, d) = (f(0), f(1), f(2), f(3));
-                V3 {
-                    x: _mm256_set_pd(d.x, c.x, b.x, a.x),
-                    y: _mm256_set_pd(d.y, c.y, b.y, a.y),
-                    z: _mm256_set_pd(d.z, c.z, b.z, a.z),
+            let kin = Kin {
+                pos: &pos,
+                vel: &vel,
+                radius: &radius,
+                body: &[0, 1, 2, 3, 4, 5, 6, 7],
+                material: &[0; 8],
+                omega: &omega,
+                mass: &[1.0; 8],
+            };
+            let lanes_of = |f: &dyn Fn(usize) -> f64| unsafe {
+                gather1(&(0..LANES).map(f).collect::<Vec<_>>(), &first)
+            };
+            let vecs_of = |f: &dyn Fn(usize) -> Vec3| unsafe {
+                gather(&(0..LANES).map(f).collect::<Vec<_>>(), &first)
+            };
+            let mask = |b: bool| if b { f64::from_bits(u64::MAX) } else { 0.0 };
+            let terms: Vec<(f64, bool)> = gates
+                .iter()
+                .map(|g| match g.part {
+                    Some(part) => part.contact_terms(g.reference).unwrap(),
+                    None => (0.0, false),
+                })
+                .collect();
+            let p = unsafe {
+                Pairs4 {
+                    xi: gather(&pos, &first),
+                    xj: gather(&pos, &second),
+                    ri: gather1(&radius, &first),
+                    rj: gather1(&radius, &second),
+                    vi: gather(&vel, &first),
+                    vj: gather(&vel, &second),
+                    wi: gather(&omega, &first),
+                    wj: gather(&omega, &second),
+                    shear: vecs_of(&|l| hist[l].shear),
+                    normal: vecs_of(&|l| hist[l].normal),
+                    kn: lanes_of(&|l| hist[l].kn),
+                    ks: lanes_of(&|l| hist[l].ks),
+                    reference: lanes_of(&|l| terms[l].0),
+                    mu: lanes_of(&|_| 0.5),
+                    tension: lanes_of(&|l| mask(terms[l].1)),
+                    fresh: lanes_of(&|l| mask(!gates[l].active)),
                 }
-            };
-            let g1 = |f: &dyn Fn(usize) -> f64| unsafe {
-                std::arch::x86_64::_mm256_set_pd(f(3), f(2), f(1), f(0))
-            };
-            let m = |b: bool| if b { f64::from_bits(u64::MAX) } else { 0.0 };
-            let p = Pairs4 {
-                xi: g3(&|l| lanes[l].0),
-                xj: g3(&|l| lanes[l].1),
-                ri: g1(&|l| lanes[l].2),
-                rj: g1(&|l| lanes[l].3),
-                vi: g3(&|l| lanes[l].4),
-                vj: g3(&|l| lanes[l].5),
-                wi: g3(&|l| lanes[l].6),
-                wj: g3(&|l| lanes[l].7),
-                shear: g3(&|l| lanes[l].8.shear),
-                normal: g3(&|l| lanes[l].8.normal),
-                kn: g1(&|l| lanes[l].8.kn),
-                ks: g1(&|l| lanes[l].8.ks),
-                reference: g1(&|l| lanes[l].9),
-                mu: g1(&|_| 0.5),
-                tension: g1(&|l| m(lanes[l].10)),
-                fresh: g1(&|l| m(lanes[l].11)),
             };
             let f = unsafe { law4(&p, dt) };
             let lane = |r: std::arch::x86_64::__m256d| {
@@ -641,61 +656,44 @@ mod tests {
                 a
             };
             let lane3 = |r: V3, l: usize| Vec3::new(lane(r.x)[l], lane(r.y)[l], lane(r.z)[l]);
-            for (l, &(xi, xj, ri, rj, vi, vj, wi, wj, h, reference, tension, fresh)) in
-                lanes.iter().enumerate()
-            {
-                // The scalar kernel: `sphere_sphere` after its gate, and `update_for`.
-                let d = xj - xi;
-                let dist = d.norm_squared().sqrt();
-                let overlap = (ri + rj) - dist;
-                let n = d / dist;
-                let c = xi + n * (ri - 0.5 * overlap);
-                let (ci, cj) = (c - xi, c - xj);
-                let geo = Geometry {
-                    normal: n,
-                    overlap: overlap - reference,
-                    rel_vel: (vj + wj.cross(&cj)) - (vi + wi.cross(&ci)),
-                    omega_sum: wi + wj,
-                    rel_omega: wj - wi,
-                    tension,
-                    mass: 0.0,
-                };
-                let mut hs = h;
-                let mut rolling = Vec3::zeros();
+            for l in 0..LANES {
+                let fresh = !gates[l].active;
+                let (mut h, mut rolling, mut gate) = (hist[l], Vec3::zeros(), gates[l]);
                 let springs = Springs {
-                    hist: &mut hs,
+                    hist: &mut h,
                     rolling: &mut rolling,
                 };
-                let r = contact::update_for::<true>(&law, fresh, springs, &geo, dt, ri, Some(rj));
-                let case = format!("lane {l}, fresh {fresh}, tension {tension}");
-                assert_eq!(bits(&lane3(f.shear, l)), bits(&hs.shear), "shear, {case}");
+                // A pair the gate finds apart (a compressive part beyond its reference) never
+                // reaches the lanes.
+                let Some(c) =
+                    sphere_sphere::<true>(&kin, &materials, l, l + 4, &mut gate, springs, dt)
+                else {
+                    continue;
+                };
+                let case = format!("lane {l}, fresh {fresh}, gate {:?}", gates[l]);
+                assert_eq!(bits(&lane3(f.shear, l)), bits(&h.shear), "shear, {case}");
+                assert_eq!(bits(&lane3(f.normal, l)), bits(&h.normal), "normal, {case}");
+                assert_eq!(bits(&lane3(f.force, l)), bits(&c.force), "force, {case}");
                 assert_eq!(
-                    bits(&lane3(f.normal, l)),
-                    bits(&hs.normal),
-                    "normal, {case}"
-                );
-                assert_eq!(bits(&lane3(f.force, l)), bits(&r.force), "force, {case}");
-                let t1 = ci.cross(&r.force) + r.moment;
-                let t2 = -cj.cross(&r.force) - r.moment;
-                assert_eq!(bits(&lane3(f.torque1, l)), bits(&t1), "torque 1, {case}");
-                assert_eq!(bits(&lane3(f.torque2, l)), bits(&t2), "torque 2, {case}");
-                assert_eq!(
-                    lane(f.fn_signed)[l].to_bits(),
-                    r.fn_mag.to_bits(),
-                    "normal force, {case}"
+                    bits(&lane3(f.torque1, l)),
+                    bits(&c.torque1),
+                    "torque 1, {case}"
                 );
                 assert_eq!(
-                    lane(f.energy)[l].to_bits(),
-                    r.energy.to_bits(),
-                    "energy, {case}"
+                    bits(&lane3(f.torque2, l)),
+                    bits(&c.torque2),
+                    "torque 2, {case}"
                 );
-                let sliding = hs.shear.norm() >= 0.5 * r.fn_mag.abs() * (1.0 - 1e-12);
-                compared[if fresh {
-                    0
-                } else if sliding {
-                    1
-                } else {
-                    2
+                let (fn_l, e_l) = (lane(f.fn_signed)[l], lane(f.energy)[l]);
+                assert_eq!(fn_l.to_bits(), c.fn_mag.to_bits(), "normal force, {case}");
+                assert_eq!(e_l.to_bits(), c.energy.to_bits(), "energy, {case}");
+                // On the Coulomb cap the spring's length is μ·|Fn| up to the rounding of its
+                // rescaling (a few ulp): 1e-12 tells a capped spring from a sticking one.
+                let sliding = h.shear.norm() >= 0.5 * c.fn_mag.abs() * (1.0 - 1e-12);
+                compared[match (fresh, sliding) {
+                    (true, _) => 0,
+                    (false, true) => 1,
+                    (false, false) => 2,
                 }] += 1;
             }
         }

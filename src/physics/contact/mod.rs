@@ -223,6 +223,10 @@ pub struct ContactForce {
 /// side by side (`bench --scenario A,D --ours-only --threads 1,2 --repeat 5 --baseline`): kernel
 /// floor 1.084 and 1.057 × on A (1, 2 threads), 1.087 and 1.061 × on D, faster in 18 of the 20
 /// repetitions; the full steps 0.99–1.07 ×, within the host's noise.
+///
+/// The plain case is written a second time, four contacts in AVX lanes, in
+/// `engine::lanes::law4`: a change of it here must be made there too (the unit test there
+/// compares the two bit for bit, and fails otherwise).
 #[inline(always)]
 pub fn update_for<const PLAIN: bool>(
     law: &PairLaw,
