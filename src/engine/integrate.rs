@@ -326,7 +326,7 @@ fn advance_all_with(s: &Settings, b: &mut Bodies, ke: &mut Vec<KineticEnergy>, w
                 return;
             }
             let _ = wide;
-            advance_group(s, &fixed, group);
+            advance_group::<false>(s, &fixed, group);
         });
 }
 
@@ -354,12 +354,14 @@ struct Group<'a> {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
 fn advance_group_avx(s: &Settings, fixed: &Fixed, group: Group) {
-    advance_group(s, fixed, group);
+    advance_group::<true>(s, fixed, group);
 }
 
-/// One group of at most [`GROUP`] bodies of [`advance_all`].
+/// One group of at most [`GROUP`] bodies of [`advance_all`]. With `WIDE` (only in
+/// [`advance_group_avx`]), runs of four spherical bodies have their rates made in AVX lanes
+/// ([`spheres4`]).
 #[inline(always)]
-fn advance_group(s: &Settings, fixed: &Fixed, group: Group) {
+fn advance_group<const WIDE: bool>(s: &Settings, fixed: &Fixed, group: Group) {
     let Fixed {
         mass,
         inertia,
@@ -371,7 +373,16 @@ fn advance_group(s: &Settings, fixed: &Fixed, group: Group) {
     let Group { p, v, w, l, q, e } = group;
     let m = p.len();
     let mut spins: [Option<Spin>; GROUP] = [None; GROUP];
-    for k in 0..m {
+    let mut k = 0;
+    while k < m {
+        #[cfg(target_arch = "x86_64")]
+        if WIDE && k + LANES <= m && !aspherical[k..k + LANES].contains(&true) {
+            // SAFETY: `WIDE` is only given by `advance_group_avx`, which runs only where the
+            // processor has AVX (asserted by its caller) and into which this is inlined.
+            unsafe { spheres4(s, fixed, (p, v, w, l, e), k) };
+            k += LANES;
+            continue;
+        }
         let body = Body {
             mass: mass[k],
             inertia: &inertia[k],
@@ -382,6 +393,7 @@ fn advance_group(s: &Settings, fixed: &Fixed, group: Group) {
         };
         (e[k], spins[k]) =
             advance_rates(s, &body, &mut p[k], &mut v[k], &mut w[k], &mut l[k], &q[k]);
+        k += 1;
     }
     if spins.iter().any(Option::is_some) {
         for k in 0..m {
@@ -418,6 +430,163 @@ fn advance_group(s: &Settings, fixed: &Fixed, group: Group) {
     }
 }
 
+/// Spherical bodies whose rates [`spheres4`] makes together, one AVX lane each.
+const LANES: usize = 4;
+
+/// [`advance_rates`] of the four spherical bodies `k..k + 4` of a group, one AVX lane each;
+/// their kinetic energies into `e`. Each lane makes the scalar update's IEEE operations in the
+/// same order (nalgebra's: a vector times a number and a vector divided by a vector component
+/// by component, `a·b = (a.x b.x + a.y b.y) + a.z b.z`, `|a|² = a·a`); the damping's sign is
+/// picked by masks (1, −1, or +0 for zero and NaN, as `sign` gives), and a blocked component
+/// is set to +0 as `block_translation` and `block_rotation` set it. A body whose translation
+/// is all blocked gets `a = 0` in the scalar update before its damping; here its `F/m + g` is
+/// damped and then set to +0, the same +0 (the damping changes no other component). The unit
+/// test `advance_all_is_advance_body_bit_for_bit` pins the bits.
+///
+/// Why: the scalar update of a spherical body is ~150 instructions on three-vectors, which the
+/// compiler leaves in scalar and two-wide registers; on bench scenario A it was a fifth of the
+/// step (18–20 ns a body on 1,000, 3,000 and 20,000 spheres alike: not the memory, the
+/// arithmetic).
+///
+/// # Safety
+/// The processor must have AVX; `k + 4` must not exceed the group.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn spheres4(
+    s: &Settings,
+    fixed: &Fixed,
+    (p, v, w, l, e): (
+        &mut [Vec3],
+        &mut [Vec3],
+        &mut [Vec3],
+        &mut [Vec3],
+        &mut [KineticEnergy],
+    ),
+    k: usize,
+) {
+    use super::simd::{ops::*, V3};
+    use std::arch::x86_64::*;
+    let r = k..k + LANES;
+    let mul = _mm256_mul_pd;
+    let dt = _mm256_set1_pd(s.dt);
+    let half_dt = _mm256_set1_pd(0.5 * s.dt);
+    let half = _mm256_set1_pd(0.5);
+    let blocked = &fixed.blocked[r.clone()];
+    let damping = s.damping;
+    // Translation.
+    let mass = _mm256_loadu_pd(fixed.mass[r.clone()].as_ptr());
+    let inv_m = _mm256_div_pd(_mm256_set1_pd(1.0), mass);
+    let g = V3 {
+        x: _mm256_set1_pd(s.gravity.x),
+        y: _mm256_set1_pd(s.gravity.y),
+        z: _mm256_set1_pd(s.gravity.z),
+    };
+    let vel = load4(&v[r.clone()]);
+    let a = add(scale(load4(&fixed.force[r.clone()]), inv_m), g);
+    let a = block4(
+        blocked,
+        [dof::X, dof::Y, dof::Z],
+        damp4(damping, half_dt, vel, a),
+    );
+    let v_sync = add(vel, scale(a, half_dt));
+    let translational = mul(mul(half, mass), dot(v_sync, v_sync));
+    let vel = add(vel, scale(a, dt));
+    store4(&mut v[r.clone()], vel);
+    let pos = add(load4(&p[r.clone()]), scale(vel, dt));
+    store4(&mut p[r.clone()], pos);
+    // Rotation.
+    let inertia = load4(&fixed.inertia[r.clone()]);
+    let omega = load4(&w[r.clone()]);
+    let alpha = load4(&fixed.torque[r.clone()]);
+    let alpha = comp_div(alpha, inertia);
+    let alpha = damp4(damping, half_dt, omega, alpha);
+    let alpha = block4(blocked, [dof::RX, dof::RY, dof::RZ], alpha);
+    let w_sync = add(omega, scale(alpha, half_dt));
+    let rotational = mul(half, dot(w_sync, comp_mul(inertia, w_sync)));
+    let omega = add(omega, scale(alpha, dt));
+    store4(&mut w[r.clone()], omega);
+    store4(&mut l[r.clone()], comp_mul(inertia, omega));
+    let (mut t, mut o) = ([0.0; LANES], [0.0; LANES]);
+    _mm256_storeu_pd(t.as_mut_ptr(), translational);
+    _mm256_storeu_pd(o.as_mut_ptr(), rotational);
+    for (n, e) in e[r].iter_mut().enumerate() {
+        *e = KineticEnergy {
+            translational: t[n],
+            rotational: o[n],
+        };
+    }
+}
+
+/// `damping_local::damp_acceleration` in lanes: `a ← a·(1 − d·sign(a·(v + ½dt·a)))`, the sign
+/// 1, −1 or +0 (for zero and NaN) by masks.
+///
+/// # Safety
+/// The processor must have AVX (inlined into an AVX loop).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn damp4(
+    d: f64,
+    half_dt: std::arch::x86_64::__m256d,
+    v: super::simd::V3,
+    a: super::simd::V3,
+) -> super::simd::V3 {
+    use std::arch::x86_64::*;
+    #[inline(always)]
+    unsafe fn c(v: __m256d, a: __m256d, k: [__m256d; 5]) -> __m256d {
+        let [one, minus, zero, d, half_dt] = k;
+        let x = _mm256_mul_pd(a, _mm256_add_pd(v, _mm256_mul_pd(half_dt, a)));
+        let sign = _mm256_or_pd(
+            _mm256_and_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(x, zero), one),
+            _mm256_and_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(x, zero), minus),
+        );
+        _mm256_mul_pd(a, _mm256_sub_pd(one, _mm256_mul_pd(d, sign)))
+    }
+    if d == 0.0 {
+        return a;
+    }
+    let k = [
+        _mm256_set1_pd(1.0),
+        _mm256_set1_pd(-1.0),
+        _mm256_setzero_pd(),
+        _mm256_set1_pd(d),
+        half_dt,
+    ];
+    super::simd::V3 {
+        x: c(v.x, a.x, k),
+        y: c(v.y, a.y, k),
+        z: c(v.z, a.z, k),
+    }
+}
+
+/// `block_translation` or `block_rotation` in lanes: component `c` set to +0 in the lanes
+/// whose `blocked` has `bits[c]`.
+///
+/// # Safety
+/// The processor must have AVX (inlined into an AVX loop).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn block4(blocked: &[u8], bits: [u8; 3], a: super::simd::V3) -> super::simd::V3 {
+    use std::arch::x86_64::*;
+    #[inline(always)]
+    unsafe fn mask(blocked: &[u8], bit: u8) -> __m256d {
+        let m = |b: u8| -((b & bit != 0) as i64);
+        _mm256_castsi256_pd(_mm256_set_epi64x(
+            m(blocked[3]),
+            m(blocked[2]),
+            m(blocked[1]),
+            m(blocked[0]),
+        ))
+    }
+    if blocked[..LANES].iter().all(|&b| b == 0) {
+        return a;
+    }
+    super::simd::V3 {
+        x: _mm256_andnot_pd(mask(blocked, bits[0]), a.x),
+        y: _mm256_andnot_pd(mask(blocked, bits[1]), a.y),
+        z: _mm256_andnot_pd(mask(blocked, bits[2]), a.z),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::wide::avx;
@@ -433,13 +602,20 @@ mod tests {
     }
 
     /// Bodies of every kind the integrator branches on (spherical, aspherical, at rest, some
-    /// degrees of freedom blocked, all blocked), in a count that leaves a part group at the end.
+    /// degrees of freedom blocked, all blocked), in a count that leaves a part group at the end:
+    /// in the first two groups every third body aspherical, after them one in eleven, so that
+    /// runs of four spherical bodies (the AVX lanes' case, blocked ones and ones at rest among
+    /// them) come between clumps and at a group's end.
     fn mixed_bodies(n: usize) -> Bodies {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
         let mut v = |s: f64| Vec3::new(rng.gen(), rng.gen(), rng.gen()).map(|x: f64| s * (x - 0.5));
         let mut b = Bodies::default();
         for k in 0..n {
-            let aspherical = k % 3 == 1;
+            let aspherical = if k < 2 * GROUP {
+                k % 3 == 1
+            } else {
+                k % 11 == 1
+            };
             b.pos.push(v(1e-2));
             b.pos0.push(Vec3::zeros());
             b.vel.push(v(1e-2));
@@ -455,8 +631,10 @@ mod tests {
             });
             b.aspherical.push(aspherical);
             b.blocked.push(match k % 7 {
+                1 => dof::Y,
                 3 => dof::X | dof::RZ,
                 5 => dof::ALL,
+                6 => dof::RZ,
                 _ => 0,
             });
             b.members.push((k as u32, 1));
@@ -476,16 +654,34 @@ mod tests {
     /// body's turn is nalgebra's rotation about ω, as before the turn was cut in parts.
     #[test]
     fn advance_all_is_advance_body_bit_for_bit() {
-        for rotation in [RotationScheme::Fincham, RotationScheme::Yade] {
+        use RotationScheme::{Fincham, Yade};
+        for (rotation, damping) in [(Fincham, 0.7), (Yade, 0.7), (Fincham, 0.0)] {
             let s = Settings {
                 dt: 1e-4,
                 gravity: Vec3::new(0.0, 0.0, -9.81),
-                damping: 0.7,
+                damping,
                 rotation,
                 turn_spheres: true,
             };
-            let n = 3 * GROUP + 5;
+            let n = 8 * GROUP + 5;
             let mut one = mixed_bodies(n);
+            // The AVX lanes' case is there: four spherical bodies in a row within a group,
+            // some blocked and some at rest.
+            let quads: Vec<usize> = (0..n - LANES)
+                .filter(|&k| k % GROUP + LANES <= GROUP)
+                .filter(|&k| !one.aspherical[k..k + LANES].contains(&true))
+                .collect();
+            let within = |k: &&usize, f: &dyn Fn(usize) -> bool| (**k..**k + LANES).any(f);
+            assert!(quads.len() > 20);
+            assert!(quads
+                .iter()
+                .any(|k| within(&k, &|b| one.blocked[b] == dof::ALL)));
+            assert!(quads
+                .iter()
+                .any(|k| within(&k, &|b| one.blocked[b] == dof::X | dof::RZ)));
+            assert!(quads
+                .iter()
+                .any(|k| within(&k, &|b| one.force[b] == Vec3::zeros())));
             let mut want = Vec::new();
             for k in 0..n {
                 let (m, i, a, bl, f, t) = (

@@ -39,6 +39,8 @@ use super::contacts::{self, Contribution, Gate, Kernel, Run};
 #[cfg(target_arch = "x86_64")]
 use super::contacts::{fetch_ahead, left, made, AHEAD};
 #[cfg(target_arch = "x86_64")]
+use super::simd::{ops, V3};
+#[cfg(target_arch = "x86_64")]
 use super::world::GateTest;
 use super::world::{sphere_sphere, Kin, MaterialTable};
 use super::{wide, Vec3};
@@ -162,125 +164,6 @@ unsafe fn run_avx<S: FnMut((u32, u32), &Contribution)>(
         }
     }
     touching
-}
-
-/// Three coordinates of four vectors, one register each.
-#[cfg(target_arch = "x86_64")]
-#[derive(Clone, Copy)]
-struct V3 {
-    x: std::arch::x86_64::__m256d,
-    y: std::arch::x86_64::__m256d,
-    z: std::arch::x86_64::__m256d,
-}
-
-#[cfg(target_arch = "x86_64")]
-mod ops {
-    //! Lane-wise operations on [`V3`], each nalgebra's on `Vector3<f64>` in every lane.
-    use super::V3;
-    use std::arch::x86_64::*;
-
-    #[inline(always)]
-    pub unsafe fn add(a: V3, b: V3) -> V3 {
-        V3 {
-            x: _mm256_add_pd(a.x, b.x),
-            y: _mm256_add_pd(a.y, b.y),
-            z: _mm256_add_pd(a.z, b.z),
-        }
-    }
-    #[inline(always)]
-    pub unsafe fn sub(a: V3, b: V3) -> V3 {
-        V3 {
-            x: _mm256_sub_pd(a.x, b.x),
-            y: _mm256_sub_pd(a.y, b.y),
-            z: _mm256_sub_pd(a.z, b.z),
-        }
-    }
-    /// `a * s`, component by component.
-    #[inline(always)]
-    pub unsafe fn scale(a: V3, s: __m256d) -> V3 {
-        V3 {
-            x: _mm256_mul_pd(a.x, s),
-            y: _mm256_mul_pd(a.y, s),
-            z: _mm256_mul_pd(a.z, s),
-        }
-    }
-    /// `a / s`, component by component.
-    #[inline(always)]
-    pub unsafe fn div(a: V3, s: __m256d) -> V3 {
-        V3 {
-            x: _mm256_div_pd(a.x, s),
-            y: _mm256_div_pd(a.y, s),
-            z: _mm256_div_pd(a.z, s),
-        }
-    }
-    #[inline(always)]
-    pub unsafe fn dot(a: V3, b: V3) -> __m256d {
-        _mm256_add_pd(
-            _mm256_add_pd(_mm256_mul_pd(a.x, b.x), _mm256_mul_pd(a.y, b.y)),
-            _mm256_mul_pd(a.z, b.z),
-        )
-    }
-    #[inline(always)]
-    pub unsafe fn cross(a: V3, b: V3) -> V3 {
-        V3 {
-            x: _mm256_sub_pd(_mm256_mul_pd(a.y, b.z), _mm256_mul_pd(a.z, b.y)),
-            y: _mm256_sub_pd(_mm256_mul_pd(a.z, b.x), _mm256_mul_pd(a.x, b.z)),
-            z: _mm256_sub_pd(_mm256_mul_pd(a.x, b.y), _mm256_mul_pd(a.y, b.x)),
-        }
-    }
-    /// `-a`: the sign bits flipped, as the scalar negation does.
-    #[inline(always)]
-    pub unsafe fn neg(a: V3) -> V3 {
-        let m = _mm256_set1_pd(-0.0);
-        V3 {
-            x: _mm256_xor_pd(a.x, m),
-            y: _mm256_xor_pd(a.y, m),
-            z: _mm256_xor_pd(a.z, m),
-        }
-    }
-    /// `b` where `mask` has its bits set, else `a`.
-    #[inline(always)]
-    pub unsafe fn pick(a: V3, b: V3, mask: __m256d) -> V3 {
-        V3 {
-            x: _mm256_blendv_pd(a.x, b.x, mask),
-            y: _mm256_blendv_pd(a.y, b.y, mask),
-            z: _mm256_blendv_pd(a.z, b.z, mask),
-        }
-    }
-    #[inline(always)]
-    pub unsafe fn splat(v: f64) -> V3 {
-        let s = _mm256_set1_pd(v);
-        V3 { x: s, y: s, z: s }
-    }
-    /// `v[at[0]] … v[at[3]]`, one lane each.
-    #[inline(always)]
-    pub unsafe fn gather(v: &[crate::engine::Vec3], at: &[usize; 4]) -> V3 {
-        let (a, b, c, d) = (&v[at[0]], &v[at[1]], &v[at[2]], &v[at[3]]);
-        V3 {
-            x: _mm256_set_pd(d.x, c.x, b.x, a.x),
-            y: _mm256_set_pd(d.y, c.y, b.y, a.y),
-            z: _mm256_set_pd(d.z, c.z, b.z, a.z),
-        }
-    }
-    /// `v[at[0]] … v[at[3]]`, one lane each.
-    #[inline(always)]
-    pub unsafe fn gather1(v: &[f64], at: &[usize; 4]) -> __m256d {
-        _mm256_set_pd(v[at[3]], v[at[2]], v[at[1]], v[at[0]])
-    }
-    /// Rows into columns: `r[l][c]` becomes lane `l` of the result's `c`-th register.
-    #[inline(always)]
-    pub unsafe fn transpose(r: [__m256d; 4]) -> [__m256d; 4] {
-        let t0 = _mm256_unpacklo_pd(r[0], r[1]); // r0a r1a | r0c r1c
-        let t1 = _mm256_unpackhi_pd(r[0], r[1]); // r0b r1b | r0d r1d
-        let t2 = _mm256_unpacklo_pd(r[2], r[3]); // r2a r3a | r2c r3c
-        let t3 = _mm256_unpackhi_pd(r[2], r[3]); // r2b r3b | r2d r3d
-        [
-            _mm256_permute2f128_pd::<0x20>(t0, t2),
-            _mm256_permute2f128_pd::<0x20>(t1, t3),
-            _mm256_permute2f128_pd::<0x31>(t0, t2),
-            _mm256_permute2f128_pd::<0x31>(t1, t3),
-        ]
-    }
 }
 
 /// What the plain law of four pairs gives, one lane each.

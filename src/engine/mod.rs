@@ -13,6 +13,8 @@ pub mod integrate;
 pub mod lanes;
 pub mod place;
 pub mod reach;
+#[cfg(target_arch = "x86_64")]
+pub mod simd;
 pub mod state;
 pub mod timestep;
 pub mod touched;

@@ -160,8 +160,8 @@ fn place_run<const WIDE: bool>(
 }
 
 /// Four members of one body in AVX lanes, each lane [`member`]'s operations: the four members'
-/// offsets (twelve consecutive f64, as `Vec3` stores its three coordinates) are loaded and transposed into one register per coordinate, and the
-/// positions and velocities transposed back and stored (six shuffles in, seven out).
+/// offsets are loaded into one register per coordinate ([`super::simd::ops::load4`]), and the
+/// positions and velocities stored back the same way ([`super::simd::ops::store4`]).
 ///
 /// # Safety
 /// The processor must have AVX; `l`, `p` and `vv` must hold four vectors each.
@@ -178,34 +178,10 @@ unsafe fn four_avx(
 ) {
     use std::arch::x86_64::*;
     assert!(l.len() == LANES && p.len() == LANES && vv.len() == LANES);
-    const _: () = assert!(std::mem::size_of::<Vec3>() == 24 && std::mem::align_of::<Vec3>() == 8);
-    // [x0 y0 z0 x1] [y1 z1 x2 y2] [z2 x3 y3 z3] ↔ [x0 x1 x2 x3] [y0 y1 y2 y3] [z0 z1 z2 z3].
-    #[inline(always)]
-    unsafe fn load(at: *const f64) -> (__m256d, __m256d, __m256d) {
-        let (a, b, c) = (
-            _mm256_loadu_pd(at),
-            _mm256_loadu_pd(at.add(4)),
-            _mm256_loadu_pd(at.add(8)),
-        );
-        let xy = _mm256_permute2f128_pd::<0x30>(a, b); // x0 y0 | x2 y2
-        let zx = _mm256_permute2f128_pd::<0x21>(a, c); // z0 x1 | z2 x3
-        let yz = _mm256_permute2f128_pd::<0x30>(b, c); // y1 z1 | y3 z3
-        (
-            _mm256_shuffle_pd::<0b1010>(xy, zx),
-            _mm256_shuffle_pd::<0b0101>(xy, yz),
-            _mm256_shuffle_pd::<0b1010>(zx, yz),
-        )
-    }
-    #[inline(always)]
-    unsafe fn store(at: *mut f64, x: __m256d, y: __m256d, z: __m256d) {
-        let xy = _mm256_unpacklo_pd(x, y); // x0 y0 | x2 y2
-        let t = _mm256_unpackhi_pd(x, y); // x1 y1 | x3 y3
-        let zx = _mm256_shuffle_pd::<0b0000>(z, t); // z0 x1 | z2 x3
-        let yz = _mm256_shuffle_pd::<0b1111>(t, z); // y1 z1 | y3 z3
-        _mm256_storeu_pd(at, _mm256_permute2f128_pd::<0x20>(xy, zx));
-        _mm256_storeu_pd(at.add(4), _mm256_permute2f128_pd::<0x30>(yz, xy));
-        _mm256_storeu_pd(at.add(8), _mm256_permute2f128_pd::<0x31>(zx, yz));
-    }
+    use super::simd::{
+        ops::{load4, store4},
+        V3,
+    };
     let (u, qs) = (q.as_ref().vector(), q.as_ref().scalar());
     let (ux, uy, uz, qs) = (
         _mm256_set1_pd(u.x),
@@ -215,7 +191,11 @@ unsafe fn four_avx(
     );
     let two = _mm256_set1_pd(2.0);
     let (mul, sub, add) = (_mm256_mul_pd, _mm256_sub_pd, _mm256_add_pd);
-    let (lx, ly, lz) = load(l.as_ptr().cast::<f64>());
+    let V3 {
+        x: lx,
+        y: ly,
+        z: lz,
+    } = load4(l);
     // t = (u × l)·2
     let tx = mul(sub(mul(uy, lz), mul(uz, ly)), two);
     let ty = mul(sub(mul(uz, lx), mul(ux, lz)), two);
@@ -225,18 +205,22 @@ unsafe fn four_avx(
     let ay = add(add(mul(ty, qs), sub(mul(uz, tx), mul(ux, tz))), ly);
     let az = add(add(mul(tz, qs), sub(mul(ux, ty), mul(uy, tx))), lz);
     let b = _mm256_set1_pd;
-    store(
-        p.as_mut_ptr().cast::<f64>(),
-        add(b(x.x), ax),
-        add(b(x.y), ay),
-        add(b(x.z), az),
+    store4(
+        p,
+        V3 {
+            x: add(b(x.x), ax),
+            y: add(b(x.y), ay),
+            z: add(b(x.z), az),
+        },
     );
     let (wx, wy, wz) = (b(w.x), b(w.y), b(w.z));
-    store(
-        vv.as_mut_ptr().cast::<f64>(),
-        add(b(v.x), sub(mul(wy, az), mul(wz, ay))),
-        add(b(v.y), sub(mul(wz, ax), mul(wx, az))),
-        add(b(v.z), sub(mul(wx, ay), mul(wy, ax))),
+    store4(
+        vv,
+        V3 {
+            x: add(b(v.x), sub(mul(wy, az), mul(wz, ay))),
+            y: add(b(v.y), sub(mul(wz, ax), mul(wx, az))),
+            z: add(b(v.z), sub(mul(wx, ay), mul(wy, ax))),
+        },
     );
 }
 
