@@ -433,6 +433,17 @@ fn advance_group<const WIDE: bool>(s: &Settings, fixed: &Fixed, group: Group) {
 /// Spherical bodies whose rates [`spheres4`] makes together, one AVX lane each.
 const LANES: usize = 4;
 
+/// What [`spheres4`] updates of a group: positions, velocities, angular velocities, angular
+/// momenta and kinetic energies.
+#[cfg(target_arch = "x86_64")]
+type Rates<'a> = (
+    &'a mut [Vec3],
+    &'a mut [Vec3],
+    &'a mut [Vec3],
+    &'a mut [Vec3],
+    &'a mut [KineticEnergy],
+);
+
 /// [`advance_rates`] of the four spherical bodies `k..k + 4` of a group, one AVX lane each;
 /// their kinetic energies into `e`. Each lane makes the scalar update's IEEE operations in the
 /// same order (nalgebra's: a vector times a number and a vector divided by a vector component
@@ -452,18 +463,7 @@ const LANES: usize = 4;
 /// The processor must have AVX; `k + 4` must not exceed the group.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-unsafe fn spheres4(
-    s: &Settings,
-    fixed: &Fixed,
-    (p, v, w, l, e): (
-        &mut [Vec3],
-        &mut [Vec3],
-        &mut [Vec3],
-        &mut [Vec3],
-        &mut [KineticEnergy],
-    ),
-    k: usize,
-) {
+unsafe fn spheres4(s: &Settings, fixed: &Fixed, (p, v, w, l, e): Rates, k: usize) {
     use super::simd::{ops::*, V3};
     use std::arch::x86_64::*;
     let r = k..k + LANES;

@@ -14,7 +14,7 @@ pub mod lanes;
 pub mod place;
 pub mod reach;
 #[cfg(target_arch = "x86_64")]
-pub mod simd;
+mod simd;
 pub mod state;
 pub mod timestep;
 pub mod touched;
