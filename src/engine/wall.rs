@@ -150,21 +150,25 @@ impl Wall {
 
     /// Contact geometry with a sphere at `x` of radius `r`; pairs within `margin` of touching are
     /// reported too (negative overlap) so the caller can keep them in a Verlet list.
-    #[inline]
+    ///
+    /// The plane, a few operations, is inlined into its callers (the wall kernel among them);
+    /// the curved shapes are not. With the three in one function the compiler kept it out of
+    /// line, called for every wall pair from the kernel's AVX loop: 2 % of bench scenario A's
+    /// samples under perf.
+    #[inline(always)]
     pub fn geometry(&self, x: &Vec3, r: f64, margin: f64) -> Option<WallGeom> {
         match &self.shape {
-            WallShape::Plane { point, normal } => {
-                let dist = (x - point).dot(normal);
-                let overlap = r - dist;
-                if overlap > -margin {
-                    Some(WallGeom {
-                        normal: -normal,
-                        overlap,
-                    })
-                } else {
-                    None
-                }
-            }
+            WallShape::Plane { point, normal } => plane_geometry(point, normal, x, r, margin),
+            _ => self.curved_geometry(x, r, margin),
+        }
+    }
+
+    /// [`Self::geometry`] of a cylinder or an annulus (and of a plane, which
+    /// [`Self::geometry`] does not hand it).
+    #[inline(never)]
+    fn curved_geometry(&self, x: &Vec3, r: f64, margin: f64) -> Option<WallGeom> {
+        match &self.shape {
+            WallShape::Plane { point, normal } => plane_geometry(point, normal, x, r, margin),
             WallShape::Cylinder {
                 base,
                 axis,
@@ -275,6 +279,17 @@ pub fn tangent_basis(n: &Vec3) -> (Vec3, Vec3) {
     let t1 = n.cross(&helper).normalize();
     let t2 = n.cross(&t1);
     (t1, t2)
+}
+
+/// [`Wall::geometry`] of a plane through `point` with unit `normal` (into the domain).
+#[inline(always)]
+fn plane_geometry(point: &Vec3, normal: &Vec3, x: &Vec3, r: f64, margin: f64) -> Option<WallGeom> {
+    let dist = (x - point).dot(normal);
+    let overlap = r - dist;
+    (overlap > -margin).then(|| WallGeom {
+        normal: -normal,
+        overlap,
+    })
 }
 
 #[cfg(test)]
