@@ -179,6 +179,15 @@ fn largest(
 }
 
 /// [`largest`] compiled for AVX.
+/// [`largest`] compiled for AVX, four bodies at a time where all four are single spheres
+/// placed from their poses in both snapshots (`arm` and `off` zero: [`one`]'s first case),
+/// their squared moves in lanes (`|d|² = d·d`, nalgebra's order) and each snapshot's largest
+/// kept per lane by `max_pd`, which like `f64::max` keeps the running maximum where the move is
+/// NaN. The maximum of non-negative numbers is the same in any order, so the bound is
+/// [`largest`]'s to the bit (a unit test compares them).
+///
+/// Why: the scalar loop, one body at a time with `f64::max`'s NaN test, was 3.5 % of bench
+/// scenario A's samples under perf, for a pass that reads 104 B a body.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
 fn largest_avx(
@@ -187,7 +196,44 @@ fn largest_avx(
     near: &Snapshot,
     range: std::ops::Range<usize>,
 ) -> ((f64, f64), (f64, f64)) {
-    largest(b, verlet, near, range)
+    use super::simd::ops::{dot, load4, sub};
+    use std::arch::x86_64::*;
+    const LANES: usize = 4;
+    let points = |s: &Snapshot, k: usize| {
+        let zero = |a: &[f64]| a[k..k + LANES].iter().all(|&x| x == 0.0);
+        zero(&s.arm) && zero(&s.off)
+    };
+    let mut acc = ((0.0, 0.0), (0.0, 0.0));
+    let (mut v, mut n) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+    let mut k = range.start;
+    while k < range.end {
+        if k + LANES <= range.end && points(verlet, k) && points(near, k) {
+            let r = k..k + LANES;
+            // SAFETY: this function runs only where the processor has AVX; `load4` reads the
+            // four vectors of each slice.
+            unsafe {
+                let x = load4(&b.pos[r.clone()]);
+                let dv = sub(x, load4(&verlet.pos[r.clone()]));
+                let dn = sub(x, load4(&near.pos[r]));
+                v = _mm256_max_pd(dot(dv, dv), v);
+                n = _mm256_max_pd(dot(dn, dn), n);
+            }
+            k += LANES;
+        } else {
+            acc = (most(acc.0, one(b, verlet, k)), most(acc.1, one(b, near, k)));
+            k += 1;
+        }
+    }
+    let (mut lv, mut ln) = ([0.0; LANES], [0.0; LANES]);
+    // SAFETY: four f64 written into arrays of four.
+    unsafe {
+        _mm256_storeu_pd(lv.as_mut_ptr(), v);
+        _mm256_storeu_pd(ln.as_mut_ptr(), n);
+    }
+    for l in 0..LANES {
+        acc = (most(acc.0, (lv[l], 0.0)), most(acc.1, (ln[l], 0.0)));
+    }
+    acc
 }
 
 #[cfg(test)]
@@ -279,6 +325,91 @@ mod tests {
             );
             if !turns {
                 assert!(v <= exact + allowance(exact), "{v:e} against {exact:e}");
+            }
+        }
+    }
+
+    /// Many bodies, most of them single spheres (the AVX lanes' case, four in a row) and every
+    /// seventh a clump of three, with two snapshots taken at different times: the AVX copy of
+    /// the bound gives the scalar copy's bits, the largest move in a lane, in a clump and in
+    /// the part group at a chunk's end alike, and with a NaN position among the lanes; and it
+    /// covers the exact move.
+    #[test]
+    fn the_lanes_give_the_scalar_bound_bit_for_bit() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+        let mut st = State::default();
+        let n_bodies = CHUNK + 75;
+        for b in 0..n_bodies {
+            let at = Vec3::new(rng.gen(), rng.gen(), rng.gen()) * 0.05;
+            let members = if b % 7 == 3 { 3 } else { 1 };
+            let spec = BodySpec {
+                spheres: (0..members)
+                    .map(|m| (at + Vec3::new(3e-4 * m as f64, 0.0, 1e-4 * m as f64), 2e-4))
+                    .collect(),
+                material: 0,
+                velocity: Vec3::zeros(),
+                omega: Vec3::zeros(),
+                blocked: 0,
+            };
+            let p = clump::mass_properties(&spec.spheres, 2650.0, InertiaRule::SumOfMembers);
+            st.add_body(&spec, &p);
+        }
+        let n = st.spheres.len();
+        let shake = |st: &mut State, rng: &mut rand_pcg::Pcg64, scale: f64| {
+            for b in 0..st.bodies.len() {
+                let d = Vec3::new(rng.gen(), rng.gen(), rng.gen()) - Vec3::repeat(0.5);
+                st.bodies.pos[b] += d * scale;
+                let axis = Vec3::new(rng.gen(), rng.gen(), rng.gen()) - Vec3::repeat(0.5);
+                st.bodies.ori[b] = Quat::from_scaled_axis(axis * scale * 1e2) * st.bodies.ori[b];
+            }
+            st.update_all_members();
+        };
+        let (mut verlet, mut near) = (Snapshot::default(), Snapshot::default());
+        verlet.take(&st.bodies, &st.spheres.pos, &st.spheres.local);
+        shake(&mut st, &mut rng, 1e-6);
+        near.take(&st.bodies, &st.spheres.pos, &st.spheres.local);
+        shake(&mut st, &mut rng, 1e-6);
+        let bits = |(a, b): (f64, f64)| (a.to_bits(), b.to_bits());
+        let both = |st: &State| {
+            let wide = bound(&st.bodies, n, &verlet, &near).expect("snapshots fit");
+            let scalar = crate::engine::wide::baseline(|| bound(&st.bodies, n, &verlet, &near))
+                .expect("snapshots fit");
+            (wide, scalar)
+        };
+        // The largest move in each body in turn: every lane, the clumps, the part groups.
+        for big in 0..n_bodies {
+            let mut moved = st.clone();
+            moved.bodies.pos[big].x += 1e-4;
+            moved.update_all_members();
+            let (wide, scalar) = both(&moved);
+            assert_eq!(
+                bits(wide),
+                bits(scalar),
+                "largest move in body {big}: copies differ"
+            );
+            // Every member's move since the Verlet snapshot, against the bodies' poses there.
+            let exact = (0..n)
+                .map(|s| {
+                    let b = moved.spheres.body[s] as usize;
+                    let l = moved.spheres.local[s];
+                    let then = if moved.bodies.members[b].1 == 1 {
+                        verlet.pos[b]
+                    } else {
+                        verlet.pos[b] + verlet.ori[b].transform_vector(&l)
+                    };
+                    (moved.spheres.pos[s] - then).norm()
+                })
+                .fold(0.0, f64::max);
+            assert!(wide.0 >= exact, "body {big}: {:e} below {exact:e}", wide.0);
+        }
+        // A NaN position before and after the largest move, in every lane: the copies agree.
+        for bad in (0..n_bodies).step_by(3) {
+            for big in (0..n_bodies).step_by(5) {
+                let mut moved = st.clone();
+                moved.bodies.pos[big].x += 1e-4;
+                moved.bodies.pos[bad].y = f64::NAN;
+                let (wide, scalar) = both(&moved);
+                assert_eq!(bits(wide), bits(scalar), "NaN in {bad}, move in {big}");
             }
         }
     }
