@@ -245,20 +245,23 @@ mod tests {
 
     /// A clump of 9 spheres far from the origin (so the positions' rounding is that of a box
     /// of centimetres), a single sphere, and a clump of 2.
+    /// Adds a body at rest of spheres of radius 0.2 mm at `at + c` for each `c` of `members`.
+    fn add_body(st: &mut State, at: Vec3, members: impl Iterator<Item = Vec3>) {
+        let spec = BodySpec {
+            spheres: members.map(|c| (at + c, 2e-4)).collect(),
+            material: 0,
+            velocity: Vec3::zeros(),
+            omega: Vec3::zeros(),
+            blocked: 0,
+        };
+        let p = clump::mass_properties(&spec.spheres, 2650.0, InertiaRule::SumOfMembers);
+        st.add_body(&spec, &p);
+    }
+
     fn state() -> State {
         let mut st = State::default();
         let at = Vec3::new(0.031, -0.017, 0.012);
-        let mut add = |members: Vec<Vec3>| {
-            let spec = BodySpec {
-                spheres: members.iter().map(|&c| (at + c, 2e-4)).collect(),
-                material: 0,
-                velocity: Vec3::zeros(),
-                omega: Vec3::zeros(),
-                blocked: 0,
-            };
-            let p = clump::mass_properties(&spec.spheres, 2650.0, InertiaRule::SumOfMembers);
-            st.add_body(&spec, &p);
-        };
+        let mut add = |members: Vec<Vec3>| add_body(&mut st, at, members.into_iter());
         add((0..9)
             .map(|k| Vec3::new(1e-4 * k as f64, 3e-5 * (k * k) as f64, -2e-5 * k as f64))
             .collect());
@@ -342,17 +345,8 @@ mod tests {
         for b in 0..n_bodies {
             let at = Vec3::new(rng.gen(), rng.gen(), rng.gen()) * 0.05;
             let members = if b % 7 == 3 { 3 } else { 1 };
-            let spec = BodySpec {
-                spheres: (0..members)
-                    .map(|m| (at + Vec3::new(3e-4 * m as f64, 0.0, 1e-4 * m as f64), 2e-4))
-                    .collect(),
-                material: 0,
-                velocity: Vec3::zeros(),
-                omega: Vec3::zeros(),
-                blocked: 0,
-            };
-            let p = clump::mass_properties(&spec.spheres, 2650.0, InertiaRule::SumOfMembers);
-            st.add_body(&spec, &p);
+            let offsets = (0..members).map(|m| Vec3::new(3e-4 * m as f64, 0.0, 1e-4 * m as f64));
+            add_body(&mut st, at, offsets);
         }
         let n = st.spheres.len();
         let shake = |st: &mut State, rng: &mut rand_pcg::Pcg64, scale: f64| {
