@@ -430,7 +430,9 @@ fn advance_group<const WIDE: bool>(s: &Settings, fixed: &Fixed, group: Group) {
     }
 }
 
-/// Spherical bodies whose rates [`spheres4`] makes together, one AVX lane each.
+/// Spherical bodies whose rates [`spheres4`] makes together, one AVX lane each (read by the
+/// tests on any processor).
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 const LANES: usize = 4;
 
 /// What [`spheres4`] updates of a group: positions, velocities, angular velocities, angular
