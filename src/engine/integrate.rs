@@ -456,10 +456,10 @@ type Rates<'a> = (
 /// damped and then set to +0, the same +0 (the damping changes no other component). The unit
 /// test `advance_all_is_advance_body_bit_for_bit` pins the bits.
 ///
-/// Why: the scalar update of a spherical body is ~150 instructions on three-vectors, which the
-/// compiler leaves in scalar and two-wide registers; on bench scenario A it was a fifth of the
-/// step (18–20 ns a body on 1,000, 3,000 and 20,000 spheres alike: not the memory, the
-/// arithmetic).
+/// Why: the compiler leaves the scalar update's three-vectors in scalar and two-wide registers;
+/// on bench scenario A it was a fifth of the step (18–20 ns a body on 1,000, 3,000 and 20,000
+/// spheres alike: not the memory, the arithmetic). In lanes the update went from 15.3 to
+/// 6.4–8.0 % of A's samples under perf.
 ///
 /// # Safety
 /// The processor must have AVX; `k + 4` must not exceed the group.
@@ -669,21 +669,16 @@ mod tests {
             let mut one = mixed_bodies(n);
             // The AVX lanes' case is there: four spherical bodies in a row within a group,
             // some blocked and some at rest.
-            let quads: Vec<usize> = (0..n - LANES)
+            let quads: Vec<usize> = (0..=n - LANES)
                 .filter(|&k| k % GROUP + LANES <= GROUP)
                 .filter(|&k| !one.aspherical[k..k + LANES].contains(&true))
                 .collect();
-            let within = |k: &&usize, f: &dyn Fn(usize) -> bool| (**k..**k + LANES).any(f);
+            let some_quad_has =
+                |f: &dyn Fn(usize) -> bool| quads.iter().any(|&k| (k..k + LANES).any(f));
             assert!(quads.len() > 20);
-            assert!(quads
-                .iter()
-                .any(|k| within(&k, &|b| one.blocked[b] == dof::ALL)));
-            assert!(quads
-                .iter()
-                .any(|k| within(&k, &|b| one.blocked[b] == dof::X | dof::RZ)));
-            assert!(quads
-                .iter()
-                .any(|k| within(&k, &|b| one.force[b] == Vec3::zeros())));
+            assert!(some_quad_has(&|b| one.blocked[b] == dof::ALL));
+            assert!(some_quad_has(&|b| one.blocked[b] == dof::X | dof::RZ));
+            assert!(some_quad_has(&|b| one.force[b] == Vec3::zeros()));
             let mut want = Vec::new();
             for k in 0..n {
                 let (m, i, a, bl, f, t) = (
