@@ -828,7 +828,13 @@ where
 }
 
 /// Fetches the history and output slot of near pair `m` of a run into the cache if it was
-/// touching (see [`AHEAD`]).
+/// touching (see [`AHEAD`]); if it was not, those of the run's first pair, which stay cached.
+///
+/// Without a branch on the gate: about half of a settled packing's near pairs touch, at random,
+/// so a branch on `active` was mispredicted about every other pair. Masking the index instead
+/// (perf on bench scenario A, 1 thread, 4,000 steps, two runs of each build): the kernel's
+/// samples against the integration's went from 9.78 and 9.10 to 8.47 and 8.48 (10 % less);
+/// prefetching every near pair's lines, touching or not, gave 10.0 (more lines fetched).
 #[inline(always)]
 pub(super) fn fetch_ahead(
     near: &[u32],
@@ -840,10 +846,9 @@ pub(super) fn fetch_ahead(
 ) {
     if let Some(&q) = near.get(m) {
         let k = q as usize - base;
-        if gate[k].active {
-            prefetch(&hist[k]);
-            prefetch(&out[k]);
-        }
+        let k = k & (gate[k].active as usize).wrapping_neg();
+        prefetch(&hist[k]);
+        prefetch(&out[k]);
     }
 }
 
