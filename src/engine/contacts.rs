@@ -888,7 +888,8 @@ pub(super) fn left(was_active: bool, out: &mut Contribution, live: &mut bool) {
 /// How many pairs ahead [`PairList::evaluate`] fetches the history and output slot of a pair that
 /// was touching: a candidate takes ~14 ns on average on scenario A (1 thread), so 8 ahead is
 /// ~110 ns of work, about a memory latency. 4 and 16 were no better (each against 8, 5
-/// side-by-side repetitions: 4 kernel 1.11× but full step 0.82×, 16 kernel 0.88×).
+/// side-by-side repetitions: 4 kernel 1.11× but full step 0.82×, 16 kernel 0.88×); with the
+/// prefetch branch-free, 5 and 12 changed nothing in perf's samples.
 pub(super) const AHEAD: usize = 8;
 
 /// Asks for the cache lines of `x` to be loaded (a hint: no effect on any value).
