@@ -910,7 +910,7 @@ fn prefetch<T>(x: &T) {
             }
             // The last byte's line, unless the type lies on whole lines (a `History`): then the
             // loop has fetched them all, and the last byte is in the last line fetched.
-            if std::mem::align_of::<T>() % 64 != 0 || size % 64 != 0 {
+            if !(std::mem::align_of::<T>().is_multiple_of(64) && size.is_multiple_of(64)) {
                 _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(size - 1));
             }
         }
