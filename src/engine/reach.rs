@@ -178,7 +178,6 @@ fn largest(
     acc
 }
 
-/// [`largest`] compiled for AVX.
 /// [`largest`] compiled for AVX, four bodies at a time where all four are single spheres
 /// placed from their poses in both snapshots (`arm` and `off` zero: [`one`]'s first case),
 /// their squared moves in lanes (`|d|² = d·d`, nalgebra's order) and each snapshot's largest
@@ -243,8 +242,6 @@ mod tests {
     use crate::engine::state::{BodySpec, State};
     use rand::{Rng, SeedableRng};
 
-    /// A clump of 9 spheres far from the origin (so the positions' rounding is that of a box
-    /// of centimetres), a single sphere, and a clump of 2.
     /// Adds a body at rest of spheres of radius 0.2 mm at `at + c` for each `c` of `members`.
     fn add_body(st: &mut State, at: Vec3, members: impl Iterator<Item = Vec3>) {
         let spec = BodySpec {
@@ -258,6 +255,8 @@ mod tests {
         st.add_body(&spec, &p);
     }
 
+    /// A clump of 9 spheres far from the origin (so the positions' rounding is that of a box
+    /// of centimetres), a single sphere, and a clump of 2.
     fn state() -> State {
         let mut st = State::default();
         let at = Vec3::new(0.031, -0.017, 0.012);

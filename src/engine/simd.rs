@@ -1,8 +1,8 @@
 //! Three-vectors in AVX lanes: four vectors, one lane each, a register per coordinate, and the
 //! lane-wise operations the engine's AVX loops ([`super::lanes`], [`super::place`],
-//! [`super::integrate`], [`super::reach`]) are written with. Each operation is nalgebra's on `Vector3<f64>` in
-//! every lane, IEEE operation for IEEE operation in the same order, so a loop written with them
-//! gives the scalar loop's bits (FMA is never enabled, see [`super::wide`]).
+//! [`super::integrate`], [`super::reach`]) are written with. Each operation is nalgebra's on
+//! `Vector3<f64>` in every lane, IEEE operation for IEEE operation in the same order, so a loop
+//! written with them gives the scalar loop's bits (FMA is never enabled, see [`super::wide`]).
 //!
 //! Written by hand with the intrinsics: no crate offers lanes of three-vectors whose
 //! operations are pinned to nalgebra's order (arrays of four left to the compiler were split
